@@ -1,0 +1,1 @@
+"""The `zenfleet` command: router, launcher (`up`) and the per-process verbs."""

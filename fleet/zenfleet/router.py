@@ -1,0 +1,57 @@
+"""``zenfleet router``: a Zenoh session in router mode (routing runs in Zenoh's Rust core).
+
+zenohd is not always installable; this is the same router, configured by the same
+zenohd-compatible json5 (``--zenoh-config``), listening on ``tcp/127.0.0.1:7447`` by default.
+``--connect`` links it to the routers of other hosts.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from zenfleet_protocol.bus import (
+    BusConfigError,
+    BusError,
+    BusOptions,
+    add_bus_arguments,
+    make_config,
+    open_session,
+)
+from zenfleet_protocol.process import (
+    EXIT_OK,
+    OneLineParser,
+    RuntimeFailure,
+    StopFlag,
+    UsageError,
+    run_cli,
+    stop_on_signals,
+)
+
+PROG = "zenfleet router"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(prog=PROG, description="Run a Zenoh router for the fleet.")
+    add_bus_arguments(parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+
+    def body() -> int:
+        options = BusOptions.from_args(args)
+        try:
+            listen = make_config(options, mode="router").get_json("listen/endpoints")
+            with stop_on_signals(StopFlag()) as stop, open_session(options, mode="router"):
+                print(f"{PROG}: listening on {listen}", flush=True)
+                stop.wait()
+                print(f"{PROG}: {stop.reason}, shutting down", flush=True)
+        except BusConfigError as exc:
+            raise UsageError(str(exc)) from None
+        except BusError as exc:
+            raise RuntimeFailure(str(exc)) from None
+        return EXIT_OK
+
+    return run_cli(PROG, body)

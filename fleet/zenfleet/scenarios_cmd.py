@@ -1,0 +1,19 @@
+"""``zenfleet scenarios``: list the built-in scenarios, one line each."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from zenfleet_protocol.process import EXIT_OK, OneLineParser
+from zenfleet_world.scenario import builtin_scenarios
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    OneLineParser(prog="zenfleet scenarios", description="List the built-in scenarios.").parse_args(
+        argv
+    )
+    rows = builtin_scenarios()
+    width = max((len(name) for name, _ in rows), default=0)
+    for name, description in rows:
+        print(f"{name:<{width}}  {description}")
+    return EXIT_OK

@@ -1,0 +1,357 @@
+"""``zenfleet up``: router, world and one OS process per agent on this machine, watched live.
+
+The launcher is itself a Zenoh client: it waits on liveliness (world, then every agent) rather
+than on sleeps, follows ``world/state`` and every agent's ``state``, and ends when every started
+agent reached its goal, at ``--duration`` (simulated seconds), when a child dies, or on
+Ctrl-C/SIGTERM. It always stops every child and says why.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import socket
+import time
+from collections.abc import Callable, Sequence
+from contextlib import ExitStack
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+import zenoh
+from rich.console import Console
+from rich.live import Live
+from rich.table import Table
+
+from zenfleet.children import ChildGroup
+from zenfleet.progress import FleetProgress
+from zenfleet_protocol import keys
+from zenfleet_protocol.bus import DEFAULT_ENDPOINT, BusError, BusOptions, open_session
+from zenfleet_protocol.channels import Inbox
+from zenfleet_protocol.messages import AgentState, ProtocolError, WorldState
+from zenfleet_protocol.process import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    OneLineParser,
+    RuntimeFailure,
+    StopFlag,
+    UsageError,
+    run_cli,
+    stop_on_signals,
+)
+from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
+
+PROG = "zenfleet up"
+STARTUP_TIMEOUT_S = 30.0
+WORLD_SILENCE_TIMEOUT_S = 5.0
+
+
+def _positive(kind: type[float] | type[int]) -> Callable[[str], float | int]:
+    def parse(text: str) -> float | int:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+        if not (value > 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"expected a positive {kind.__name__}, got {text!r}")
+        return value
+
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(
+        prog=PROG,
+        description="Start router, world and one process per agent; watch them reach their goals.",
+    )
+    parser.add_argument("--scenario", default="default", metavar="NAME|FILE")
+    parser.add_argument(
+        "--agents", type=_positive(int), metavar="N", help="start only the first N scenario slots"
+    )
+    parser.add_argument(
+        "--duration",
+        type=_positive(float),
+        metavar="S",
+        help="end after S simulated seconds (default: the scenario's duration)",
+    )
+    parser.add_argument(
+        "--out", type=Path, metavar="DIR", help="output folder (default out/up-<scenario>-<time>)"
+    )
+    parser.add_argument(
+        "--controller", default=None, help="controller of every agent (agent default)"
+    )
+    parser.add_argument(
+        "--rate", type=_positive(float), metavar="HZ", help="world tick rate (default 1/dt)"
+    )
+    parser.add_argument(
+        "--listen",
+        metavar="EP",
+        default=DEFAULT_ENDPOINT,
+        help=f"router endpoint (default {DEFAULT_ENDPOINT})",
+    )
+    parser.add_argument(
+        "--connect", action="append", metavar="EP", help="link the router to another router"
+    )
+    parser.add_argument("--namespace", metavar="NS", help="Zenoh namespace of this run")
+    parser.add_argument("--zenoh-config", metavar="FILE", help="json5 config for the router")
+    parser.add_argument("--no-progress", action="store_true", help="no live table, plain lines")
+    return parser
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    scenario: Scenario
+    agent_ids: tuple[str, ...]
+    duration_s: float
+    out: Path
+    endpoint: str
+
+
+def _plan(args: argparse.Namespace) -> Plan:
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
+    slots = tuple(agent.id for agent in scenario.agents)
+    count = args.agents if args.agents is not None else len(slots)
+    if count > len(slots):
+        raise UsageError(
+            f"--agents {count}: scenario {scenario.name!r} has only {len(slots)} agent slots"
+        )
+    if count == 0:
+        raise UsageError(f"scenario {scenario.name!r} has no agents")
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = args.out or Path("out") / f"up-{scenario.name}-{stamp}"
+    return Plan(
+        scenario=scenario,
+        agent_ids=slots[:count],
+        duration_s=args.duration or scenario.world.duration_s,
+        out=out,
+        endpoint=args.listen,
+    )
+
+
+def wait_for_port(endpoint: str, *, alive: Callable[[], bool], timeout_s: float) -> None:
+    """Wait until ``tcp/HOST:PORT`` accepts connections, while ``alive()`` holds."""
+    proto, _, address = endpoint.partition("/")
+    host, _, port = address.rpartition(":")
+    if proto != "tcp" or not port.isdigit():
+        raise UsageError(f"--listen {endpoint!r}: up supports tcp/HOST:PORT endpoints")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if not alive():
+            raise RuntimeFailure("the router exited during startup")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)  # polling a socket: the router has no other readiness signal
+    raise RuntimeFailure(f"the router did not open {endpoint} within {timeout_s:.0f} s")
+
+
+def _table(progress: FleetProgress, plan: Plan) -> Table:
+    table = Table(title=f"{plan.scenario.name}  t = {progress.t_s:6.2f} s / {plan.duration_s:g} s")
+    for column in ("agent", "status", "x", "y", "heading", "to goal", "contacts", "arrived at"):
+        table.add_column(column, justify="left" if column in ("agent", "status") else "right")
+    for p in progress.agents.values():
+        pose = p.state.pose if p.state is not None else None
+        dist = p.distance_to_goal_m
+        table.add_row(
+            p.agent_id,
+            p.status,
+            f"{pose[0]:.2f}" if pose else "-",
+            f"{pose[1]:.2f}" if pose else "-",
+            f"{math.degrees(pose[2]):.0f}°" if pose else "-",
+            f"{dist:.2f} m" if dist is not None else "-",
+            str(p.contact_ticks),
+            f"{p.arrived_t_s:.2f} s" if p.arrived_t_s is not None else "-",
+        )
+    return table
+
+
+class _Watch:
+    """The launcher's own subscriptions, handed over to its loop through inboxes."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.alive: Inbox[tuple[str, zenoh.SampleKind]] = Inbox(4096)
+        self.states: Inbox[bytes] = Inbox(8192)
+        self.world: Inbox[bytes] = Inbox(256)
+        self._subs = [
+            session.liveliness().declare_subscriber(
+                f"{keys.ROOT}/alive/**",
+                lambda s: self.alive.put((str(s.key_expr), s.kind)),
+                history=True,
+            ),
+            session.declare_subscriber(
+                keys.ALL_AGENT_STATES, lambda s: self.states.put(s.payload.to_bytes())
+            ),
+            session.declare_subscriber(
+                keys.WORLD_STATE, lambda s: self.world.put(s.payload.to_bytes())
+            ),
+        ]
+        self.live: set[str] = set()
+
+    def update_live(self) -> None:
+        for key, kind in self.alive.drain():
+            if kind == zenoh.SampleKind.PUT:
+                self.live.add(key)
+            else:
+                self.live.discard(key)
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+
+
+def _wait_live(
+    watch: _Watch, wanted: set[str], group: ChildGroup, stop: StopFlag, what: str
+) -> None:
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    while not wanted <= watch.live:
+        if stop.is_set():
+            raise RuntimeFailure(f"{stop.reason} during startup")
+        _check_children(group)
+        if time.monotonic() > deadline:
+            missing = ", ".join(sorted(k.rsplit("/", 1)[-1] for k in wanted - watch.live))
+            raise RuntimeFailure(
+                f"{what} did not come up within {STARTUP_TIMEOUT_S:.0f} s: {missing}"
+            )
+        watch.alive.wait(0.1)
+        watch.update_live()
+
+
+def _check_children(group: ChildGroup) -> None:
+    child = group.first_exited()
+    if child is not None:
+        detail = child.last_line()
+        raise RuntimeFailure(
+            f"{child.name} exited with code {child.exited()}"
+            + (f": {detail}" if detail else "")
+            + f" (log: {child.log_path})"
+        )
+
+
+def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
+    group = ChildGroup(log_dir=plan.out / "logs")
+    bus = ["--connect", plan.endpoint]
+    if args.namespace:
+        bus += ["--namespace", args.namespace]
+    router_args = ["router", "--listen", plan.endpoint]
+    for endpoint in args.connect or ():
+        router_args += ["--connect", endpoint]
+    if args.zenoh_config:
+        router_args += ["--zenoh-config", args.zenoh_config]
+    scenario_ref = (
+        str(Path(args.scenario).resolve()) if Path(args.scenario).is_file() else args.scenario
+    )
+    progress = FleetProgress.for_goals(
+        {a.id: a.goal for a in plan.scenario.agents if a.id in plan.agent_ids}
+    )
+    outcome = "interrupted"
+    failure: str | None = None
+    with stop_on_signals(StopFlag()) as stop, group.running(), ExitStack() as stack:
+        router = group.start("router", router_args)
+        wait_for_port(
+            plan.endpoint, alive=lambda: router.exited() is None, timeout_s=STARTUP_TIMEOUT_S
+        )
+        try:
+            session = stack.enter_context(
+                open_session(BusOptions(connect=(plan.endpoint,), namespace=args.namespace))
+            )
+        except BusError as exc:
+            raise RuntimeFailure(str(exc)) from None
+        watch = _Watch(session)
+        stack.callback(watch.close)
+        world_args = ["world", "--scenario", scenario_ref, *bus]
+        if args.rate:
+            world_args += ["--rate", str(args.rate)]
+        group.start("world", world_args)
+        _wait_live(watch, {keys.ALIVE_WORLD}, group, stop, "the world")
+        for agent_id in plan.agent_ids:
+            agent_args = ["agent", "--id", agent_id, *bus]
+            if args.controller:
+                agent_args += ["--controller", args.controller]
+            group.start(f"agent-{agent_id}", agent_args)
+        _wait_live(watch, {keys.alive_agent(a) for a in plan.agent_ids}, group, stop, "agents")
+        console.print(
+            f"{PROG}: {len(plan.agent_ids)} agents live on {plan.endpoint}; logs in {plan.out}"
+        )
+        try:
+            outcome = _follow(
+                plan,
+                watch,
+                group=group,
+                stop=stop,
+                progress=progress,
+                console=console,
+                plain=args.no_progress,
+            )
+        except RuntimeFailure as exc:
+            failure = str(exc)
+            outcome = f"failed: {failure}"
+    summary = progress.summary() | {"outcome": outcome, "scenario": plan.scenario.name}
+    (plan.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    console.print(_table(progress, plan))
+    console.print(f"{PROG}: {outcome}; summary in {plan.out / 'summary.json'}")
+    if failure is not None:
+        raise RuntimeFailure(failure)
+    return EXIT_OK if summary["success"] else EXIT_FAILURE
+
+
+def _follow(
+    plan: Plan,
+    watch: _Watch,
+    *,
+    group: ChildGroup,
+    stop: StopFlag,
+    progress: FleetProgress,
+    console: Console,
+    plain: bool,
+) -> str:
+    live_display = (
+        None if plain or not console.is_terminal else Live(console=console, auto_refresh=False)
+    )
+    last_world_s = time.monotonic()
+    last_status: dict[str, str] = {}
+    try:
+        if live_display is not None:
+            live_display.start()
+        while True:
+            if stop.is_set():
+                return f"stopped: {stop.reason}"
+            _check_children(group)
+            watch.states.wait(0.1)
+            for payload in watch.world.drain():
+                try:
+                    progress.on_world_state(WorldState.decode(payload))
+                except ProtocolError:
+                    continue
+                last_world_s = time.monotonic()
+            for payload in watch.states.drain():
+                try:
+                    progress.on_agent_state(AgentState.decode(payload))
+                except ProtocolError:
+                    continue
+            if live_display is not None:
+                live_display.update(_table(progress, plan), refresh=True)
+            else:
+                for p in progress.agents.values():
+                    if last_status.get(p.agent_id) != p.status:
+                        last_status[p.agent_id] = p.status
+                        console.print(f"t={progress.t_s:7.2f} s  {p.agent_id}: {p.status}")
+            if progress.all_arrived:
+                return "every agent reached its goal"
+            if progress.t_s >= plan.duration_s:
+                return f"duration of {plan.duration_s:g} s reached"
+            if time.monotonic() - last_world_s > WORLD_SILENCE_TIMEOUT_S:
+                raise RuntimeFailure(f"no world state for {WORLD_SILENCE_TIMEOUT_S:.0f} s")
+    finally:
+        if live_display is not None:
+            live_display.stop()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    console = Console()
+    return run_cli(PROG, lambda: _run(_plan(args), args, console))

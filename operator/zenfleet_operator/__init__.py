@@ -1,0 +1,1 @@
+"""The operator side: client API, console and log store (built on zenfleet_protocol)."""

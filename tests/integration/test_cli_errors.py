@@ -1,0 +1,115 @@
+"""Bad input gives one line naming the problem and exit 2 (usage/input) or 1 (runtime)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from fleet_harness import free_port, zenfleet
+
+pytestmark = pytest.mark.integration
+
+GOOD = """
+name = "t"
+[world]
+size = [4.0, 4.0]
+dt = 0.05
+duration = 5.0
+[[agents]]
+id = "a1"
+start = [1.0, 1.0, 0.0]
+goal = [3.0, 3.0]
+"""
+
+
+def _one_line_error(stderr: str) -> str:
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, stderr
+    assert "Traceback" not in stderr
+    assert ": error: " in lines[0]
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("name = 't'\n[world\n", "invalid TOML"),
+        (GOOD.replace("size = [4.0, 4.0]", 'size = "big"'), "world.size"),
+        (GOOD.replace("dt = 0.05", "dt = 0.05\nspeed = 3"), "world.speed"),
+        (GOOD.replace('name = "t"\n', ""), "name"),
+        (GOOD.replace("start = [1.0, 1.0, 0.0]\n", ""), "agents[0].start"),
+        (GOOD.replace('id = "a1"', 'id = "bad id!"'), "agents[0].id"),
+    ],
+    ids=["syntax", "wrong-type", "unknown-key", "missing-name", "missing-start", "bad-id"],
+)
+def test_world_rejects_a_malformed_scenario(tmp_path: Path, text: str, expected: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    result = zenfleet("world", "--scenario", str(path))
+    assert result.returncode == 2
+    line = _one_line_error(result.stderr)
+    assert "bad.toml" in line and expected in line
+
+
+def test_world_rejects_a_missing_scenario_file(tmp_path: Path) -> None:
+    result = zenfleet("world", "--scenario", str(tmp_path / "nope.toml"))
+    assert result.returncode == 2
+    assert "nope.toml" in _one_line_error(result.stderr)
+
+
+def test_an_unknown_scenario_name_lists_the_built_ins() -> None:
+    result = zenfleet("world", "--scenario", "no-such-scenario")
+    assert result.returncode == 2
+    line = _one_line_error(result.stderr)
+    assert "no-such-scenario" in line and "default" in line
+
+
+@pytest.mark.parametrize("verb", ["router", "world", "agent", "up", "scenarios"])
+def test_an_unknown_option_is_a_usage_error(verb: str) -> None:
+    result = zenfleet(verb, "--no-such-option")
+    assert result.returncode == 2
+    assert "--no-such-option" in _one_line_error(result.stderr)
+
+
+def test_an_unknown_verb_is_a_usage_error() -> None:
+    result = zenfleet("fly")
+    assert result.returncode == 2
+    assert "fly" in _one_line_error(result.stderr)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["agent", "--id", "a1"], ["world", "--scenario", "default"]],
+    ids=["agent", "world"],
+)
+def test_an_unreachable_router_is_a_runtime_error(args: list[str]) -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    result = zenfleet(*args, "--connect", endpoint)
+    assert result.returncode == 1
+    line = _one_line_error(result.stderr)
+    assert endpoint in line and "router" in line
+
+
+def test_a_bad_agent_id_is_a_usage_error() -> None:
+    result = zenfleet("agent", "--id", "a/b")
+    assert result.returncode == 2
+    assert "a/b" in _one_line_error(result.stderr)
+
+
+def test_a_bad_endpoint_is_a_usage_error() -> None:
+    result = zenfleet("agent", "--id", "a1", "--connect", "127.0.0.1:7447")
+    assert result.returncode == 2
+    assert "127.0.0.1:7447" in _one_line_error(result.stderr)
+
+
+def test_up_refuses_more_agents_than_slots() -> None:
+    result = zenfleet("up", "--agents", "99")
+    assert result.returncode == 2
+    assert "99" in _one_line_error(result.stderr)
+
+
+def test_scenarios_lists_the_default() -> None:
+    result = zenfleet("scenarios")
+    assert result.returncode == 0
+    assert any(line.startswith("default ") for line in result.stdout.splitlines())

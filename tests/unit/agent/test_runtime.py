@@ -1,0 +1,123 @@
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from zenfleet_agent.controllers import make_controller
+from zenfleet_agent.runtime import AgentRuntime, SlotError
+from zenfleet_protocol.messages import (
+    BodyInfo,
+    Enables,
+    SensorLayout,
+    SensorPacket,
+    SlotInfo,
+    WorldInfo,
+)
+
+ANGLES = tuple(2 * math.pi * i / 8 for i in range(8))
+
+
+def _info(goal: tuple[float, float] | None = (5.0, 1.0)) -> WorldInfo:
+    slot = SlotInfo(
+        start=(1.0, 1.0, 0.0),
+        goal=goal,
+        enable=Enables(),
+        body=BodyInfo(radius=0.2, wheel_base=0.3, max_wheel_speed=0.5),
+        sensors=SensorLayout(angles=ANGLES, range=2.0, fov=0.3),
+    )
+    return WorldInfo(
+        name="unit",
+        size=(6.0, 2.0),
+        dt=0.05,
+        mode="realtime",
+        obstacles=(),
+        movers=(),
+        fields=(),
+        defaults={},
+        agents={"a1": slot},
+    )
+
+
+def _packet(tick: int, x: float = 1.0, ranges: tuple[float, ...] = (2.0,) * 8) -> SensorPacket:
+    return SensorPacket(
+        tick=tick,
+        t=tick * 0.05,
+        pose=(x, 1.0, 0.0),
+        wheels=(0.0, 0.0),
+        ranges=ranges,
+        contact=False,
+        fields={},
+    )
+
+
+def _runtime() -> AgentRuntime:
+    return AgentRuntime(
+        agent_id="a1",
+        controller_name="gotogoal",
+        make_controller=lambda p: make_controller("gotogoal", p),
+        sensor_timeout_s=0.5,
+    )
+
+
+def test_starts_without_a_world_and_stops() -> None:
+    runtime = _runtime()
+    out = runtime.on_idle(0.0)
+    assert out.state.status == "no-world"
+    assert out.state.wheels_ref == (0.0, 0.0)
+
+
+def test_takes_its_slot_and_answers_each_packet_with_wheels_for_that_tick() -> None:
+    runtime = _runtime()
+    runtime.on_world_info(_info())
+    out = runtime.on_sensors(_packet(7), now_s=1.0)
+    assert out.wheels is not None and out.wheels.tick == 7
+    assert out.wheels.wheels[0] > 0
+    assert out.state.status == "driving" and out.state.goal == (5.0, 1.0)
+    assert [e.kind for e in out.events] == ["world", "status"]
+    assert [e.seq for e in out.events] == [0, 1]
+
+
+def test_silent_sensors_stop_the_wheels_then_packets_resume_driving() -> None:
+    runtime = _runtime()
+    runtime.on_world_info(_info())
+    runtime.on_sensors(_packet(1), now_s=1.0)
+    assert runtime.on_idle(1.2).wheels is None  # within the timeout: heartbeat only
+    out = runtime.on_idle(1.6)
+    assert out.state.status == "no-world"
+    assert out.wheels is not None and out.wheels.wheels == (0.0, 0.0)
+    assert out.state.wheels_ref == (0.0, 0.0)
+    assert runtime.on_sensors(_packet(2), now_s=2.0).state.status == "driving"
+
+
+def test_arrival_is_an_event() -> None:
+    runtime = _runtime()
+    runtime.on_world_info(_info())
+    runtime.on_sensors(_packet(1), now_s=0.0)
+    out = runtime.on_sensors(_packet(2, x=4.95), now_s=0.05)
+    assert out.state.status == "arrived"
+    assert [e.kind for e in out.events] == ["status", "goal_reached"]
+
+
+def test_no_slot_and_wrong_sensor_count_are_slot_errors() -> None:
+    runtime = AgentRuntime(
+        agent_id="zz",
+        controller_name="gotogoal",
+        make_controller=lambda p: make_controller("gotogoal", p),
+    )
+    with pytest.raises(SlotError, match=r"no slot for agent 'zz'.*a1"):
+        runtime.on_world_info(_info())
+    runtime = _runtime()
+    runtime.on_world_info(_info())
+    with pytest.raises(SlotError, match="3 ranges"):
+        runtime.on_sensors(_packet(1, ranges=(1.0, 1.0, 1.0)), now_s=0.0)
+
+
+def test_world_lost_stops_and_forgets_the_world() -> None:
+    runtime = _runtime()
+    runtime.on_world_info(_info())
+    runtime.on_sensors(_packet(1), now_s=0.0)
+    out = runtime.on_world_lost()
+    assert out.state.status == "no-world" and out.wheels is not None
+    assert out.wheels.wheels == (0.0, 0.0)
+    assert not runtime.has_world

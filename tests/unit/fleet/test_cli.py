@@ -1,0 +1,34 @@
+from __future__ import annotations
+
+import pytest
+
+from zenfleet import cli
+
+
+def test_only_working_verbs_are_registered() -> None:
+    assert set(cli.VERBS) == {"up", "router", "world", "agent", "scenarios"}
+
+
+def test_no_verb_prints_usage_and_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main([]) == 2
+    out = capsys.readouterr().out
+    for verb in cli.VERBS:
+        assert verb in out
+
+
+def test_help_is_ok(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["--help"]) == 0
+    assert cli.main(["agent", "--help"]) == 0
+    assert "--id" in capsys.readouterr().out
+
+
+def test_unknown_verb(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["teleport"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "zenfleet: error: unknown verb 'teleport' (choose from up, router, world, agent, scenarios)"
+    )
+
+
+def test_scenarios_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["scenarios"]) == 0
+    assert "default" in capsys.readouterr().out

@@ -1,0 +1,1 @@
+"""The world simulator: scenario schema, physics, sensors (pure) and its Zenoh service."""
