@@ -1,0 +1,138 @@
+"""The in-process world engine: ticks, readings, contacts, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from zenfleet_world.engine import BodyReading, WorldEngine
+from zenfleet_world.scenario import load_scenario, parse_scenario
+from zenfleet_world.sensors import cast_ranges
+
+TWO = """
+name = "two"
+seed = 5
+[world]
+size = [6.0, 4.0]
+dt = 0.1
+[sensors]
+count = 8
+noise = 0.02
+dropout = 0.1
+[[agents]]
+id = "a"
+start = [1.0, 2.0, 0.0]
+[[agents]]
+id = "b"
+start = [3.0, 2.0, 3.141592653589793]
+sensors = { noise = 0.0, dropout = 0.0 }
+"""
+
+
+def test_tick_sequence_on_default_scenario() -> None:
+    engine = WorldEngine(load_scenario("default"))
+    assert engine.agent_ids == ("a1", "a2", "a3")
+    assert (engine.tick, engine.t_s) == (0, 0.0)
+    readings = engine.sense()
+    assert set(readings) == {"a1", "a2", "a3"}
+    for agent in engine.scenario.agents:
+        reading = readings[agent.id]
+        assert isinstance(reading, BodyReading)
+        assert reading.pose == agent.start
+        assert reading.wheels == (0.0, 0.0)
+        assert len(reading.ranges) == 16
+        assert all(0.0 <= r <= 2.0 for r in reading.ranges)
+        assert reading.contact is False
+
+    for _ in range(10):
+        assert engine.step(dict.fromkeys(engine.agent_ids, (0.3, 0.3))) == []
+    assert engine.tick == 10
+    assert engine.t_s == pytest.approx(0.5)
+    for agent in engine.scenario.agents:
+        x, y, heading = engine.poses()[agent.id]
+        assert x == pytest.approx(agent.start[0] + 0.3 * 0.5)
+        assert (y, heading) == (agent.start[1], 0.0)
+        assert engine.sense()[agent.id].wheels == (0.3, 0.3)
+
+    # Commands are clamped keeping curvature; a missing id drives 0; frozen bodies stay.
+    before = engine.poses()
+    engine.step({"a1": (1.0, 1.0), "a2": (0.4, 0.4)}, frozen={"a2"})
+    after = engine.poses()
+    assert after["a1"][0] == pytest.approx(before["a1"][0] + 0.5 * 0.05)
+    assert after["a2"] == before["a2"]
+    assert after["a3"] == before["a3"]
+    readings = engine.sense()
+    assert readings["a1"].wheels == (0.5, 0.5)
+    assert readings["a2"].wheels == (0.0, 0.0)
+
+
+def test_driving_into_the_wall_reports_contacts() -> None:
+    engine = WorldEngine(load_scenario("default"))
+    full = dict.fromkeys(engine.agent_ids, (0.5, 0.5))
+    contacts: list[tuple[str, str]] = []
+    for _ in range(400):
+        contacts = engine.step(full)
+        if contacts:
+            break
+    assert contacts == [("a1", "wall"), ("a2", "wall"), ("a3", "wall")]
+    readings = engine.sense()
+    for agent_id in engine.agent_ids:
+        assert readings[agent_id].contact is True
+        assert 10.0 - 0.2 - 1e-3 <= readings[agent_id].pose[0] <= 10.0 - 0.2
+        assert readings[agent_id].ranges[0] == pytest.approx(0.0, abs=1e-3)
+    # Still pushing: still in contact, no motion.
+    assert engine.step(full) == [("a1", "wall"), ("a2", "wall"), ("a3", "wall")]
+    # Backing off clears the contact.
+    assert engine.step(dict.fromkeys(engine.agent_ids, (-0.5, -0.5))) == []
+    assert not any(r.contact for r in engine.sense().values())
+
+
+def test_body_contact_names_both_agents() -> None:
+    engine = WorldEngine(parse_scenario(TWO, source="two.toml"))
+    seen: list[tuple[str, str]] = []
+    for _ in range(30):
+        seen += engine.step({"a": (0.5, 0.5), "b": (0.5, 0.5)})
+    assert ("a", "b") in seen
+    poses = engine.poses()
+    assert poses["b"][0] - poses["a"][0] == pytest.approx(0.4, abs=1e-3)
+    assert poses["b"][0] - poses["a"][0] >= 0.4
+
+
+def test_deterministic_readings_reset_and_per_tick_cache() -> None:
+    scenario = parse_scenario(TWO, source="two.toml")
+
+    def run(engine: WorldEngine) -> list[dict[str, BodyReading]]:
+        out = []
+        for k in range(8):
+            out.append(engine.sense())
+            assert engine.sense() == out[-1]  # same tick, same readings (no extra draws)
+            engine.step({"a": (0.2, 0.1 * k), "b": (-0.1, 0.1)})
+        return out
+
+    first = WorldEngine(scenario)
+    a = run(first)
+    b = run(WorldEngine(scenario))
+    assert a == b
+    first.reset()
+    assert (first.tick, first.poses()["a"]) == (0, (1.0, 2.0, 0.0))
+    assert run(first) == a
+    # Agent b has no faults: its readings are the clean ray cast; agent a's are noisy.
+    fresh = WorldEngine(scenario)
+    clean = cast_ranges(
+        fresh.geometry,
+        np.array([agent.start for agent in scenario.agents]),
+        np.array([agent.body.radius_m for agent in scenario.agents]),
+        [agent.sensors for agent in scenario.agents],
+    )
+    readings = fresh.sense()
+    assert readings["b"].ranges == tuple(clean[1].tolist())
+    assert readings["a"].ranges != tuple(clean[0].tolist())
+
+
+def test_unknown_ids_are_refused() -> None:
+    engine = WorldEngine(parse_scenario(TWO, source="two.toml"))
+    with pytest.raises(KeyError, match="unknown agent id 'zz'"):
+        engine.step({"zz": (0.1, 0.1)})
+    with pytest.raises(KeyError, match="unknown agent id 'zz'"):
+        engine.step({}, frozen=["zz"])
+    assert engine.tick == 0

@@ -1,0 +1,214 @@
+"""Kinematics (paper eq. 1), wheel clamping and contact handling."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from zenfleet_world.geometry import Geometry, build_geometry, point_segment_distances
+from zenfleet_world.physics import clamp_wheels, integrate_unicycle, step_bodies
+from zenfleet_world.scenario import parse_scenario
+
+
+def arena(obstacles: str = "", size: tuple[float, float] = (10.0, 6.0)) -> Geometry:
+    text = f'name = "t"\n[world]\nsize = [{size[0]}, {size[1]}]\n{obstacles}'
+    return build_geometry(parse_scenario(text, source="t.toml"))
+
+
+def one(x: float, y: float, phi: float = 0.0) -> np.ndarray:
+    return np.array([[x, y, phi]])
+
+
+L = np.array([0.3])
+R = np.array([0.2])
+
+
+# ---- integration --------------------------------------------------------------------------
+
+
+def test_straight_line() -> None:
+    out = integrate_unicycle(one(1.0, 2.0, 0.3), np.array([[0.5, 0.5]]), L, 2.0)
+    assert out[0] == pytest.approx([1.0 + math.cos(0.3), 2.0 + math.sin(0.3), 0.3], abs=1e-12)
+
+
+def test_pure_rotation() -> None:
+    # ω = (0.3 - (-0.3)) / 0.3 = 2 rad/s
+    out = integrate_unicycle(one(1.0, 2.0, 0.0), np.array([[0.3, -0.3]]), L, 0.5)
+    assert out[0] == pytest.approx([1.0, 2.0, 1.0], abs=1e-12)
+
+
+def test_arc_with_known_radius() -> None:
+    wheels = np.array([[0.6, 0.4]])  # v = 0.5, ω = 2/3 rad/s, R = v/ω = 0.75 m (left turn)
+    omega = 0.2 / 0.3
+    quarter = integrate_unicycle(one(0.0, 0.0), wheels, L, (math.pi / 2) / omega)
+    assert quarter[0] == pytest.approx([0.75, 0.75, math.pi / 2], abs=1e-12)
+    full = integrate_unicycle(one(1.0, 2.0, 0.5), wheels, L, 2 * math.pi / omega)
+    assert full[0, :2] == pytest.approx([1.0, 2.0], abs=1e-12)
+    assert math.remainder(full[0, 2] - 0.5, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_arc_is_exact_under_subdivision() -> None:
+    rng = np.random.default_rng(3)
+    pose = rng.uniform(-3, 3, size=(20, 3))
+    wheels = rng.uniform(-0.5, 0.5, size=(20, 2))
+    base = rng.uniform(0.2, 0.4, size=20)
+    once = integrate_unicycle(pose, wheels, base, 1.0)
+    many = pose
+    for _ in range(100):
+        many = integrate_unicycle(many, wheels, base, 0.01)
+    assert np.allclose(once[:, :2], many[:, :2], atol=1e-10)
+    assert np.allclose(np.cos(once[:, 2] - many[:, 2]), 1.0)
+
+
+def test_straight_limit_is_continuous_and_heading_wrapped() -> None:
+    tiny = integrate_unicycle(one(0.0, 0.0, 1.0), np.array([[0.5 + 1e-12, 0.5]]), L, 1.0)
+    small = integrate_unicycle(one(0.0, 0.0, 1.0), np.array([[0.5 + 1e-7, 0.5]]), L, 1.0)
+    assert np.allclose(tiny, small, atol=1e-6)
+    headings = integrate_unicycle(
+        np.tile([0.0, 0.0, math.pi - 0.1], (4, 1)),
+        np.array([[0.3, -0.3], [-0.3, 0.3], [0.0, 0.0], [3.0, -3.0]]),
+        np.full(4, 0.3),
+        0.1,
+    )[:, 2]
+    assert np.all(headings >= -math.pi)
+    assert np.all(headings < math.pi)
+    assert headings[0] == pytest.approx(-math.pi + 0.1)
+    assert headings[2] == pytest.approx(math.pi - 0.1)
+
+
+# ---- clamping -----------------------------------------------------------------------------
+
+
+def test_clamp_preserves_curvature() -> None:
+    wheels = np.array([[1.0, 0.5], [-2.0, 1.0], [0.2, -0.1], [math.nan, 0.3], [0.0, 0.0]])
+    out = clamp_wheels(wheels, np.full(5, 0.5))
+    assert out[0] == pytest.approx([0.5, 0.25])
+    assert out[1] == pytest.approx([-0.5, 0.25])
+    assert out[2] == pytest.approx([0.2, -0.1])
+    assert out[3] == pytest.approx([0.0, 0.0])
+    assert out[4] == pytest.approx([0.0, 0.0])
+    assert np.all(np.abs(out) <= 0.5)
+
+
+# ---- contacts -----------------------------------------------------------------------------
+
+
+def test_no_tunnelling_through_thin_wall() -> None:
+    geometry = arena('[[obstacles]]\ntype = "segment"\nstart = [3.0, 0.0]\nend = [3.0, 6.0]\n')
+    result = step_bodies(geometry, one(1.0, 3.0), np.array([[0.5, 0.5]]), R, L, 100.0)
+    x = result.pose[0, 0]
+    assert 3.0 - 0.2 - 1e-3 <= x <= 3.0 - 0.2
+    assert result.contact.tolist() == [True]
+    assert result.contacts == [(0, "obstacle:0")]
+
+
+def test_stops_at_contact_with_circle() -> None:
+    geometry = arena('[[obstacles]]\ntype = "circle"\ncenter = [3.0, 1.1]\nradius = 0.5\n')
+    result = step_bodies(geometry, one(1.0, 1.0), np.array([[0.5, 0.45]]), R, L, 10.0)
+    gap = np.hypot(*(result.pose[0, :2] - [3.0, 1.1])) - 0.7
+    assert 0.0 <= gap <= 1e-3
+    assert result.contacts == [(0, "obstacle:0")]
+    # Pushing on: no motion into the obstacle, still in contact.
+    again = step_bodies(geometry, result.pose, np.array([[0.5, 0.5]]), R, L, 0.05)
+    assert np.hypot(*(again.pose[0, :2] - [3.0, 1.1])) - 0.7 >= 0.0
+    assert again.contact.tolist() == [True]
+    # Backing off is free.
+    back = step_bodies(geometry, again.pose, np.array([[-0.5, -0.5]]), R, L, 0.05)
+    assert back.contacts == []
+    assert back.pose[0, 0] < again.pose[0, 0]
+
+
+def test_stops_at_polygon_and_wall() -> None:
+    geometry = arena(
+        '[[obstacles]]\ntype = "polygon"\n'
+        "points = [[4.0, 2.0], [5.0, 2.0], [5.0, 4.0], [4.0, 4.0]]\n"
+    )
+    pose = np.array([[1.0, 3.0, 0.0], [1.0, 1.0, -math.pi / 2]])
+    result = step_bodies(
+        geometry, pose, np.full((2, 2), 0.5), np.full(2, 0.2), np.full(2, 0.3), 20.0
+    )
+    assert 4.0 - 0.2 - 1e-3 <= result.pose[0, 0] <= 4.0 - 0.2
+    assert 0.2 <= result.pose[1, 1] <= 0.2 + 1e-3
+    assert result.contacts == [(0, "obstacle:0"), (1, "wall")]
+
+
+def test_body_body_stop() -> None:
+    geometry = arena()
+    pose = np.array([[1.0, 3.0, 0.0], [3.0, 3.0, math.pi], [5.0, 3.0, 0.0]])
+    wheels = np.array([[0.5, 0.5], [0.3, 0.3], [0.0, 0.0]])
+    result = step_bodies(geometry, pose, wheels, np.full(3, 0.2), np.full(3, 0.3), 10.0)
+    gap = result.pose[1, 0] - result.pose[0, 0] - 0.4
+    assert 0.0 <= gap <= 1e-3
+    # Both moved toward each other in proportion to their speeds until first contact.
+    assert (result.pose[0, 0] - 1.0) / (3.0 - result.pose[1, 0]) == pytest.approx(
+        0.5 / 0.3, rel=1e-2
+    )
+    assert result.contact.tolist() == [True, True, False]
+    assert result.contacts == [(0, 1)]
+
+
+def test_frozen_body_is_an_obstacle() -> None:
+    geometry = arena()
+    pose = np.array([[1.0, 3.0, 0.0], [2.0, 3.0, 0.0]])
+    wheels = np.array([[0.5, 0.5], [0.5, 0.5]])
+    frozen = np.array([False, True])
+    result = step_bodies(
+        geometry, pose, wheels, np.full(2, 0.2), np.full(2, 0.3), 5.0, frozen=frozen
+    )
+    assert result.pose[1].tolist() == [2.0, 3.0, 0.0]
+    assert 0.0 <= result.pose[1, 0] - result.pose[0, 0] - 0.4 <= 1e-3
+    assert result.contacts == [(0, 1)]
+
+
+def test_can_leave_an_existing_overlap() -> None:
+    geometry = arena('[[obstacles]]\ntype = "circle"\ncenter = [3.0, 3.0]\nradius = 0.5\n')
+    inside = one(2.5, 3.0, math.pi)  # overlapping by 0.2 m, facing away
+    out = step_bodies(geometry, inside, np.array([[0.5, 0.5]]), R, L, 0.1)
+    assert out.pose[0, 0] == pytest.approx(2.45)
+    assert out.contacts == []
+    deeper = step_bodies(geometry, one(2.5, 3.0, 0.0), np.array([[0.5, 0.5]]), R, L, 0.1)
+    assert deeper.pose[0, 0] == pytest.approx(2.5)
+    assert deeper.contact.tolist() == [True]
+
+
+def random_run(seed: int, steps: int) -> tuple[np.ndarray, list[list[tuple[int, str | int]]]]:
+    geometry = arena(
+        '[[obstacles]]\ntype = "circle"\ncenter = [3.0, 3.0]\nradius = 0.6\n'
+        '[[obstacles]]\ntype = "segment"\nstart = [6.0, 1.0]\nend = [7.0, 4.0]\n'
+        '[[obstacles]]\ntype = "polygon"\npoints = [[8.0, 4.0], [9.0, 4.5], [8.5, 5.5]]\n'
+    )
+    rng = np.random.default_rng(seed)
+    n = 12
+    i = np.arange(n)
+    pose = np.column_stack([0.5 + 1.5 * (i % 6), np.where(i < 6, 0.6, 5.4), np.zeros(n)])
+    radius = rng.uniform(0.15, 0.3, n)
+    base = rng.uniform(0.2, 0.4, n)
+    history = []
+    for _ in range(steps):
+        wheels = rng.uniform(-0.5, 1.5, size=(n, 2))
+        result = step_bodies(geometry, pose, wheels, radius, base, 0.5)
+        pose = result.pose
+        history.append(result.contacts)
+        # Invariant: nothing ever overlaps.
+        w, h = geometry.size_m
+        assert np.all(pose[:, 0] >= radius) and np.all(pose[:, 0] <= w - radius)
+        assert np.all(pose[:, 1] >= radius) and np.all(pose[:, 1] <= h - radius)
+        seg = point_segment_distances(pose[:, :2], geometry.segments) - radius[:, None]
+        assert seg.min() >= 0.0
+        circ = np.hypot(pose[:, 0] - 3.0, pose[:, 1] - 3.0) - 0.6 - radius
+        assert circ.min() >= 0.0
+        gaps = np.hypot(*(pose[:, None, :2] - pose[None, :, :2]).transpose(2, 0, 1))
+        gaps -= radius[:, None] + radius[None, :]
+        np.fill_diagonal(gaps, np.inf)
+        assert gaps.min() >= 0.0
+    return pose, history
+
+
+def test_random_crowd_never_overlaps_and_is_deterministic() -> None:
+    pose_a, contacts_a = random_run(11, 60)
+    pose_b, contacts_b = random_run(11, 60)
+    assert pose_a.tobytes() == pose_b.tobytes()
+    assert contacts_a == contacts_b
+    assert any(any(isinstance(o, int) for _, o in c) for c in contacts_a)  # pairs did happen

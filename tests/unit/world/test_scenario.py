@@ -1,0 +1,314 @@
+"""Scenario schema: loading, defaults, overrides and one-line error messages."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from zenfleet_world.scenario import (
+    AgentSpec,
+    CircleObstacle,
+    EnableFlags,
+    PolygonObstacle,
+    ScenarioError,
+    SegmentObstacle,
+    builtin_scenarios,
+    load_scenario,
+    parse_scenario,
+)
+
+BASE = """
+name = "t"
+[world]
+size = [10.0, 6.0]
+[[obstacles]]
+type = "circle"
+center = [5.0, 3.0]
+radius = 0.5
+[[agents]]
+id = "a1"
+start = [1.0, 1.0, 0.0]
+"""
+
+
+def error_of(text: str) -> str:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, source="my.toml")
+    message = str(info.value)
+    assert "\n" not in message
+    return message
+
+
+def test_default_scenario_loads() -> None:
+    scenario = load_scenario("default")
+    assert scenario.name == "default"
+    assert scenario.world.size_m == (10.0, 6.0)
+    assert scenario.world.dt_s == 0.05
+    assert scenario.world.duration_s == 60.0
+    assert [a.id for a in scenario.agents] == ["a1", "a2", "a3"]
+    for agent, lane in zip(scenario.agents, (1.5, 3.0, 4.5), strict=True):
+        assert agent.start == (1.0, lane, 0.0)
+        assert agent.goal == (9.0, lane)
+    # Lanes are free: every obstacle keeps >= 0.3 m from every body on its straight lane.
+    for obstacle in scenario.obstacles:
+        assert isinstance(obstacle, CircleObstacle)
+        for agent in scenario.agents:
+            gap = abs(obstacle.center[1] - agent.start[1]) - obstacle.radius_m - agent.body.radius_m
+            assert gap >= 0.3 - 1e-12
+    assert ("default", scenario.description) in builtin_scenarios()
+    assert builtin_scenarios() == sorted(builtin_scenarios())
+
+
+def test_defaults_and_layout() -> None:
+    scenario = parse_scenario(BASE, source="my.toml")
+    assert scenario.description == ""
+    assert scenario.seed == 0
+    assert scenario.source == "my.toml"
+    agent = scenario.agents[0]
+    assert agent.goal is None
+    assert agent.enable == EnableFlags(drive=True, dtg=True, oa=True)
+    assert agent.body == scenario.body
+    assert (agent.body.radius_m, agent.body.wheel_base_m, agent.body.max_wheel_speed_mps) == (
+        0.2,
+        0.3,
+        0.5,
+    )
+    sensors = agent.sensors
+    assert sensors.count == 16
+    assert sensors.angles_rad[0] == 0.0
+    assert sensors.angles_rad[4] == pytest.approx(math.pi / 2)
+    assert sensors.range_m == 2.0
+    assert sensors.fov_rad == pytest.approx(math.radians(20.0))
+    assert sensors.rays_per_cone == 3
+    assert (sensors.noise_m, sensors.dropout, sensors.dead) == (0.0, 0.0, ())
+
+
+def test_per_agent_overrides_merge() -> None:
+    text = (
+        BASE.replace('name = "t"', 'name = "t"\nseed = 7')
+        + """
+body = { radius = 0.25 }
+sensors = { dead = [3], rays = 1 }
+enable = { oa = false }
+goal = [9.0, 5.0]
+[[agents]]
+id = "b-2"
+start = [1.0, 5.0, 1.5]
+sensors = { angles_deg = [0.0, 90.0, -90.0] }
+[body]
+max_wheel_speed = 0.8
+[sensors]
+count = 8
+range = 3.0
+"""
+    )
+    scenario = parse_scenario(text, source="my.toml")
+    a1, b2 = scenario.agents
+    assert scenario.seed == 7
+    assert a1.body.radius_m == 0.25
+    assert a1.body.max_wheel_speed_mps == 0.8
+    assert a1.body.wheel_base_m == 0.3
+    assert a1.sensors.count == 8
+    assert a1.sensors.range_m == 3.0
+    assert a1.sensors.dead == (3,)
+    assert a1.sensors.rays_per_cone == 1
+    assert a1.enable == EnableFlags(drive=True, dtg=True, oa=False)
+    assert a1.goal == (9.0, 5.0)
+    assert b2.body.radius_m == 0.2
+    assert b2.sensors.angles_rad == pytest.approx((0.0, math.pi / 2, -math.pi / 2))
+    assert b2.sensors.range_m == 3.0
+    assert isinstance(b2, AgentSpec)
+
+
+def test_obstacle_types_and_to_dict() -> None:
+    text = BASE + (
+        '[[obstacles]]\ntype = "segment"\nstart = [6.0, 0.0]\nend = [6.0, 2.0]\n'
+        '[[obstacles]]\ntype = "polygon"\npoints = [[8.0, 4.0], [9.0, 4.0], [9.0, 5.0]]\n'
+    )
+    obstacles = parse_scenario(text, source="my.toml").obstacles
+    assert obstacles[1] == SegmentObstacle(start=(6.0, 0.0), end=(6.0, 2.0))
+    assert obstacles[2] == PolygonObstacle(points=((8.0, 4.0), (9.0, 4.0), (9.0, 5.0)))
+    assert [o.to_dict() for o in obstacles] == [
+        {"type": "circle", "center": [5.0, 3.0], "radius": 0.5},
+        {"type": "segment", "start": [6.0, 0.0], "end": [6.0, 2.0]},
+        {"type": "polygon", "points": [[8.0, 4.0], [9.0, 4.0], [9.0, 5.0]]},
+    ]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        # unknown keys at every level
+        ('name = "t"', 'name = "t"\nnmae = 1', "my.toml: nmae: unknown key (expected one of name,"),
+        (
+            "size = [10.0, 6.0]",
+            "sizee = [10.0, 6.0]",
+            "my.toml: world.sizee: unknown key (expected one of size, dt, duration)",
+        ),
+        ("radius = 0.5", "radius = 0.5\nrdius = 1", "my.toml: obstacles[0].rdius: unknown key"),
+        ('id = "a1"', 'id = "a1"\nspeed = 1', "my.toml: agents[0].speed: unknown key"),
+        (
+            'id = "a1"',
+            'id = "a1"\nbody = { mass = 1 }',
+            "my.toml: agents[0].body.mass: unknown key",
+        ),
+        (
+            'id = "a1"',
+            'id = "a1"\nsensors = { cnt = 1 }',
+            "my.toml: agents[0].sensors.cnt: unknown key",
+        ),
+        (
+            'id = "a1"',
+            'id = "a1"\nenable = { gripper = true }',
+            "agents[0].enable.gripper: unknown",
+        ),
+        # wrong types, bool is not a number
+        ('name = "t"', "name = 3", "my.toml: name: expected a string, got integer"),
+        (
+            "radius = 0.5",
+            "radius = true",
+            "my.toml: obstacles[0].radius: expected a number, got boolean",
+        ),
+        (
+            "size = [10.0, 6.0]",
+            'size = [10.0, "6"]',
+            "my.toml: world.size[1]: expected a number, got string",
+        ),
+        ("size = [10.0, 6.0]", "size = 10.0", "my.toml: world.size: expected 2 numbers"),
+        (
+            "start = [1.0, 1.0, 0.0]",
+            "start = [1.0, 1.0]",
+            "my.toml: agents[0].start: expected 3 numbers [x, y, heading_rad], got 2",
+        ),
+        ('id = "a1"', 'id = "a1"\nenable = { oa = 1 }', "agents[0].enable.oa: expected a boolean"),
+        ('name = "t"', 'name = "t"\nseed = -1', "my.toml: seed: expected an integer >= 0, got -1"),
+        ('name = "t"', 'name = "t"\nseed = 1.5', "my.toml: seed: expected an integer, got float"),
+        # bad values
+        (
+            "size = [10.0, 6.0]",
+            "size = [10.0, 0.0]",
+            "my.toml: world.size[1]: expected a number > 0",
+        ),
+        (
+            "size = [10.0, 6.0]",
+            "size = [10.0, 6.0]\ndt = 2.0",
+            "my.toml: world.dt: expected a number in (0, 1]",
+        ),
+        ("radius = 0.5", "radius = -0.5", "my.toml: obstacles[0].radius: expected a number > 0"),
+        (
+            'type = "circle"',
+            'type = "blob"',
+            "my.toml: obstacles[0].type: unknown obstacle type 'blob'",
+        ),
+        (
+            'id = "a1"',
+            'id = "a1"\nsensors = { dead = [16] }',
+            "agents[0].sensors.dead[0]: sensor index 16",
+        ),
+        (
+            'id = "a1"',
+            'id = "a1"\nsensors = { rays = 0 }',
+            "agents[0].sensors.rays: expected an integer in 1..32",
+        ),
+        ('id = "a1"', 'id = "a1"\nsensors = { dropout = 1.5 }', "agents[0].sensors.dropout"),
+        (
+            'id = "a1"',
+            'id = "a1"\nsensors = { count = 2, angles_deg = [0.0, 90.0, 180.0] }',
+            "agents[0].sensors.count: count 2 does not match the 3 entries of angles_deg",
+        ),
+        # missing required
+        ('name = "t"', "", "my.toml: name: missing required key"),
+        ("size = [10.0, 6.0]", "dt = 0.1", "my.toml: world.size: missing required key"),
+        ("start = [1.0, 1.0, 0.0]", "", "my.toml: agents[0].start: missing required key"),
+        ('type = "circle"\n', "", "my.toml: obstacles[0].type: missing required key"),
+        # ids
+        (
+            'id = "a1"',
+            'id = "a 1"',
+            "my.toml: agents[0].id: expected an id matching [A-Za-z0-9_-]{1,64}",
+        ),
+        ('id = "a1"', f'id = "{"x" * 65}"', "my.toml: agents[0].id: expected an id matching"),
+        # placement
+        (
+            "start = [1.0, 1.0, 0.0]",
+            "start = [11.0, 1.0, 0.0]",
+            "my.toml: agents[0].start: agent 'a1'",
+        ),
+        ("start = [1.0, 1.0, 0.0]", "start = [0.1, 1.0, 0.0]", "is not inside the 10 x 6 m arena"),
+        (
+            "start = [1.0, 1.0, 0.0]",
+            "start = [5.6, 3.0, 0.0]",
+            "my.toml: agents[0].start: agent 'a1' overlaps obstacles[0] (circle)",
+        ),
+        (
+            "start = [1.0, 1.0, 0.0]",
+            "start = [1.0, 1.0, 0.0]\ngoal = [10.5, 1.0]",
+            "agents[0].goal: goal",
+        ),
+        # not supported yet
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.3',
+            "my.toml: movers: movers are not supported yet",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\ncount = 3',
+            "my.toml: groups: groups are not supported yet",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"',
+            "my.toml: fields: fields are not supported yet",
+        ),
+        # TOML syntax
+        ('name = "t"', 'name = "t', "my.toml: invalid TOML: "),
+    ],
+)
+def test_error_messages(old: str, new: str, expected: str) -> None:
+    assert old in BASE
+    message = error_of(BASE.replace(old, new, 1))
+    assert message.startswith("my.toml: ")
+    assert expected in message
+
+
+def test_duplicate_id_and_overlapping_starts() -> None:
+    second = '[[agents]]\nid = "a1"\nstart = [3.0, 1.0, 0.0]\n'
+    assert error_of(BASE + second) == (
+        "my.toml: agents[1].id: duplicate id 'a1' (first used by agents[0])"
+    )
+    overlapping = '[[agents]]\nid = "a2"\nstart = [1.3, 1.0, 0.0]\n'
+    assert error_of(BASE + overlapping) == (
+        "my.toml: agents[1].start: agent 'a2' overlaps agent 'a1' (agents[0])"
+    )
+    touching = '[[agents]]\nid = "a2"\nstart = [1.5, 1.0, 0.0]\nbody = { radius = 0.3 }\n'
+    assert len(parse_scenario(BASE + touching, source="my.toml").agents) == 2
+
+
+def test_start_overlapping_segment_and_polygon() -> None:
+    wall = '[[obstacles]]\ntype = "segment"\nstart = [1.1, 0.0]\nend = [1.1, 2.0]\n'
+    assert error_of(BASE + wall).endswith("agent 'a1' overlaps obstacles[1] (segment)")
+    box = (
+        '[[obstacles]]\ntype = "polygon"\n'
+        "points = [[0.5, 0.5], [2.0, 0.5], [2.0, 2.0], [0.5, 2.0]]\n"
+    )
+    assert error_of(BASE + box).endswith("agent 'a1' overlaps obstacles[1] (polygon)")
+
+
+def test_files_and_refs(tmp_path: Path) -> None:
+    path = tmp_path / "my.toml"
+    path.write_text(BASE, encoding="utf-8")
+    assert load_scenario(str(path)).source == str(path)
+    path.write_text(BASE.replace("size = [10.0, 6.0]", "sizee = [1, 2]"), encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"^.*my\.toml: world\.sizee: unknown key"):
+        load_scenario(str(path))
+    missing = tmp_path / "nope.toml"
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(str(missing))
+    assert str(info.value) == f"{missing}: no such file"
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("nonesuch")
+    assert str(info.value).startswith("unknown scenario 'nonesuch' (built-ins: default")
+    assert str(info.value).endswith("; or give a path to a .toml file)")

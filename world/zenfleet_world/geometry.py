@@ -1,0 +1,168 @@
+"""Static geometry of a scenario as numpy arrays, plus vectorized distance queries.
+
+Built once per scenario by :func:`build_geometry`; physics and sensors only read it. Every
+array is read-only. Lengths in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from zenfleet_world.scenario import CircleObstacle, PolygonObstacle, Scenario, SegmentObstacle
+
+__all__ = [
+    "WALL_LABEL",
+    "FloatArray",
+    "Geometry",
+    "IntArray",
+    "build_geometry",
+    "inside_polygons",
+    "point_segment_distances",
+    "polygon_signed_distances",
+]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Label of the four arena border walls.
+WALL_LABEL = "wall"
+
+
+def _obstacle_label(index: int) -> str:
+    return f"obstacle:{index}"
+
+
+def _frozen(array: npt.ArrayLike, shape_tail: tuple[int, ...]) -> FloatArray:
+    """A read-only float64 copy of shape (-1, *shape_tail)."""
+    out: FloatArray = np.array(array, dtype=np.float64).reshape((-1, *shape_tail))
+    out.flags.writeable = False
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """Static obstacles of one scenario (read-only arrays, metres).
+
+    - ``circles`` (K, 3): ``[x, y, r]`` of every circle obstacle; ``circle_labels`` (K).
+    - ``segments`` (M, 4): ``[x1, y1, x2, y2]``: first the 4 arena border walls (counter-
+      clockwise from the origin), then the segment obstacles, then every polygon's edges
+      (polygon by polygon, so the last ``len(polygon_edges)`` rows equal ``polygon_edges``);
+      ``segment_labels`` (M) names what each row belongs to.
+    - ``polygons``: vertex array (P_i, 2) of each polygon; ``polygon_labels``.
+    - ``polygon_edges`` (E, 4): edges of all polygons; polygon p's edges start at row
+      ``polygon_edge_starts[p]`` (shape (n_polygons,)).
+
+    Labels are ``"wall"`` or ``"obstacle:<i>"`` with i the obstacle's index in the scenario.
+    """
+
+    size_m: tuple[float, float]
+    circles: FloatArray
+    circle_labels: tuple[str, ...]
+    segments: FloatArray
+    segment_labels: tuple[str, ...]
+    polygons: tuple[FloatArray, ...]
+    polygon_labels: tuple[str, ...]
+    polygon_edges: FloatArray
+    polygon_edge_starts: IntArray
+
+    @property
+    def free_segments(self) -> FloatArray:
+        """(M0, 4) walls and segment obstacles, i.e. ``segments`` without the polygon edges."""
+        return self.segments[: len(self.segments) - len(self.polygon_edges)]
+
+    @property
+    def free_segment_labels(self) -> tuple[str, ...]:
+        """Labels of :attr:`free_segments`."""
+        return self.segment_labels[: len(self.segments) - len(self.polygon_edges)]
+
+
+def build_geometry(scenario: Scenario) -> Geometry:
+    """Arrays of the scenario's arena walls and static obstacles."""
+    w, h = scenario.world.size_m
+    corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]
+    walls = [(*corners[i], *corners[(i + 1) % 4]) for i in range(4)]
+    circles: list[tuple[float, float, float]] = []
+    circle_labels: list[str] = []
+    free: list[tuple[float, float, float, float]] = list(walls)
+    free_labels: list[str] = [WALL_LABEL] * 4
+    polygons: list[FloatArray] = []
+    polygon_labels: list[str] = []
+    edges: list[tuple[float, float, float, float]] = []
+    edge_labels: list[str] = []
+    starts: list[int] = []
+    for index, obstacle in enumerate(scenario.obstacles):
+        label = _obstacle_label(index)
+        if isinstance(obstacle, CircleObstacle):
+            circles.append((*obstacle.center, obstacle.radius_m))
+            circle_labels.append(label)
+        elif isinstance(obstacle, SegmentObstacle):
+            free.append((*obstacle.start, *obstacle.end))
+            free_labels.append(label)
+        elif isinstance(obstacle, PolygonObstacle):
+            pts = obstacle.points
+            starts.append(len(edges))
+            edges.extend((*pts[k], *pts[(k + 1) % len(pts)]) for k in range(len(pts)))
+            edge_labels.extend([label] * len(pts))
+            polygons.append(_frozen(pts, (2,)))
+            polygon_labels.append(label)
+    start_array = np.array(starts, dtype=np.intp)
+    start_array.flags.writeable = False
+    return Geometry(
+        size_m=(w, h),
+        circles=_frozen(circles, (3,)),
+        circle_labels=tuple(circle_labels),
+        segments=_frozen(free + edges, (4,)),
+        segment_labels=tuple(free_labels + edge_labels),
+        polygons=tuple(polygons),
+        polygon_labels=tuple(polygon_labels),
+        polygon_edges=_frozen(edges, (4,)),
+        polygon_edge_starts=start_array,
+    )
+
+
+def point_segment_distances(points: FloatArray, segments: FloatArray) -> FloatArray:
+    """Distances (m) from each point (P, 2) to each segment (M, 4): shape (P, M)."""
+    a = segments[None, :, 0:2]
+    d = segments[None, :, 2:4] - segments[None, :, 0:2]
+    rel = points[:, None, :] - a
+    length2 = np.einsum("pmk,pmk->pm", d, d)
+    safe = np.where(length2 > 0.0, length2, 1.0)
+    u = np.clip(np.einsum("pmk,pmk->pm", rel, d) / safe, 0.0, 1.0)
+    diff = rel - u[..., None] * d
+    out: FloatArray = np.sqrt(np.einsum("pmk,pmk->pm", diff, diff))
+    return out
+
+
+def inside_polygons(geometry: Geometry, points: FloatArray) -> BoolArray:
+    """Whether each point (P, 2) lies strictly inside each polygon (even-odd): (P, n_polygons)."""
+    n_poly = len(geometry.polygons)
+    if n_poly == 0 or len(points) == 0:
+        return np.zeros((len(points), n_poly), dtype=np.bool_)
+    e = geometry.polygon_edges
+    x = points[:, 0:1]
+    y = points[:, 1:2]
+    x1, y1, x2, y2 = e[None, :, 0], e[None, :, 1], e[None, :, 2], e[None, :, 3]
+    straddles = (y1 > y) != (y2 > y)
+    dy = np.where(straddles, y2 - y1, 1.0)
+    crossing = straddles & (x < x1 + (y - y1) * (x2 - x1) / dy)
+    counts = np.add.reduceat(crossing.astype(np.intp), geometry.polygon_edge_starts, axis=1)
+    out: BoolArray = (counts % 2) == 1
+    return out
+
+
+def polygon_signed_distances(geometry: Geometry, points: FloatArray) -> FloatArray:
+    """Signed distance (m) from each point (P, 2) to each polygon's boundary: (P, n_polygons).
+
+    Positive outside, negative inside.
+    """
+    n_poly = len(geometry.polygons)
+    if n_poly == 0 or len(points) == 0:
+        return np.zeros((len(points), n_poly), dtype=np.float64)
+    dist = point_segment_distances(points, geometry.polygon_edges)
+    boundary = np.minimum.reduceat(dist, geometry.polygon_edge_starts, axis=1)
+    out: FloatArray = np.where(inside_polygons(geometry, points), -boundary, boundary)
+    return out

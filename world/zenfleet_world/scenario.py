@@ -1,0 +1,737 @@
+"""Scenario files (DESIGN §5): the TOML schema, its validation and the built-in scenarios.
+
+A scenario is parsed into frozen dataclasses with SI units in every name (metres, seconds,
+radians). Per-agent ``body`` / ``sensors`` overrides are merged into each :class:`AgentSpec`, so
+consumers never look at the defaults again.
+
+Every problem is reported as a :class:`ScenarioError` with a one-line message
+``<file>: <dotted.key>: <reason>``, e.g.
+``my.toml: agents[1].start: expected 3 numbers [x, y, heading_rad], got 2``.
+
+Supported so far: ``name``, ``description``, ``seed``, ``[world]``, ``[body]``, ``[sensors]``,
+``[[obstacles]]`` and ``[[agents]]``. ``movers``, ``groups`` and ``fields`` belong to the full
+schema but are refused with a clear error until they are implemented.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import re
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from datetime import date, datetime, time
+from importlib.resources.abc import Traversable
+from pathlib import Path
+from typing import Any, Final
+
+__all__ = [
+    "AgentSpec",
+    "BodySpec",
+    "CircleObstacle",
+    "EnableFlags",
+    "Obstacle",
+    "PolygonObstacle",
+    "Scenario",
+    "ScenarioError",
+    "SegmentObstacle",
+    "SensorSpec",
+    "WorldSpec",
+    "builtin_scenarios",
+    "load_scenario",
+    "parse_scenario",
+]
+
+_ID_PATTERN: Final = re.compile(r"[A-Za-z0-9_-]{1,64}")
+_UNSUPPORTED: Final = ("movers", "groups", "fields")
+_MAX_SENSORS: Final = 256
+_MAX_RAYS: Final = 32
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded; the message is one line ``<file>: <key>: <reason>``."""
+
+
+# --------------------------------------------------------------------------------------------
+# Specs
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """The arena ``[0, w] x [0, h]`` (m, bordered by walls), control period and run length."""
+
+    size_m: tuple[float, float]
+    dt_s: float
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class BodySpec:
+    """A differential-drive body: disc radius, wheel base ``L`` of paper eq. 1, wheel limit."""
+
+    radius_m: float
+    wheel_base_m: float
+    max_wheel_speed_mps: float
+
+    def to_dict(self) -> dict[str, float]:
+        """The scenario's own TOML form (``radius``, ``wheel_base``, ``max_wheel_speed``)."""
+        return {
+            "radius": self.radius_m,
+            "wheel_base": self.wheel_base_m,
+            "max_wheel_speed": self.max_wheel_speed_mps,
+        }
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """A ring of range sensors on the body's rim.
+
+    ``angles_rad[i]`` is sensor i's mounting angle from the heading (counter-clockwise, 0 =
+    straight ahead); each sensor sees a cone of width ``fov_rad`` sampled by ``rays_per_cone``
+    rays, up to ``range_m``. Faults: Gaussian ``noise_m`` (std, m), ``dropout`` probability
+    per reading, ``dead`` sensor indices (always read ``range_m``).
+    """
+
+    angles_rad: tuple[float, ...]
+    range_m: float
+    fov_rad: float
+    rays_per_cone: int
+    noise_m: float
+    dropout: float
+    dead: tuple[int, ...]
+
+    @property
+    def count(self) -> int:
+        """Number of sensors S."""
+        return len(self.angles_rad)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Layout for ``world/info``: ``angles`` (rad), ``range`` (m), ``fov`` (rad), extras."""
+        return {
+            "angles": list(self.angles_rad),
+            "range": self.range_m,
+            "fov": self.fov_rad,
+            "rays": self.rays_per_cone,
+            "noise": self.noise_m,
+            "dropout": self.dropout,
+            "dead": list(self.dead),
+        }
+
+
+@dataclass(frozen=True)
+class EnableFlags:
+    """Layer 3 enables of one agent."""
+
+    drive: bool = True
+    dtg: bool = True
+    oa: bool = True
+
+    def to_dict(self) -> dict[str, bool]:
+        """``{drive, dtg, oa}``."""
+        return {"drive": self.drive, "dtg": self.dtg, "oa": self.oa}
+
+
+@dataclass(frozen=True)
+class CircleObstacle:
+    """A static disc: ``center`` (m), ``radius_m``."""
+
+    center: tuple[float, float]
+    radius_m: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario's TOML form ``{type = "circle", center, radius}``."""
+        return {"type": "circle", "center": list(self.center), "radius": self.radius_m}
+
+
+@dataclass(frozen=True)
+class SegmentObstacle:
+    """A zero-thickness wall from ``start`` to ``end`` (m)."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario's TOML form ``{type = "segment", start, end}``."""
+        return {"type": "segment", "start": list(self.start), "end": list(self.end)}
+
+
+@dataclass(frozen=True)
+class PolygonObstacle:
+    """A solid polygon given by its vertices (m), in order, at least 3, non-degenerate."""
+
+    points: tuple[tuple[float, float], ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario's TOML form ``{type = "polygon", points}``."""
+        return {"type": "polygon", "points": [list(p) for p in self.points]}
+
+
+Obstacle = CircleObstacle | SegmentObstacle | PolygonObstacle
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One scenario slot, with the default body and sensors already merged with its overrides.
+
+    ``start`` is ``(x_m, y_m, heading_rad)``; ``goal`` is ``(x_m, y_m)`` or None.
+    """
+
+    id: str
+    start: tuple[float, float, float]
+    goal: tuple[float, float] | None
+    enable: EnableFlags
+    body: BodySpec
+    sensors: SensorSpec
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario; ``source`` names where it came from (file path or built-in)."""
+
+    name: str
+    description: str
+    seed: int
+    world: WorldSpec
+    body: BodySpec
+    sensors: SensorSpec
+    obstacles: tuple[Obstacle, ...]
+    agents: tuple[AgentSpec, ...]
+    source: str = field(default="<string>")
+
+
+# --------------------------------------------------------------------------------------------
+# Parsing
+# --------------------------------------------------------------------------------------------
+
+_WORLD_KEYS: Final = ("size", "dt", "duration")
+_BODY_KEYS: Final = ("radius", "wheel_base", "max_wheel_speed")
+_SENSOR_KEYS: Final = (
+    "count",
+    "angles_deg",
+    "range",
+    "fov_deg",
+    "rays",
+    "noise",
+    "dropout",
+    "dead",
+)
+_OBSTACLE_KEYS: Final[Mapping[str, tuple[str, ...]]] = {
+    "circle": ("type", "center", "radius"),
+    "segment": ("type", "start", "end"),
+    "polygon": ("type", "points"),
+}
+_AGENT_KEYS: Final = ("id", "start", "goal", "enable", "body", "sensors")
+_ENABLE_KEYS: Final = ("oa", "dtg", "drive")
+_TOP_KEYS: Final = (
+    "name",
+    "description",
+    "seed",
+    "world",
+    "body",
+    "sensors",
+    "obstacles",
+    "agents",
+)
+
+_BODY_DEFAULTS: Final[Mapping[str, float]] = {
+    "radius": 0.2,
+    "wheel_base": 0.3,
+    "max_wheel_speed": 0.5,
+}
+
+
+def _type_name(value: object) -> str:
+    """The TOML name of a parsed value's type, for error messages."""
+    if isinstance(value, bool):
+        return "boolean"
+    if isinstance(value, int):
+        return "integer"
+    if isinstance(value, float):
+        return "float"
+    if isinstance(value, str):
+        return "string"
+    if isinstance(value, list):
+        return "array"
+    if isinstance(value, dict):
+        return "table"
+    if isinstance(value, datetime | date | time):
+        return "datetime"
+    return type(value).__name__
+
+
+def _fmt(value: float) -> str:
+    return f"{value:g}"
+
+
+class _Parser:
+    """Validation helpers bound to one source name (so messages start with the file)."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def error(self, key: str, reason: str) -> ScenarioError:
+        return ScenarioError(
+            f"{self.source}: {key}: {reason}" if key else f"{self.source}: {reason}"
+        )
+
+    # ---- generic values -------------------------------------------------------------------
+
+    def table(self, value: object, key: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.error(key, f"expected a table, got {_type_name(value)}")
+        return value
+
+    def check_keys(
+        self,
+        table: Mapping[str, Any],
+        prefix: str,
+        allowed: tuple[str, ...],
+        required: tuple[str, ...] = (),
+    ) -> None:
+        for name in table:
+            if name not in allowed:
+                raise self.error(
+                    _join(prefix, name), f"unknown key (expected one of {', '.join(allowed)})"
+                )
+        for name in required:
+            if name not in table:
+                raise self.error(_join(prefix, name), "missing required key")
+
+    def string(self, value: object, key: str) -> str:
+        if not isinstance(value, str):
+            raise self.error(key, f"expected a string, got {_type_name(value)}")
+        return value
+
+    def boolean(self, value: object, key: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.error(key, f"expected a boolean, got {_type_name(value)}")
+        return value
+
+    def number(self, value: object, key: str) -> float:
+        # bool is a subclass of int in Python, but `radius = true` is a mistake, not 1.0.
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(key, f"expected a number, got {_type_name(value)}")
+        number = float(value)
+        if not math.isfinite(number):
+            raise self.error(key, f"expected a finite number, got {value}")
+        return number
+
+    def integer(self, value: object, key: str, low: int, high: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"expected an integer, got {_type_name(value)}")
+        if value < low or (high is not None and value > high):
+            bounds = f"in {low}..{high}" if high is not None else f">= {low}"
+            raise self.error(key, f"expected an integer {bounds}, got {value}")
+        return value
+
+    def positive(self, value: object, key: str) -> float:
+        number = self.number(value, key)
+        if number <= 0.0:
+            raise self.error(key, f"expected a number > 0, got {_fmt(number)}")
+        return number
+
+    def non_negative(self, value: object, key: str) -> float:
+        number = self.number(value, key)
+        if number < 0.0:
+            raise self.error(key, f"expected a number >= 0, got {_fmt(number)}")
+        return number
+
+    def in_range(
+        self, value: object, key: str, low: float, high: float, *, low_open: bool = False
+    ) -> float:
+        number = self.number(value, key)
+        if number < low or number > high or (low_open and number == low):
+            bracket = "(" if low_open else "["
+            raise self.error(
+                key, f"expected a number in {bracket}{_fmt(low)}, {_fmt(high)}], got {_fmt(number)}"
+            )
+        return number
+
+    def array(self, value: object, key: str, what: str) -> list[Any]:
+        if not isinstance(value, list):
+            raise self.error(key, f"expected {what}, got {_type_name(value)}")
+        return value
+
+    def vector(self, value: object, key: str, labels: str) -> tuple[float, ...]:
+        """A fixed-length list of numbers; ``labels`` like ``"x, y"`` gives length and names."""
+        n = len(labels.split(","))
+        what = f"{n} numbers [{labels}]"
+        items = self.array(value, key, what)
+        if len(items) != n:
+            raise self.error(key, f"expected {what}, got {len(items)}")
+        return tuple(self.number(item, f"{key}[{i}]") for i, item in enumerate(items))
+
+    def point(self, value: object, key: str) -> tuple[float, float]:
+        x, y = self.vector(value, key, "x, y")
+        return (x, y)
+
+    # ---- sections ---------------------------------------------------------------------------
+
+    def world(self, doc: Mapping[str, Any]) -> WorldSpec:
+        if "world" not in doc:
+            raise self.error("world", "missing required table")
+        table = self.table(doc["world"], "world")
+        self.check_keys(table, "world", _WORLD_KEYS, required=("size",))
+        w, h = self.vector(table["size"], "world.size", "width, height")
+        for i, extent in enumerate((w, h)):
+            if extent <= 0.0:
+                raise self.error(f"world.size[{i}]", f"expected a number > 0, got {_fmt(extent)}")
+        dt = self.in_range(table.get("dt", 0.05), "world.dt", 0.0, 1.0, low_open=True)
+        duration = self.positive(table.get("duration", 60.0), "world.duration")
+        return WorldSpec(size_m=(w, h), dt_s=dt, duration_s=duration)
+
+    def body(self, table: Mapping[str, Any], key_of: Callable[[str], str]) -> BodySpec:
+        return BodySpec(
+            radius_m=self.positive(table["radius"], key_of("radius")),
+            wheel_base_m=self.positive(table["wheel_base"], key_of("wheel_base")),
+            max_wheel_speed_mps=self.positive(table["max_wheel_speed"], key_of("max_wheel_speed")),
+        )
+
+    def sensors(self, table: Mapping[str, Any], key_of: Callable[[str], str]) -> SensorSpec:
+        count: int | None = None
+        if "count" in table:
+            count = self.integer(table["count"], key_of("count"), 1, _MAX_SENSORS)
+        if "angles_deg" in table:
+            key = key_of("angles_deg")
+            items = self.array(table["angles_deg"], key, "an array of angles in degrees")
+            if not 1 <= len(items) <= _MAX_SENSORS:
+                raise self.error(key, f"expected 1..{_MAX_SENSORS} angles, got {len(items)}")
+            angles = tuple(
+                math.radians(self.number(item, f"{key}[{i}]")) for i, item in enumerate(items)
+            )
+            if count is not None and count != len(angles):
+                raise self.error(
+                    key_of("count"),
+                    f"count {count} does not match the {len(angles)} entries of angles_deg "
+                    "(omit count when giving angles_deg)",
+                )
+        else:
+            n = 16 if count is None else count
+            angles = tuple(2.0 * math.pi * i / n for i in range(n))
+        dead_key = key_of("dead")
+        dead_items = self.array(table.get("dead", []), dead_key, "an array of sensor indices")
+        dead: list[int] = []
+        for i, item in enumerate(dead_items):
+            index = self.integer(item, f"{dead_key}[{i}]", 0)
+            if index >= len(angles):
+                raise self.error(
+                    f"{dead_key}[{i}]",
+                    f"sensor index {index} out of range (0..{len(angles) - 1} for "
+                    f"{len(angles)} sensors)",
+                )
+            if index in dead:
+                raise self.error(f"{dead_key}[{i}]", f"duplicate sensor index {index}")
+            dead.append(index)
+        return SensorSpec(
+            angles_rad=angles,
+            range_m=self.positive(table.get("range", 2.0), key_of("range")),
+            fov_rad=math.radians(
+                self.in_range(
+                    table.get("fov_deg", 20.0), key_of("fov_deg"), 0.0, 360.0, low_open=True
+                )
+            ),
+            rays_per_cone=self.integer(table.get("rays", 3), key_of("rays"), 1, _MAX_RAYS),
+            noise_m=self.non_negative(table.get("noise", 0.0), key_of("noise")),
+            dropout=self.in_range(table.get("dropout", 0.0), key_of("dropout"), 0.0, 1.0),
+            dead=tuple(sorted(dead)),
+        )
+
+    def obstacle(self, value: object, key: str) -> Obstacle:
+        table = self.table(value, key)
+        if "type" not in table:
+            raise self.error(f"{key}.type", "missing required key (circle, segment or polygon)")
+        kind = self.string(table["type"], f"{key}.type")
+        if kind not in _OBSTACLE_KEYS:
+            raise self.error(
+                f"{key}.type",
+                f"unknown obstacle type {kind!r} (expected circle, segment or polygon)",
+            )
+        allowed = _OBSTACLE_KEYS[kind]
+        self.check_keys(table, key, allowed, required=allowed)
+        if kind == "circle":
+            return CircleObstacle(
+                center=self.point(table["center"], f"{key}.center"),
+                radius_m=self.positive(table["radius"], f"{key}.radius"),
+            )
+        if kind == "segment":
+            start = self.point(table["start"], f"{key}.start")
+            end = self.point(table["end"], f"{key}.end")
+            if start == end:
+                raise self.error(f"{key}.end", "segment has zero length (end equals start)")
+            return SegmentObstacle(start=start, end=end)
+        pkey = f"{key}.points"
+        items = self.array(table["points"], pkey, "an array of [x, y] points")
+        if len(items) < 3:
+            raise self.error(pkey, f"expected at least 3 points, got {len(items)}")
+        points = tuple(self.point(item, f"{pkey}[{i}]") for i, item in enumerate(items))
+        if abs(_shoelace_area(points)) <= 1e-12:
+            raise self.error(pkey, "polygon has zero area")
+        return PolygonObstacle(points=points)
+
+    def enable(self, value: object, key: str) -> EnableFlags:
+        table = self.table(value, key)
+        self.check_keys(table, key, _ENABLE_KEYS)
+        flags = {name: self.boolean(item, f"{key}.{name}") for name, item in table.items()}
+        return EnableFlags(**flags)
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def _shoelace_area(points: tuple[tuple[float, float], ...]) -> float:
+    total = 0.0
+    for (x1, y1), (x2, y2) in zip(points, points[1:] + points[:1], strict=True):
+        total += x1 * y2 - x2 * y1
+    return 0.5 * total
+
+
+def _segment_distance(
+    p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]
+) -> float:
+    """Distance (m) from point p to segment ab."""
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    length2 = dx * dx + dy * dy
+    u = 0.0 if length2 == 0.0 else ((p[0] - ax) * dx + (p[1] - ay) * dy) / length2
+    u = min(1.0, max(0.0, u))
+    return math.hypot(p[0] - (ax + u * dx), p[1] - (ay + u * dy))
+
+
+def _inside_polygon(p: tuple[float, float], points: tuple[tuple[float, float], ...]) -> bool:
+    """Even-odd rule containment."""
+    x, y = p
+    inside = False
+    for (x1, y1), (x2, y2) in zip(points, points[1:] + points[:1], strict=True):
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            inside = not inside
+    return inside
+
+
+def _overlaps(p: tuple[float, float], radius_m: float, obstacle: Obstacle) -> bool:
+    """Whether a disc (centre p, radius) overlaps the obstacle (touching is allowed)."""
+    if isinstance(obstacle, CircleObstacle):
+        c = obstacle.center
+        return math.hypot(p[0] - c[0], p[1] - c[1]) < radius_m + obstacle.radius_m
+    if isinstance(obstacle, SegmentObstacle):
+        return _segment_distance(p, obstacle.start, obstacle.end) < radius_m
+    pts = obstacle.points
+    if _inside_polygon(p, pts):
+        return True
+    return any(
+        _segment_distance(p, a, b) < radius_m for a, b in zip(pts, pts[1:] + pts[:1], strict=True)
+    )
+
+
+def _merged(
+    defaults: Mapping[str, Any], override: Mapping[str, Any], own: str, inherited: str
+) -> tuple[dict[str, Any], Callable[[str], str]]:
+    """Defaults updated by an override table, plus a key namer pointing at each value's origin."""
+    merged = {**defaults, **override}
+
+    def key_of(name: str) -> str:
+        return f"{own}.{name}" if name in override else f"{inherited}.{name}"
+
+    return merged, key_of
+
+
+def parse_scenario(text: str, *, source: str) -> Scenario:
+    """Parse and validate a scenario from TOML text; ``source`` prefixes every error message."""
+    p = _Parser(source)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise p.error("", f"invalid TOML: {' '.join(str(exc).split())}") from None
+    for name in _UNSUPPORTED:
+        if name in doc:
+            raise p.error(name, f"{name} are not supported yet")
+    p.check_keys(doc, "", _TOP_KEYS, required=("name",))
+
+    name = p.string(doc["name"], "name")
+    if not name.strip():
+        raise p.error("name", "must not be empty")
+    description = p.string(doc.get("description", ""), "description")
+    seed = p.integer(doc.get("seed", 0), "seed", 0)
+    world = p.world(doc)
+
+    body_table = p.table(doc.get("body", {}), "body")
+    p.check_keys(body_table, "body", _BODY_KEYS)
+    body_raw = {**_BODY_DEFAULTS, **body_table}
+    default_body = p.body(body_raw, lambda k: f"body.{k}")
+
+    sensor_table = p.table(doc.get("sensors", {}), "sensors")
+    p.check_keys(sensor_table, "sensors", _SENSOR_KEYS)
+    default_sensors = p.sensors(sensor_table, lambda k: f"sensors.{k}")
+
+    obstacle_items = p.array(doc.get("obstacles", []), "obstacles", "an array of tables")
+    obstacles = tuple(p.obstacle(item, f"obstacles[{i}]") for i, item in enumerate(obstacle_items))
+
+    agent_items = p.array(doc.get("agents", []), "agents", "an array of tables")
+    agents: list[AgentSpec] = []
+    first_index: dict[str, int] = {}
+    for i, item in enumerate(agent_items):
+        key = f"agents[{i}]"
+        table = p.table(item, key)
+        p.check_keys(table, key, _AGENT_KEYS, required=("id", "start"))
+        agent_id = p.string(table["id"], f"{key}.id")
+        if not _ID_PATTERN.fullmatch(agent_id):
+            raise p.error(
+                f"{key}.id", f"expected an id matching [A-Za-z0-9_-]{{1,64}}, got {agent_id!r}"
+            )
+        if agent_id in first_index:
+            raise p.error(
+                f"{key}.id",
+                f"duplicate id {agent_id!r} (first used by agents[{first_index[agent_id]}])",
+            )
+        first_index[agent_id] = i
+        x, y, heading = p.vector(table["start"], f"{key}.start", "x, y, heading_rad")
+
+        body_override = p.table(table.get("body", {}), f"{key}.body")
+        p.check_keys(body_override, f"{key}.body", _BODY_KEYS)
+        body = p.body(*_merged(body_raw, body_override, f"{key}.body", "body"))
+
+        sensor_override = p.table(table.get("sensors", {}), f"{key}.sensors")
+        p.check_keys(sensor_override, f"{key}.sensors", _SENSOR_KEYS)
+        base = dict(sensor_table)
+        if "count" in sensor_override or "angles_deg" in sensor_override:
+            # The layout (count or explicit angles) is overridden as a whole.
+            base.pop("count", None)
+            base.pop("angles_deg", None)
+        sensors = p.sensors(*_merged(base, sensor_override, f"{key}.sensors", "sensors"))
+
+        enable = p.enable(table["enable"], f"{key}.enable") if "enable" in table else EnableFlags()
+        goal = p.point(table["goal"], f"{key}.goal") if "goal" in table else None
+        agents.append(
+            AgentSpec(
+                id=agent_id,
+                start=(x, y, heading),
+                goal=goal,
+                enable=enable,
+                body=body,
+                sensors=sensors,
+            )
+        )
+
+    scenario = Scenario(
+        name=name,
+        description=description,
+        seed=seed,
+        world=world,
+        body=default_body,
+        sensors=default_sensors,
+        obstacles=obstacles,
+        agents=tuple(agents),
+        source=source,
+    )
+    _check_placement(p, scenario)
+    return scenario
+
+
+def _check_placement(p: _Parser, scenario: Scenario) -> None:
+    """Starts inside the arena, clear of obstacles and of each other; goals reachable."""
+    w, h = scenario.world.size_m
+    arena = f"{_fmt(w)} x {_fmt(h)} m arena"
+    for i, agent in enumerate(scenario.agents):
+        r = agent.body.radius_m
+        x, y, _ = agent.start
+        if not (r <= x <= w - r and r <= y <= h - r):
+            raise p.error(
+                f"agents[{i}].start",
+                f"agent {agent.id!r} at ({_fmt(x)}, {_fmt(y)}) with radius {_fmt(r)} m is not "
+                f"inside the {arena}",
+            )
+        for k, obstacle in enumerate(scenario.obstacles):
+            if _overlaps((x, y), r, obstacle):
+                kind = obstacle.to_dict()["type"]
+                raise p.error(
+                    f"agents[{i}].start", f"agent {agent.id!r} overlaps obstacles[{k}] ({kind})"
+                )
+        for j, other in enumerate(scenario.agents[:i]):
+            ox, oy, _ = other.start
+            if math.hypot(x - ox, y - oy) < r + other.body.radius_m:
+                raise p.error(
+                    f"agents[{i}].start",
+                    f"agent {agent.id!r} overlaps agent {other.id!r} (agents[{j}])",
+                )
+        if agent.goal is not None:
+            gx, gy = agent.goal
+            if not (r <= gx <= w - r and r <= gy <= h - r):
+                raise p.error(
+                    f"agents[{i}].goal",
+                    f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} (radius {_fmt(r)} m) is "
+                    f"not inside the {arena}",
+                )
+
+
+# --------------------------------------------------------------------------------------------
+# Loading and built-ins
+# --------------------------------------------------------------------------------------------
+
+
+def _scenarios_dir() -> Traversable:
+    """Where the built-in scenario files live.
+
+    A wheel install ships the repository's ``scenarios/`` inside the package (hatchling
+    force-include -> ``zenfleet_world/scenarios``); an editable or source checkout does not, so
+    fall back to the repository's top-level ``scenarios/`` folder next to ``world/``.
+    """
+    packaged = importlib.resources.files("zenfleet_world") / "scenarios"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def _builtin_files() -> dict[str, Traversable]:
+    folder = _scenarios_dir()
+    if not folder.is_dir():
+        return {}
+    return {
+        entry.name.removesuffix(".toml"): entry
+        for entry in folder.iterdir()
+        if entry.name.endswith(".toml") and entry.is_file()
+    }
+
+
+def builtin_scenarios() -> list[tuple[str, str]]:
+    """``(name, description)`` of every built-in scenario, sorted by name."""
+    return [
+        (name, _parse_builtin(name, entry).description)
+        for name, entry in sorted(_builtin_files().items())
+    ]
+
+
+def _parse_builtin(name: str, entry: Traversable) -> Scenario:
+    return parse_scenario(entry.read_text(encoding="utf-8"), source=f"{name}.toml")
+
+
+def load_scenario(ref: str) -> Scenario:
+    """Load a built-in scenario by name, or a scenario file by path.
+
+    A ref with a path separator or a ``.toml`` suffix, or naming an existing file, is a path;
+    otherwise it must be a built-in name.
+    """
+    builtins = _builtin_files()
+    looks_like_path = ref.endswith(".toml") or "/" in ref or "\\" in ref
+    if not looks_like_path and ref in builtins:
+        return _parse_builtin(ref, builtins[ref])
+    path = Path(ref)
+    if not looks_like_path and not path.is_file():
+        names = ", ".join(sorted(builtins)) or "none"
+        raise ScenarioError(
+            f"unknown scenario {ref!r} (built-ins: {names}; or give a path to a .toml file)"
+        )
+    if not path.exists():
+        raise ScenarioError(f"{ref}: no such file")
+    if not path.is_file():
+        raise ScenarioError(f"{ref}: not a file")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{ref}: cannot read: {exc.strerror or exc}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{ref}: invalid TOML: not UTF-8 text ({exc.reason})") from None
+    return parse_scenario(text, source=ref)
