@@ -43,7 +43,8 @@ def _positive(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog=PROG, description="Run one agent (robot) of the fleet.")
     parser.add_argument(
-        "--id", required=True, dest="agent_id", help="agent id ([A-Za-z0-9_-]{1,64})"
+        # Checked after parsing, so that an unknown option is reported before a missing --id.
+        "--id", dest="agent_id", help="agent id ([A-Za-z0-9_-]{1,64}), required"
     )
     parser.add_argument(
         "--controller",
@@ -76,6 +77,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     def body() -> int:
+        if args.agent_id is None:
+            raise UsageError("the option --id is required")
         try:
             agent_id = keys.validate_agent_id(args.agent_id)
         except keys.InvalidIdError as exc:
