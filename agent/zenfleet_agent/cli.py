@@ -44,7 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog=PROG, description="Run one agent (robot) of the fleet.")
     parser.add_argument(
         # Checked after parsing, so that an unknown option is reported before a missing --id.
-        "--id", dest="agent_id", help="agent id ([A-Za-z0-9_-]{1,64}), required"
+        "--id",
+        dest="agent_id",
+        help="agent id ([A-Za-z0-9_-]{1,64}), required",
     )
     parser.add_argument(
         "--controller",
