@@ -110,8 +110,17 @@ def test_an_agent_stops_its_wheels_when_the_world_goes_and_resumes_when_it_retur
 
     wait_until(states, fold_no_world, timeout_s=10, what="a1 reporting no-world")
     assert stopped[0].wheels_ref == (0.0, 0.0)
-    last_wheels = [WheelCommand.decode(s.payload.to_bytes()).wheels for s in wheels.drain()]
-    assert last_wheels and last_wheels[-1] == (0.0, 0.0)
+    commanded: list[tuple[float, float]] = []
+
+    def fold_zero_wheels(samples: list[zenoh.Sample]) -> bool:
+        commanded.extend(WheelCommand.decode(s.payload.to_bytes()).wheels for s in samples)
+        return (0.0, 0.0) in commanded
+
+    wait_until(wheels, fold_zero_wheels, timeout_s=10, what="a1 commanding wheels 0")
+    # Nothing but zeros after the stop, across further heartbeats.
+    wait_until(states, lambda s: len(s) > 0, timeout_s=10, what="a1 heartbeat")
+    commanded.extend(WheelCommand.decode(s.payload.to_bytes()).wheels for s in wheels.drain())
+    assert set(commanded[commanded.index((0.0, 0.0)) :]) == {(0.0, 0.0)}
 
     fleet.start_world("default")
     wait_until(states, status_is("driving"), timeout_s=30, what="a1 driving again")
