@@ -10,23 +10,10 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from zenfleet_protocol.bus import (
-    BusConfigError,
-    BusError,
-    BusOptions,
-    add_bus_arguments,
-    make_config,
-    open_session,
-)
-from zenfleet_protocol.process import (
-    EXIT_OK,
-    OneLineParser,
-    RuntimeFailure,
-    StopFlag,
-    UsageError,
-    run_cli,
-    stop_on_signals,
-)
+import zenoh
+
+from zenfleet_protocol.bus import BusConfigError, BusOptions, add_bus_arguments, make_config, serve
+from zenfleet_protocol.process import EXIT_OK, OneLineParser, StopFlag, UsageError, run_cli
 
 PROG = "zenfleet router"
 
@@ -44,14 +31,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         options = BusOptions.from_args(args)
         try:
             listen = make_config(options, mode="router").get_json("listen/endpoints")
-            with stop_on_signals(StopFlag()) as stop, open_session(options, mode="router"):
-                print(f"{PROG}: listening on {listen}", flush=True)
-                stop.wait()
-                print(f"{PROG}: {stop.reason}, shutting down", flush=True)
         except BusConfigError as exc:
             raise UsageError(str(exc)) from None
-        except BusError as exc:
-            raise RuntimeFailure(str(exc)) from None
+
+        def route(_session: zenoh.Session, stop: StopFlag) -> None:
+            print(f"{PROG}: listening on {listen}", flush=True)
+            stop.wait()
+            print(f"{PROG}: {stop.reason}, shutting down", flush=True)
+
+        serve(options, route, mode="router")
         return EXIT_OK
 
     return run_cli(PROG, body)

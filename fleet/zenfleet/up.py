@@ -37,6 +37,7 @@ from zenfleet_protocol.process import (
     RuntimeFailure,
     StopFlag,
     UsageError,
+    positive,
     run_cli,
     stop_on_signals,
 )
@@ -47,19 +48,6 @@ STARTUP_TIMEOUT_S = 30.0
 WORLD_SILENCE_TIMEOUT_S = 5.0
 
 
-def _positive(kind: type[float] | type[int]) -> Callable[[str], float | int]:
-    def parse(text: str) -> float | int:
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
-        if not (value > 0 and math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"expected a positive {kind.__name__}, got {text!r}")
-        return value
-
-    return parse
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog=PROG,
@@ -67,11 +55,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--scenario", default="default", metavar="NAME|FILE")
     parser.add_argument(
-        "--agents", type=_positive(int), metavar="N", help="start only the first N scenario slots"
+        "--agents", type=positive(int), metavar="N", help="start only the first N scenario slots"
     )
     parser.add_argument(
         "--duration",
-        type=_positive(float),
+        type=positive(float),
         metavar="S",
         help="end after S simulated seconds (default: the scenario's duration)",
     )
@@ -82,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", default=None, help="controller of every agent (agent default)"
     )
     parser.add_argument(
-        "--rate", type=_positive(float), metavar="HZ", help="world tick rate (default 1/dt)"
+        "--rate", type=positive(float), metavar="HZ", help="world tick rate (default 1/dt)"
     )
     parser.add_argument(
         "--listen",

@@ -16,13 +16,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 import zenoh
+
+from zenfleet_protocol.process import RuntimeFailure, StopFlag, UsageError, stop_on_signals
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 Mode = Literal["client", "peer", "router"]
@@ -163,6 +165,26 @@ def _config_has(config: zenoh.Config, key: str) -> bool:
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
+
+
+def serve(
+    options: BusOptions,
+    body: Callable[[zenoh.Session, StopFlag], None],
+    *,
+    mode: Mode = "client",
+) -> None:
+    """Open the session, route SIGINT/SIGTERM to a StopFlag, and run ``body(session, stop)``.
+
+    Bus problems become the CLI's error types: bad settings are a UsageError (exit 2), an
+    unreachable router or an unbindable endpoint a RuntimeFailure (exit 1).
+    """
+    try:
+        with stop_on_signals(StopFlag()) as stop, open_session(options, mode=mode) as session:
+            body(session, stop)
+    except BusConfigError as exc:
+        raise UsageError(str(exc)) from None
+    except BusError as exc:
+        raise RuntimeFailure(str(exc)) from None
 
 
 @contextmanager

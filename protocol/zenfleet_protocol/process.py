@@ -7,6 +7,7 @@ printed as a single line ``zenfleet <verb>: error: <reason>`` on stderr, never a
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -33,6 +34,21 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def positive(kind: type[float] | type[int] = float) -> Callable[[str], float]:
+    """An argparse ``type=`` accepting a finite number > 0 of ``kind``, with a one-line error."""
+
+    def parse(text: str) -> float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+        if not (value > 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"expected a positive {kind.__name__}, got {text!r}")
+        return value
+
+    return parse
 
 
 def fail(prog: str, message: str, *, stream: TextIO | None = None) -> None:
