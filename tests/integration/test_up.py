@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
 import uuid
 from pathlib import Path
 
@@ -64,3 +68,71 @@ def test_up_ends_at_the_duration_and_says_so(tmp_path: Path) -> None:
     assert summary["outcome"] == "duration of 1 s reached"
     assert summary["success"] is False
     assert 1.0 <= summary["t_s"] < 2.0
+
+
+def _pids_with(text: str) -> list[int]:
+    """Processes whose command line contains ``text`` (Linux /proc)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                continue
+            if text in cmdline:
+                pids.append(int(entry.name))
+    return pids
+
+
+def _start_up(tmp_path: Path, namespace: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [
+            sys.executable, "-m", "zenfleet", "up",
+            "--listen", f"tcp/127.0.0.1:{free_port()}",
+            "--namespace", namespace,
+            "--out", str(tmp_path / "run"),
+            "--no-progress",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        stdin=subprocess.DEVNULL,
+    )  # fmt: skip
+
+
+def _read_until(process: subprocess.Popen[str], marker: str) -> str:
+    assert process.stdout is not None
+    seen = []
+    for line in process.stdout:
+        seen.append(line)
+        if marker in line:
+            return "".join(seen)
+    raise AssertionError(f"{marker!r} never printed:\n{''.join(seen)}")
+
+
+@pytest.mark.parametrize("how", ["sigint", "child-dies"])
+def test_up_stops_every_child_and_says_why(tmp_path: Path, how: str) -> None:
+    namespace = f"test-{uuid.uuid4().hex[:12]}"
+    process = _start_up(tmp_path, namespace)
+    try:
+        _read_until(process, "agents live")
+        children = _pids_with(namespace)
+        assert len(children) >= 5  # router, world, 3 agents (and up itself)
+        if how == "sigint":
+            process.send_signal(signal.SIGINT)
+            expected = "stopped: received SIGINT"
+        else:
+            (victim,) = [p for p in _pids_with(namespace) if p in _pids_with("--id a2 ")]
+            os.kill(victim, signal.SIGKILL)
+            expected = "agent-a2 exited with code -9"
+        rest, _ = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == 1
+    assert expected in rest
+    assert "Traceback" not in rest
+    assert _pids_with(namespace) == []
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["success"] is False
