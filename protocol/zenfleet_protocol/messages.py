@@ -54,6 +54,7 @@ __all__ = [
     "Command",
     "CommandReply",
     "Enables",
+    "LogChunk",
     "LogRecord",
     "Payload",
     "Point",
@@ -66,7 +67,9 @@ __all__ = [
     "Wheels",
     "WorldInfo",
     "WorldState",
+    "check_data",
     "decode_command",
+    "decode_data",
 ]
 
 STATUSES: Final = ("idle", "driving", "arrived", "stopped", "blocked", "no-world")
@@ -377,7 +380,8 @@ class AgentState(_Message):
 
     ``pose`` (x m, y m, phi rad) as last sensed; ``status`` one of :data:`STATUSES`; ``goal``
     (x m, y m) or None; ``arb`` the arbitration of this tick; ``wheels_ref`` the commanded
-    (vR, vL) in m/s; ``controller`` the controller's name.
+    (vR, vL) in m/s; ``controller`` the controller's name; ``layers`` the status of each
+    loaded user layer by name (free-form maps, Layer 5; empty when none is loaded).
     """
 
     _KIND: ClassVar[str] = "state"
@@ -392,9 +396,10 @@ class AgentState(_Message):
     arb: Arbitration
     wheels_ref: Wheels
     controller: str
+    layers: dict[str, Any] = field(default_factory=dict)
 
     def _to_wire(self) -> dict[str, Any]:
-        return {
+        wire = {
             "tick": self.tick,
             "t": self.t,
             "id": self.id,
@@ -406,6 +411,9 @@ class AgentState(_Message):
             "wheels_ref": self.wheels_ref,
             "controller": self.controller,
         }
+        if self.layers:  # absent, not empty, for an agent without user layers
+            wire["layers"] = self.layers
+        return wire
 
     @classmethod
     def _from_wire(cls, r: Reader) -> Self:
@@ -420,6 +428,7 @@ class AgentState(_Message):
             arb=r.nested("arb", Arbitration.from_map),
             wheels_ref=r.vec2("wheels_ref", MAX_WHEEL_SPEED),
             controller=r.text("controller"),
+            layers=r.free_map("layers") if r.has("layers") else {},
         )
 
 
@@ -707,4 +716,58 @@ class CommandReply(_Message):
             verb=r.text("verb", 64),
             error=error,
             data=r.rest(cls._RESERVED),
+        )
+
+
+def check_data(value: object, where: str) -> dict[str, Any]:
+    """``value`` if it is valid free-form ``data`` (str keys; nil, bool, 64-bit int, finite
+    float, str, list or map values; nested at most 16 deep), else ProtocolError naming it."""
+    return _v.guarded(where, lambda: _v.free_map(value, where))
+
+
+def decode_data(payload: Payload, where: str) -> dict[str, Any]:
+    """A free-form map payload (msgpack, JSON if it starts with ``{``, empty = ``{}``), checked
+    like the ``data`` of a record; e.g. the agent-to-agent messages on ``agent/<id>/msg/**``."""
+    return _v.guarded(where, lambda: _v.free_map(_command_map(payload, where), where))
+
+
+@dataclass(frozen=True, slots=True)
+class LogChunk(_Message):
+    """One reply to ``agent/<id>/@log?since=SEQ;limit=N``; a query gets one or more chunks.
+
+    ``records`` hold consecutive Layer-4 records in ``seq`` order (possibly none); ``next`` is
+    the ``since`` that continues after this chunk; ``more`` is true when the agent holds
+    records from ``next`` on (so a reader pages until a chunk says ``more: false``);
+    ``oldest`` is the oldest seq the agent still retains (records below it were dropped by
+    the retention bound), or None when its log is empty.
+    """
+
+    _KIND: ClassVar[str] = "log.chunk"
+
+    id: str
+    records: tuple[LogRecord, ...]
+    next: int
+    more: bool
+    oldest: int | None = None
+
+    def _to_wire(self) -> dict[str, Any]:
+        return {
+            "id": self.id,
+            "records": [record._to_wire() for record in self.records],
+            "next": self.next,
+            "more": self.more,
+            "oldest": self.oldest,
+        }
+
+    @classmethod
+    def _from_wire(cls, r: Reader) -> Self:
+        def record(value: object, where: str) -> LogRecord:
+            return LogRecord._from_wire(Reader(value, where))
+
+        return cls(
+            id=r.ident("id"),
+            records=r.items("records", record),
+            next=r.integer("next"),
+            more=r.boolean("more"),
+            oldest=r.integer("oldest") if r.has("oldest") else None,
         )
