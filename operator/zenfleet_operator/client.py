@@ -1,0 +1,444 @@
+"""The operator's Python client: discover the fleet, command it, follow it, fetch its logs.
+
+A script needs a few lines::
+
+    from zenfleet_operator.client import FleetClient
+
+    with FleetClient.connect("tcp/127.0.0.1:7447") as fleet:
+        for agent in fleet.discover():
+            print(agent.id, agent.status, agent.state.pose if agent.state else None)
+        result = fleet.command("all", "goto", {"x": 3.0, "y": 4.0})
+        print(result.ok, [(a.id, a.ok, a.error) for a in result.acks])
+        fleet.wait_arrival(result.acked_ids(), timeout_s=60)
+
+Zenoh callbacks only hand samples to :mod:`zenfleet_protocol.channels` inboxes; every decode
+and every change of :attr:`FleetClient.view` happens in :meth:`FleetClient.poll`, on the
+caller's thread. Queries (:meth:`command`, :meth:`world`, :meth:`fetch_log`) may be called
+from another thread than :meth:`poll` (the console does), since they do not touch the view.
+The client declares the liveliness token ``zenfleet/alive/operator/<name>``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import socket
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+import zenoh
+
+from zenfleet_operator.fleetview import AgentView, FleetView
+from zenfleet_operator.targets import Target, parse_target
+from zenfleet_protocol import keys
+from zenfleet_protocol.bus import BusOptions, open_session
+from zenfleet_protocol.channels import Inbox
+from zenfleet_protocol.messages import (
+    AgentEvent,
+    AgentState,
+    Command,
+    CommandReply,
+    ProtocolError,
+)
+
+#: What an addressed agent that sent no ack within the timeout is reported as.
+NO_REPLY: Final = "no reply — not authorised or not reachable"
+DEFAULT_TIMEOUT_S: Final = 2.0
+#: How close a reported goal must be to the commanded one to count as the same goal (m).
+GOAL_MATCH_M: Final = 1e-6
+
+
+class ClientError(Exception):
+    """The client could not do what was asked; the text is one readable line."""
+
+
+class NoAgentsError(ClientError):
+    """No agent is reachable, or none matches the target."""
+
+
+@dataclass(frozen=True, slots=True)
+class Ack:
+    """One agent's answer to a command: ``ok``, its ``error`` when not, any further ``data``
+    of the reply; ``replied`` is False when the agent did not answer within the timeout."""
+
+    id: str
+    verb: str
+    ok: bool
+    error: str | None = None
+    data: dict[str, Any] = field(default_factory=dict)
+    replied: bool = True
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {**self.data, "id": self.id, "verb": self.verb, "ok": self.ok}
+        if self.error is not None:
+            out["error"] = self.error
+        out["replied"] = self.replied
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class CommandResult:
+    """The acks of one command, one per addressed agent, sorted by id."""
+
+    target: Target
+    verb: str
+    acks: tuple[Ack, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when at least one agent was addressed and every one acknowledged."""
+        return bool(self.acks) and all(a.ok for a in self.acks)
+
+    def acked_ids(self) -> tuple[str, ...]:
+        return tuple(a.id for a in self.acks if a.ok)
+
+
+@dataclass(frozen=True, slots=True)
+class AliveUpdate:
+    agent_id: str
+    alive: bool
+
+
+@dataclass(frozen=True, slots=True)
+class StateUpdate:
+    state: AgentState
+
+
+@dataclass(frozen=True, slots=True)
+class EventUpdate:
+    agent_id: str
+    event: AgentEvent
+
+
+Update = AliveUpdate | StateUpdate | EventUpdate
+
+
+@dataclass(frozen=True, slots=True)
+class Arrival:
+    """The outcome of :meth:`FleetClient.wait_arrival`: who ``arrived``, who is ``pending``."""
+
+    arrived: tuple[str, ...]
+    pending: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.pending
+
+
+def default_name() -> str:
+    """An operator name from host and pid, cut to a valid id (``[A-Za-z0-9_-]{1,64}``)."""
+    host = re.sub(r"[^A-Za-z0-9_-]", "-", socket.gethostname())[:40] or "host"
+    return f"{host}-{os.getpid()}"
+
+
+def _agent_of_ctl_key(key: str) -> str | None:
+    parts = key.split("/")
+    if len(parts) >= 4 and parts[0] == keys.ROOT and parts[1] == "agent":
+        try:
+            return keys.validate_agent_id(parts[2])
+        except keys.InvalidIdError:
+            return None
+    return None
+
+
+class FleetClient:
+    """An operator's connection to one fleet; see the module docstring for an example."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        *,
+        name: str | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.session = session
+        self.name = keys.validate_agent_id(name or default_name())
+        self.view = FleetView()
+        #: Messages rejected by their decoder, by kind (a bad message is counted, never fatal).
+        self.rejected: Counter[str] = Counter()
+        self._clock = clock
+        self._alive: Inbox[tuple[str, bool]] = Inbox(16_384)
+        self._states: Inbox[bytes] = Inbox(65_536)
+        self._events: Inbox[tuple[str, bytes]] = Inbox(65_536)
+        liveliness = session.liveliness()
+        self._handles: list[Any] = [
+            liveliness.declare_subscriber(
+                keys.ALL_ALIVE_AGENTS,
+                lambda s: self._alive.put((str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
+                history=True,
+            ),
+            session.declare_subscriber(
+                keys.ALL_AGENT_STATES, lambda s: self._states.put(s.payload.to_bytes())
+            ),
+            session.declare_subscriber(
+                keys.ALL_AGENT_EVENTS,
+                lambda s: self._events.put((str(s.key_expr), s.payload.to_bytes())),
+            ),
+        ]
+        self._token = liveliness.declare_token(keys.alive_operator(self.name))
+
+    @classmethod
+    @contextmanager
+    def connect(
+        cls,
+        *endpoints: str,
+        namespace: str | None = None,
+        zenoh_config: Path | None = None,
+        name: str | None = None,
+        options: BusOptions | None = None,
+    ) -> Iterator[FleetClient]:
+        """Open a session (client of the routers at ``endpoints``, default
+        ``tcp/127.0.0.1:7447``) and a client on it; close both on exit. Raises
+        :class:`zenfleet_protocol.bus.BusError` when no router can be reached."""
+        if options is None:
+            options = BusOptions(
+                connect=tuple(endpoints), namespace=namespace, zenoh_config=zenoh_config
+            )
+        with open_session(options) as session:
+            client = cls(session, name=name)
+            try:
+                yield client
+            finally:
+                client.close()
+
+    def close(self) -> None:
+        """Undeclare the subscribers and the liveliness token (the session stays open)."""
+        for handle in self._handles:
+            handle.undeclare()
+        self._handles.clear()
+        self._token.undeclare()
+
+    def now_s(self) -> float:
+        return self._clock()
+
+    # -- following the fleet ------------------------------------------------------------------
+
+    def poll(self) -> list[Update]:
+        """Fold everything received since the last call into :attr:`view`; return it."""
+        updates: list[Update] = []
+        for key, alive in self._alive.drain():
+            try:
+                agent_id = keys.parse_alive_agent(key)
+            except keys.InvalidIdError:
+                self.rejected["liveliness"] += 1
+                continue
+            self.view.on_alive(agent_id, alive)
+            updates.append(AliveUpdate(agent_id, alive))
+        now = self._clock()
+        for payload in self._states.drain():
+            try:
+                state = AgentState.decode(payload)
+            except ProtocolError:
+                self.rejected["state"] += 1
+                continue
+            self.view.on_state(state, now)
+            updates.append(StateUpdate(state))
+        for key, payload in self._events.drain():
+            try:
+                agent_id = keys.parse_agent_key(key).agent_id
+                event = AgentEvent.decode(payload)
+            except (keys.InvalidIdError, ProtocolError):
+                self.rejected["event"] += 1
+                continue
+            updates.append(EventUpdate(agent_id, event))
+        return updates
+
+    def wait(self, timeout_s: float) -> None:
+        """Sleep until something arrives on any subscription, at most ``timeout_s``."""
+        deadline = self._clock() + timeout_s
+        step = min(0.05, timeout_s)
+        while self._clock() < deadline:
+            if self._states.wait(step) or self._alive.wait(0) or self._events.wait(0):
+                return
+
+    def stream(
+        self, *, duration_s: float | None = None, until: Callable[[], bool] | None = None
+    ) -> Iterator[Update]:
+        """Yield updates as they arrive, for ``duration_s`` seconds (forever if None) or until
+        ``until()`` is true."""
+        end = None if duration_s is None else self._clock() + duration_s
+        while (end is None or self._clock() < end) and not (until is not None and until()):
+            yield from self.poll()
+            self.wait(0.1 if end is None else max(0.0, min(0.1, end - self._clock())))
+
+    def states(self, *, duration_s: float | None = None) -> Iterator[AgentState]:
+        """Every agent's states as they arrive (see :meth:`stream`)."""
+        for update in self.stream(duration_s=duration_s):
+            if isinstance(update, StateUpdate):
+                yield update.state
+
+    def events(self, *, duration_s: float | None = None) -> Iterator[EventUpdate]:
+        """Every agent's events as they arrive, with the agent id (see :meth:`stream`)."""
+        for update in self.stream(duration_s=duration_s):
+            if isinstance(update, EventUpdate):
+                yield update
+
+    def alive_ids(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> tuple[str, ...]:
+        """Ask the router which agent liveliness tokens exist right now (sorted ids)."""
+        found: set[str] = set()
+        for reply in self.session.liveliness().get(keys.ALL_ALIVE_AGENTS, timeout=timeout_s):
+            if reply.ok is None:
+                continue
+            try:
+                found.add(keys.parse_alive_agent(str(reply.ok.key_expr)))
+            except keys.InvalidIdError:
+                self.rejected["liveliness"] += 1
+        return tuple(sorted(found))
+
+    def discover(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> list[AgentView]:
+        """The live agents, each with its latest state if one arrives within ``timeout_s``."""
+        deadline = self._clock() + timeout_s
+        ids = self.alive_ids(timeout_s=timeout_s)
+        for agent_id in ids:
+            self.view.on_alive(agent_id, True)
+        while self._clock() < deadline:
+            self.poll()
+            if all(self.view.agents[a].state is not None for a in ids):
+                break
+            self.wait(max(0.0, min(0.05, deadline - self._clock())))
+        self.poll()
+        return [self.view.agents[a] for a in ids]
+
+    # -- commands -----------------------------------------------------------------------------
+
+    def command(
+        self,
+        target: Target | str,
+        verb: str,
+        args: dict[str, Any] | None = None,
+        *,
+        timeout_s: float = DEFAULT_TIMEOUT_S,
+    ) -> CommandResult:
+        """Send ``verb`` with ``args`` to ``target`` (an id, a glob such as ``a*``, or
+        ``all``) and collect one ack per addressed agent within ``timeout_s``.
+
+        ``all`` is one broadcast query (target ALL, no consolidation) expected to be answered
+        by every live agent; a glob queries each matching live agent by its own key. An
+        addressed agent that does not answer gets an :class:`Ack` with ``replied=False`` and
+        the error :data:`NO_REPLY`. Raises :class:`NoAgentsError` when nothing can be
+        addressed (no live agent, nothing matches the glob, the id is unknown and silent),
+        and ``ValueError`` for a bad target or verb.
+        """
+        if isinstance(target, str):
+            target = parse_target(target)
+        keys.validate_verb(verb)
+        payload = Command(verb, dict(args or {})).encode()
+        live = set(self.alive_ids(timeout_s=timeout_s))
+        if target.kind == "all":
+            expected: Sequence[str] = sorted(live)
+            selectors = [keys.agent_ctl("*", verb)]
+        else:
+            expected = target.select(live) if target.kind == "glob" else (target.text,)
+            if not expected:
+                raise NoAgentsError(f"no live agent matches {target} ({_live_text(live)})")
+            selectors = [keys.agent_ctl(agent_id, verb) for agent_id in expected]
+        acks = self._query_acks(selectors, verb, payload, timeout_s, target)
+        for agent_id in expected:
+            if agent_id not in acks:
+                acks[agent_id] = Ack(agent_id, verb, ok=False, error=NO_REPLY, replied=False)
+        if not any(a.replied for a in acks.values()):
+            if target.kind == "all" and not live:
+                raise NoAgentsError("no agents reachable (no agent liveliness token seen)")
+            if target.kind == "id" and target.text not in live:
+                raise NoAgentsError(f"unknown agent {target.text!r}: not live ({_live_text(live)})")
+        return CommandResult(target, verb, tuple(acks[a] for a in sorted(acks)))
+
+    def _query_acks(
+        self,
+        selectors: Iterable[str],
+        verb: str,
+        payload: bytes,
+        timeout_s: float,
+        target: Target,
+    ) -> dict[str, Ack]:
+        # Every query is sent before any reply is read, so n agents cost one timeout, not n.
+        handlers = [
+            self.session.get(
+                selector,
+                payload=payload,
+                target=zenoh.QueryTarget.ALL,
+                consolidation=zenoh.ConsolidationMode.NONE,
+                timeout=timeout_s,
+            )
+            for selector in selectors
+        ]
+        acks: dict[str, Ack] = {}
+        for handler in handlers:
+            for reply in handler:
+                ack = self._ack(reply, verb)
+                if ack is not None and target.matches(ack.id):
+                    acks[ack.id] = ack
+        return acks
+
+    def _ack(self, reply: zenoh.Reply, verb: str) -> Ack | None:
+        sample = reply.ok
+        if sample is not None:
+            payload = sample.payload.to_bytes()
+            key_id = _agent_of_ctl_key(str(sample.key_expr))
+        else:
+            assert reply.err is not None
+            payload = reply.err.payload.to_bytes()
+            key_id = None
+        try:
+            decoded = CommandReply.decode(payload)
+        except ProtocolError as exc:
+            self.rejected["reply"] += 1
+            if key_id is None:
+                return None
+            return Ack(key_id, verb, ok=False, error=f"unreadable reply: {exc}")
+        ok = decoded.ok and sample is not None
+        error = decoded.error if decoded.error is not None or ok else "error reply"
+        return Ack(key_id or decoded.id, verb, ok=ok, error=error, data=decoded.data)
+
+    # -- arrival ------------------------------------------------------------------------------
+
+    def wait_arrival(
+        self,
+        agent_ids: Iterable[str],
+        *,
+        goal: tuple[float, float] | None = None,
+        timeout_s: float,
+        on_progress: Callable[[list[AgentView]], None] | None = None,
+    ) -> Arrival:
+        """Wait until each agent reports ``arrived`` (at ``goal`` when given) in a state heard
+        after this call began, at most ``timeout_s``; ``on_progress`` sees the agents' views
+        after every batch of updates."""
+        wanted = tuple(sorted(set(agent_ids)))
+        start = self._clock()
+        deadline = start + timeout_s
+
+        def arrived(agent_id: str) -> bool:
+            view = self.view.agents.get(agent_id)
+            if view is None or view.state is None or view.heard_s is None:
+                return False
+            state = view.state
+            if view.heard_s < start or state.status != "arrived":
+                return False
+            if goal is None:
+                return True
+            return state.goal is not None and (
+                abs(state.goal[0] - goal[0]) <= GOAL_MATCH_M
+                and abs(state.goal[1] - goal[1]) <= GOAL_MATCH_M
+            )
+
+        while True:
+            self.poll()
+            if on_progress is not None:
+                on_progress([self.view.agents.get(a) or AgentView(a, False) for a in wanted])
+            done = tuple(a for a in wanted if arrived(a))
+            if len(done) == len(wanted) or self._clock() >= deadline:
+                return Arrival(done, tuple(a for a in wanted if a not in done))
+            self.wait(max(0.0, min(0.1, deadline - self._clock())))
+
+
+def _live_text(live: Iterable[str]) -> str:
+    ids = sorted(live)
+    if not ids:
+        return "no agent is live"
+    shown = ", ".join(ids[:10]) + (", …" if len(ids) > 10 else "")
+    return f"live: {shown}"
