@@ -43,6 +43,8 @@ from zenfleet_protocol.messages import (
     AgentState,
     Command,
     CommandReply,
+    LogChunk,
+    LogRecord,
     ProtocolError,
 )
 
@@ -96,6 +98,19 @@ class CommandResult:
 
     def acked_ids(self) -> tuple[str, ...]:
         return tuple(a.id for a in self.acks if a.ok)
+
+
+@dataclass(frozen=True, slots=True)
+class LogPage:
+    """Records of one ``@log`` query: consecutive ``records`` in seq order; ``next`` is the
+    ``since`` that continues after them; ``more`` says whether the agent holds records from
+    ``next`` on; ``oldest`` is the oldest seq it still retains (None: empty log)."""
+
+    agent_id: str
+    records: tuple[LogRecord, ...]
+    next: int
+    more: bool
+    oldest: int | None
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,6 +177,7 @@ class FleetClient:
         #: Messages rejected by their decoder, by kind (a bad message is counted, never fatal).
         self.rejected: Counter[str] = Counter()
         self._clock = clock
+        self._liveliness_answered = False
         self._alive: Inbox[tuple[str, bool]] = Inbox(16_384)
         self._states: Inbox[bytes] = Inbox(65_536)
         self._events: Inbox[tuple[str, bytes]] = Inbox(65_536)
@@ -279,16 +295,28 @@ class FleetClient:
                 yield update
 
     def alive_ids(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> tuple[str, ...]:
-        """Ask the router which agent liveliness tokens exist right now (sorted ids)."""
-        found: set[str] = set()
-        for reply in self.session.liveliness().get(keys.ALL_ALIVE_AGENTS, timeout=timeout_s):
-            if reply.ok is None:
-                continue
-            try:
-                found.add(keys.parse_alive_agent(str(reply.ok.key_expr)))
-            except keys.InvalidIdError:
-                self.rejected["liveliness"] += 1
-        return tuple(sorted(found))
+        """Ask the router which agent liveliness tokens exist right now (sorted ids).
+
+        Right after the session opened, the router may answer before it knows of this
+        session's interest, with nothing; so until a first answer named an agent, an empty
+        answer is asked again (woken by the liveliness subscription) until ``timeout_s``.
+        """
+        deadline = self._clock() + timeout_s
+        while True:
+            found: set[str] = set()
+            remaining = max(0.01, deadline - self._clock())
+            for reply in self.session.liveliness().get(keys.ALL_ALIVE_AGENTS, timeout=remaining):
+                if reply.ok is None:
+                    continue
+                try:
+                    found.add(keys.parse_alive_agent(str(reply.ok.key_expr)))
+                except keys.InvalidIdError:
+                    self.rejected["liveliness"] += 1
+            if found:
+                self._liveliness_answered = True
+            if found or self._liveliness_answered or self._clock() >= deadline:
+                return tuple(sorted(found))
+            self._alive.wait(min(0.1, max(0.0, deadline - self._clock())))
 
     def discover(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> list[AgentView]:
         """The live agents, each with its latest state if one arrives within ``timeout_s``."""
@@ -395,6 +423,60 @@ class FleetClient:
         error = decoded.error if decoded.error is not None or ok else "error reply"
         return Ack(key_id or decoded.id, verb, ok=ok, error=error, data=decoded.data)
 
+    # -- logs -------------------------------------------------------------------------------
+
+    def fetch_log(
+        self,
+        agent_id: str,
+        *,
+        since: int = 0,
+        limit: int | None = None,
+        timeout_s: float = 5.0,
+    ) -> LogPage:
+        """One query of ``zenfleet/agent/<id>/@log?since=SEQ;limit=N`` (chunked replies).
+
+        Only the consecutive run of records from the first one on is returned, so a reply cut
+        short (the agent died, the timeout struck) never leaves a hole behind ``next``: the
+        rest is fetched by the next query. Raises :class:`ClientError` when the agent sends
+        no chunk (not authorised or not reachable) or answers with an error.
+        """
+        keys.validate_agent_id(agent_id)
+        if since < 0 or (limit is not None and limit < 1):
+            raise ValueError("since must be >= 0 and limit >= 1")
+        selector = f"{keys.agent_log(agent_id)}?since={since}"
+        if limit is not None:
+            selector += f";limit={limit}"
+        chunks: list[LogChunk] = []
+        errors: list[str] = []
+        replies = self.session.get(
+            selector, consolidation=zenoh.ConsolidationMode.NONE, timeout=timeout_s
+        )
+        for reply in replies:
+            if reply.ok is None:
+                assert reply.err is not None
+                errors.append(_error_text(reply.err.payload.to_bytes()))
+                continue
+            try:
+                chunks.append(LogChunk.decode(reply.ok.payload.to_bytes()))
+            except ProtocolError as exc:
+                self.rejected["log"] += 1
+                errors.append(f"unreadable log chunk: {exc}")
+        if not chunks:
+            reason = errors[0] if errors else NO_REPLY
+            raise ClientError(f"{agent_id}: @log since {since}: {reason}")
+        return _page(agent_id, since, chunks)
+
+    def iter_log(
+        self, agent_id: str, *, since: int = 0, chunk: int = 1000, timeout_s: float = 5.0
+    ) -> Iterator[LogPage]:
+        """Page through an agent's log from ``since`` until it says there is no more."""
+        while True:
+            page = self.fetch_log(agent_id, since=since, limit=chunk, timeout_s=timeout_s)
+            yield page
+            if not page.more or page.next <= since:
+                return
+            since = page.next
+
     # -- arrival ------------------------------------------------------------------------------
 
     def wait_arrival(
@@ -434,6 +516,33 @@ class FleetClient:
             if len(done) == len(wanted) or self._clock() >= deadline:
                 return Arrival(done, tuple(a for a in wanted if a not in done))
             self.wait(max(0.0, min(0.1, deadline - self._clock())))
+
+
+def _error_text(payload: bytes) -> str:
+    try:
+        reply = CommandReply.decode(payload)
+    except ProtocolError:
+        text = payload[:200].decode("utf-8", "replace").strip().splitlines()
+        return text[0] if text else "error reply"
+    return reply.error or "error reply"
+
+
+def _page(agent_id: str, since: int, chunks: Sequence[LogChunk]) -> LogPage:
+    records = sorted(
+        {r.seq: r for c in chunks for r in c.records if r.seq >= since}.values(),
+        key=lambda r: r.seq,
+    )
+    run: list[LogRecord] = []
+    for record in records:
+        if run and record.seq != run[-1].seq + 1:
+            break
+        run.append(record)
+    last = max(chunks, key=lambda c: c.next)
+    oldest = min((c.oldest for c in chunks if c.oldest is not None), default=None)
+    if len(run) < len(records):  # a hole: stop before it, the next query fills it
+        return LogPage(agent_id, tuple(run), run[-1].seq + 1, True, oldest)
+    next_seq = max(last.next, run[-1].seq + 1 if run else since)
+    return LogPage(agent_id, tuple(run), next_seq, last.more, oldest)
 
 
 def _live_text(live: Iterable[str]) -> str:

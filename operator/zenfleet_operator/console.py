@@ -1,0 +1,280 @@
+"""``zenfleet operator``: the interactive full-screen console (Textual).
+
+A live fleet table (id, status, pose, goal, enables, controller, seconds since last heard), an
+events pane and a command line with history (up/down) and completion (tab; a grey suggestion
+is accepted with →). The Zenoh callbacks only fill the client's inboxes; a timer polls them on
+the UI thread. Commands run in worker threads so a slow agent never freezes the screen, and
+every error — bad input, no reply, a lost router — is shown inline, never raised.
+"""
+
+from __future__ import annotations
+
+import shlex
+from typing import ClassVar, Final
+
+from rich.text import Text
+from textual.app import App, ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Vertical
+from textual.suggester import Suggester
+from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
+
+from zenfleet_operator.client import ClientError, CommandResult, EventUpdate, FleetClient
+from zenfleet_operator.completion import CONSOLE_VERBS, complete
+from zenfleet_operator.grammar import AGENT_VERBS, AgentRequest, GrammarError, parse_agent_command
+from zenfleet_operator.render import FLEET_COLUMNS, ack_line, event_line, fleet_row, log_line
+from zenfleet_protocol.messages import LogRecord
+
+POLL_S: Final = 0.2
+LOG_LINES_SHOWN: Final = 50
+
+
+def console_verbs(*, world: bool) -> tuple[str, ...]:
+    """Every verb the console understands (``world`` only when the world has commands)."""
+    extra = ("world",) if world else ()
+    return tuple(sorted((*AGENT_VERBS, *CONSOLE_VERBS, *extra)))
+
+
+class _Completer(Suggester):
+    def __init__(self, app: OperatorConsole) -> None:
+        super().__init__(use_cache=False, case_sensitive=True)
+        self._app = app
+
+    async def get_suggestion(self, value: str) -> str | None:
+        completed = self._app.complete(value)
+        return completed.rstrip() if completed.rstrip() != value.rstrip() else None
+
+
+class CommandLine(Input):
+    """The command input with a history (up/down) and tab completion."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("up", "history(-1)", "previous", show=False),
+        Binding("down", "history(1)", "next", show=False),
+        Binding("tab", "complete", "complete", show=False, priority=True),
+    ]
+
+    def __init__(self, app: OperatorConsole) -> None:
+        super().__init__(
+            placeholder="command — e.g. goto a1 3 4, stop all, help",
+            id="command",
+            suggester=_Completer(app),
+        )
+        self._owner = app
+        self.history: list[str] = []
+        self._cursor = 0
+
+    def remember(self, line: str) -> None:
+        if line and (not self.history or self.history[-1] != line):
+            self.history.append(line)
+        self._cursor = len(self.history)
+
+    def action_history(self, step: int) -> None:
+        if not self.history:
+            return
+        self._cursor = max(0, min(len(self.history), self._cursor + step))
+        self.value = self.history[self._cursor] if self._cursor < len(self.history) else ""
+        self.cursor_position = len(self.value)
+
+    def action_complete(self) -> None:
+        self.value = self._owner.complete(self.value)
+        self.cursor_position = len(self.value)
+
+
+class OperatorConsole(App[None]):
+    """The console app; ``client`` must stay open while it runs."""
+
+    TITLE = "zenfleet operator"
+    CSS = """
+    #fleet { height: 2fr; }
+    #events { height: 1fr; border-top: solid $primary; }
+    #message { height: 1; }
+    """
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("ctrl+q", "quit", "quit")]
+
+    def __init__(
+        self,
+        client: FleetClient,
+        *,
+        ack_timeout_s: float = 2.0,
+        poll_s: float = POLL_S,
+        world_commands: bool = False,
+    ) -> None:
+        super().__init__()
+        self.client = client
+        self.ack_timeout_s = ack_timeout_s
+        self.poll_s = poll_s
+        self.world_commands = world_commands
+        self.verbs = console_verbs(world=world_commands)
+        #: Every line shown in the events pane (the pane itself only renders).
+        self.lines: list[str] = []
+        self.last_error: str | None = None
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Vertical():
+            yield DataTable(id="fleet", cursor_type="row", zebra_stripes=True)
+            yield RichLog(id="events", max_lines=2000, wrap=False)
+            yield Static("", id="message")
+            yield CommandLine(self)
+        yield Footer()
+
+    def on_mount(self) -> None:
+        table = self.query_one("#fleet", DataTable)
+        for column in FLEET_COLUMNS:
+            table.add_column(column, key=column)
+        self.set_interval(self.poll_s, self.refresh_fleet)
+        self.query_one(CommandLine).focus()
+        self.say(f"connected as operator {self.client.name}; type help for the verbs")
+
+    # -- the live part ------------------------------------------------------------------------
+
+    def refresh_fleet(self) -> None:
+        """Poll the client's inboxes and update the table and the events pane."""
+        try:
+            updates = self.client.poll()
+        except Exception as exc:  # never let the timer die: show it
+            self.show_error(f"polling failed: {exc}")
+            return
+        for update in updates:
+            if isinstance(update, EventUpdate):
+                self.say(event_line(update.agent_id, update.event))
+        table = self.query_one("#fleet", DataTable)
+        now = self.client.now_s()
+        existing = {key.value for key in table.rows}
+        for view in self.client.view.all():
+            row = fleet_row(view, now)
+            if view.id in existing:
+                for column, value in zip(FLEET_COLUMNS, row, strict=True):
+                    table.update_cell(view.id, column, value)
+            else:
+                table.add_row(*row, key=view.id)
+        self.sub_title = f"{len(self.client.view.live_ids())} agents live"
+
+    def say(self, line: str, *, style: str = "") -> None:
+        self.lines.append(line)
+        self.query_one("#events", RichLog).write(Text(line, style=style))
+
+    def show_error(self, message: str) -> None:
+        self.last_error = message
+        self.query_one("#message", Static).update(Text(f"error: {message}", style="bold red"))
+        self.say(f"error: {message}", style="red")
+
+    def show_info(self, message: str) -> None:
+        self.query_one("#message", Static).update(Text(message))
+
+    def complete(self, line: str) -> str:
+        return complete(line, self.client.view.live_ids(), verbs=self.verbs, world=False)
+
+    # -- commands -----------------------------------------------------------------------------
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        line = event.value.strip()
+        command_line = self.query_one(CommandLine)
+        command_line.value = ""
+        command_line.remember(line)
+        if line:
+            self.execute(line)
+
+    def execute(self, line: str) -> None:
+        """Run one command line; every failure ends up in :meth:`show_error`."""
+        try:
+            words = shlex.split(line)
+        except ValueError as exc:
+            self.show_error(f"cannot split {line!r}: {exc}")
+            return
+        verb, rest = words[0], words[1:]
+        self.say(f"> {line}", style="bold")
+        if verb in ("quit", "exit"):
+            self.exit()
+        elif verb == "help":
+            self._help()
+        elif verb == "clear":
+            self.query_one("#events", RichLog).clear()
+        elif verb == "fleet":
+            self._fleet()
+        elif verb == "logs":
+            self._logs(rest)
+        elif verb in AGENT_VERBS:
+            try:
+                request = parse_agent_command(verb, rest)
+            except GrammarError as exc:
+                self.show_error(str(exc))
+                return
+            self.show_info(f"sending {verb} to {request.target} …")
+            self.run_worker(lambda: self._send(request), thread=True, group="commands")
+        else:
+            self.show_error(f"unknown verb {verb[:40]!r} (known: {', '.join(self.verbs)})")
+
+    def _help(self) -> None:
+        for spec in AGENT_VERBS.values():
+            self.say(f"  {spec.usage}")
+        for usage in CONSOLE_VERBS.values():
+            self.say(f"  {usage}")
+        self.say("  TARGET: an agent id, a glob such as a*, or all; ↑/↓ history, tab completes")
+
+    def _fleet(self) -> None:
+        live = self.client.view.live_ids()
+        self.say(f"{len(live)} agents live: {', '.join(live) or 'none'}")
+
+    def _send(self, request: AgentRequest) -> None:
+        # Runs in a worker thread: only the client's queries here, the UI via call_from_thread.
+        try:
+            result = self.client.command(
+                request.target,
+                request.command.verb,
+                request.command.args,
+                timeout_s=self.ack_timeout_s,
+            )
+        except (ClientError, ValueError) as exc:
+            self.call_from_thread(self.show_error, str(exc))
+        except Exception as exc:
+            self.call_from_thread(self.show_error, f"{request.command.verb} failed: {exc}")
+        else:
+            self.call_from_thread(self._show_result, result)
+
+    def _show_result(self, result: CommandResult) -> None:
+        for ack in result.acks:
+            self.say(ack_line(ack), style="green" if ack.ok else "red")
+        if result.ok:
+            self.show_info(f"{result.verb}: {len(result.acks)} acknowledged")
+        else:
+            failed = [a.id for a in result.acks if not a.ok]
+            self.show_error(f"{result.verb}: not acknowledged by {', '.join(failed)}")
+
+    def _logs(self, words: list[str]) -> None:
+        if not 1 <= len(words) <= 2:
+            self.show_error("usage: logs ID [SINCE]")
+            return
+        agent_id = words[0]
+        try:
+            since = int(words[1]) if len(words) > 1 else None
+        except ValueError:
+            self.show_error(f"bad sequence number {words[1][:40]!r} for SINCE")
+            return
+        if since is not None and since < 0:
+            self.show_error("SINCE must be >= 0")
+            return
+        self.run_worker(lambda: self._fetch_logs(agent_id, since), thread=True, group="logs")
+
+    def _fetch_logs(self, agent_id: str, since: int | None) -> None:
+        try:
+            records: list[LogRecord] = []
+            for page in self.client.iter_log(agent_id, since=since or 0):
+                records.extend(page.records)
+                if since is None:
+                    records = records[-LOG_LINES_SHOWN:]
+        except (ClientError, ValueError) as exc:
+            self.call_from_thread(self.show_error, str(exc))
+            return
+        except Exception as exc:
+            self.call_from_thread(self.show_error, f"logs failed: {exc}")
+            return
+        lines = [f"{agent_id} {log_line(r)}" for r in records[-LOG_LINES_SHOWN:]]
+
+        def show() -> None:
+            for line in lines:
+                self.say(line)
+            self.show_info(f"{agent_id}: {len(lines)} log records shown")
+
+        self.call_from_thread(show)

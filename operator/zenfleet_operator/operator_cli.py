@@ -1,0 +1,337 @@
+"""``zenfleet operator``: the interactive console, or one-shot verbs for scripts (DESIGN §6).
+
+``zenfleet operator [--connect EP …] [VERB …]``: without a VERB the full-screen console starts;
+with one, the verb runs once and the exit code says how it went: 0 only when every addressed
+agent acknowledged (and, with ``goto --wait``, arrived), 1 on a runtime failure (no router, no
+agents reachable, an agent refused or did not answer), 2 on bad input. ``--json`` prints
+machine-readable results on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, Final
+
+from zenfleet_operator.client import DEFAULT_TIMEOUT_S, ClientError, CommandResult, FleetClient
+from zenfleet_operator.collect import DEFAULT_CHUNK, collect
+from zenfleet_operator.fleetview import AgentView
+from zenfleet_operator.grammar import AGENT_VERBS, GrammarError, parse_agent_command
+from zenfleet_operator.render import ack_line, fleet_table, log_line
+from zenfleet_operator.store import EXPORT_FORMATS, LogStore, StoreError
+from zenfleet_operator.targets import TargetError, parse_target
+from zenfleet_protocol.bus import BusConfigError, BusError, BusOptions, add_bus_arguments
+from zenfleet_protocol.keys import InvalidIdError, validate_agent_id
+from zenfleet_protocol.process import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    OneLineParser,
+    RuntimeFailure,
+    StopFlag,
+    UsageError,
+    positive,
+    run_cli,
+    stop_on_signals,
+)
+
+PROG: Final = "zenfleet operator"
+DEFAULT_STORE: Final = Path("fleet-logs.sqlite")
+DEFAULT_WAIT_S: Final = 300.0
+#: The agent verbs registered as one-shot verbs (each really answered by the agents).
+ONE_SHOT_AGENT_VERBS: Final = ("stop", "start", "enable", "disable", "set", "gripper")
+
+_COMMON_DEFAULTS: Final[dict[str, Any]] = {
+    "connect": None,
+    "listen": None,
+    "zenoh_config": None,
+    "namespace": None,
+    "json": False,
+    "ack_timeout": DEFAULT_TIMEOUT_S,
+    "name": None,
+}
+
+
+def _common() -> OneLineParser:
+    # Accepted before and after the verb; SUPPRESS keeps a sub-parser from resetting them.
+    common = OneLineParser(add_help=False, argument_default=argparse.SUPPRESS)
+    add_bus_arguments(common)
+    common.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    common.add_argument(
+        "--ack-timeout",
+        type=positive(),
+        metavar="S",
+        help=f"how long to wait for each agent's ack (default {DEFAULT_TIMEOUT_S:g} s)",
+    )
+    common.add_argument("--name", help="operator name for the liveliness token")
+    return common
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = _common()
+    parser = OneLineParser(
+        prog=PROG,
+        parents=[common],
+        description="Command the fleet: the interactive console without VERB, else one verb.",
+    )
+    subs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=OneLineParser)
+
+    def sub(verb: str, text: str) -> argparse.ArgumentParser:
+        return subs.add_parser(verb, parents=[common], help=text, description=text)
+
+    sub("fleet", "list the live agents (--json: a list of {id, status, pose, goal, …})")
+    goto = sub("goto", "send agents to a goal: goto ID|GLOB|all X Y [TOLERANCE]")
+    goto.add_argument("words", nargs="+", metavar="TARGET X Y [TOLERANCE]")
+    goto.add_argument("--wait", action="store_true", help="wait until every agent arrived")
+    goto.add_argument(
+        "--timeout",
+        type=positive(),
+        default=DEFAULT_WAIT_S,
+        metavar="S",
+        help=f"with --wait: give up after S seconds (default {DEFAULT_WAIT_S:g})",
+    )
+    for verb in ONE_SHOT_AGENT_VERBS:
+        spec = AGENT_VERBS[verb]
+        p = sub(verb, spec.usage)
+        p.add_argument("words", nargs="+", metavar=spec.usage.partition(" ")[2])
+    logs = sub("logs", "print an agent's Layer-4 log records")
+    logs.add_argument("agent", metavar="ID")
+    logs.add_argument("--since", type=_seq, default=0, metavar="SEQ", help="first seq (default 0)")
+    logs.add_argument("--tail", action="store_true", help="keep printing new records (Ctrl-C)")
+    coll = sub("collect", "pull new log records of every (or the named) agent into SQLite")
+    coll.add_argument("targets", nargs="*", metavar="ID|GLOB", help="default: every live agent")
+    coll.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_STORE,
+        metavar="FILE",
+        help=f"SQLite store (default {DEFAULT_STORE})",
+    )
+    coll.add_argument("--export", choices=EXPORT_FORMATS, help="also export every record")
+    coll.add_argument(
+        "--export-file", type=Path, metavar="PATH", help="export path (default FILE.<format>)"
+    )
+    coll.add_argument(
+        "--chunk", type=positive(int), default=DEFAULT_CHUNK, metavar="N", help="records/query"
+    )
+    return parser
+
+
+def _seq(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a sequence number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a sequence number >= 0, got {text!r}")
+    return value
+
+
+def _print_json(value: object) -> None:
+    print(json.dumps(value, indent=None, separators=(",", ":")), flush=True)
+
+
+# -- the verbs ----------------------------------------------------------------------------------
+
+
+def _fleet(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+    agents = client.discover(timeout_s=args.ack_timeout)
+    now = client.now_s()
+    if args.json:
+        _print_json([a.to_json(now) for a in agents])
+    elif agents:
+        from rich.console import Console
+
+        Console().print(fleet_table(agents, now))
+    if not agents:
+        raise RuntimeFailure("no agents reachable (no agent liveliness token seen)")
+    return EXIT_OK
+
+
+def _report(result: CommandResult, args: argparse.Namespace, extra: dict[str, Any]) -> None:
+    if args.json:
+        _print_json(
+            {
+                "verb": result.verb,
+                "target": str(result.target),
+                "ok": result.ok,
+                "acks": [a.to_json() for a in result.acks],
+                **extra,
+            }
+        )
+    else:
+        for ack in result.acks:
+            print(ack_line(ack), flush=True)
+
+
+def _agent_verb(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+    try:
+        request = parse_agent_command(args.verb, args.words)
+    except GrammarError as exc:
+        raise UsageError(str(exc)) from None
+    result = client.command(
+        request.target, request.command.verb, request.command.args, timeout_s=args.ack_timeout
+    )
+    extra: dict[str, Any] = {}
+    ok = result.ok
+    if args.verb == "goto" and args.wait and result.acked_ids():
+        goal = (request.command.args["x"], request.command.args["y"])
+        progress = _WaitProgress(quiet=args.json)
+        try:
+            arrival = client.wait_arrival(
+                result.acked_ids(), goal=goal, timeout_s=args.timeout, on_progress=progress.show
+            )
+        finally:
+            progress.close()
+        extra = {"arrived": list(arrival.arrived), "pending": list(arrival.pending)}
+        ok = ok and arrival.ok
+        _report(result, args, extra)
+        if not args.json:
+            for agent_id in arrival.pending:
+                print(f"{agent_id}: not arrived within {args.timeout:g} s", flush=True)
+            if arrival.arrived:
+                print(f"arrived: {', '.join(arrival.arrived)}", flush=True)
+    else:
+        _report(result, args, extra)
+    return EXIT_OK if ok else EXIT_FAILURE
+
+
+class _WaitProgress:
+    """A live table on stderr while ``goto --wait`` waits (plain lines when not a terminal)."""
+
+    def __init__(self, *, quiet: bool) -> None:
+        from rich.console import Console
+        from rich.live import Live
+
+        self._console = Console(stderr=True)
+        self._live: Live | None = None
+        self._last: dict[str, str] = {}
+        self._quiet = quiet
+        if self._console.is_terminal:
+            self._live = Live(console=self._console, auto_refresh=False, transient=True)
+            self._live.start()
+
+    def show(self, views: list[AgentView]) -> None:
+        from zenfleet_operator.render import progress_table, progress_text
+
+        if self._live is not None:
+            self._live.update(progress_table(views), refresh=True)
+            return
+        if self._quiet:
+            return
+        for view in views:  # one line per status change
+            if self._last.get(view.id) != view.status:
+                self._last[view.id] = view.status
+                print(progress_text(view), file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._live is not None:
+            self._live.stop()
+
+
+def _logs(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
+    agent_id = _agent_id(args.agent)
+    since = args.since
+    while True:
+        for page in client.iter_log(agent_id, since=since, timeout_s=max(args.ack_timeout, 5.0)):
+            for record in page.records:
+                if args.json:
+                    _print_json({"agent": agent_id, **record._to_wire()})
+                else:
+                    print(log_line(record), flush=True)
+            since = page.next
+        if not args.tail or stop.wait(0.5):
+            return EXIT_OK
+
+
+def _agent_id(text: str) -> str:
+    try:
+        return validate_agent_id(text)
+    except InvalidIdError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _collect(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+    try:
+        targets = [parse_target(t) for t in args.targets]
+    except TargetError as exc:
+        raise UsageError(str(exc)) from None
+    live = client.alive_ids(timeout_s=args.ack_timeout)
+    if not targets:
+        ids: set[str] = set(live)
+        if not ids:
+            raise RuntimeFailure("no agents reachable (no agent liveliness token seen)")
+    else:
+        ids = set()
+        for target in targets:
+            matched = target.select(live) if target.kind != "id" else (target.text,)
+            if not matched:
+                raise RuntimeFailure(f"no live agent matches {target}")
+            ids.update(matched)
+    try:
+        with LogStore(args.out) as store:
+            results = collect(client, store, ids, chunk=args.chunk)
+            exported = None
+            if args.export:
+                path = args.export_file or args.out.with_suffix(f".{args.export}")
+                exported = (str(path), store.export(path, args.export))
+    except StoreError as exc:
+        raise RuntimeFailure(str(exc)) from None
+    if args.json:
+        out: dict[str, Any] = {"store": str(args.out), "agents": [r.to_json() for r in results]}
+        if exported is not None:
+            out["export"] = {"path": exported[0], "records": exported[1]}
+        _print_json(out)
+    else:
+        for result in results:
+            print(result.line(), flush=True)
+        if exported is not None:
+            print(f"exported {exported[1]} records to {exported[0]}", flush=True)
+    return EXIT_OK if all(r.ok for r in results) else EXIT_FAILURE
+
+
+def _console(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+    from zenfleet_operator.console import OperatorConsole
+
+    OperatorConsole(client, ack_timeout_s=args.ack_timeout).run()
+    return EXIT_OK
+
+
+Verb = Callable[[FleetClient, argparse.Namespace, StopFlag], int]
+_VERBS: Final[dict[str, Verb]] = {
+    "fleet": _fleet,
+    "goto": _agent_verb,
+    **dict.fromkeys(ONE_SHOT_AGENT_VERBS, _agent_verb),
+    "logs": _logs,
+    "collect": _collect,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    for key, value in _COMMON_DEFAULTS.items():
+        if not hasattr(args, key):
+            setattr(args, key, value)
+
+    def body() -> int:
+        try:
+            name = validate_agent_id(args.name) if args.name is not None else None
+            options = BusOptions.from_args(args)
+            with stop_on_signals(StopFlag()) as stop:
+                if args.verb is None and not (sys.stdin.isatty() and sys.stdout.isatty()):
+                    raise UsageError(
+                        "the console needs a terminal; for scripts give a VERB (see --help)"
+                    )
+                with FleetClient.connect(options=options, name=name) as client:
+                    verb = _console if args.verb is None else _VERBS[args.verb]
+                    return verb(client, args, stop)
+        except InvalidIdError as exc:
+            raise UsageError(str(exc)) from None
+        except BusConfigError as exc:
+            raise UsageError(str(exc)) from None
+        except (BusError, ClientError) as exc:
+            raise RuntimeFailure(str(exc)) from None
+
+    return run_cli(PROG, body)
