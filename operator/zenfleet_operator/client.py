@@ -464,7 +464,7 @@ class FleetClient:
         if not chunks:
             reason = errors[0] if errors else NO_REPLY
             raise ClientError(f"{agent_id}: @log since {since}: {reason}")
-        return _page(agent_id, since, chunks)
+        return page_from_chunks(agent_id, since, chunks)
 
     def iter_log(
         self, agent_id: str, *, since: int = 0, chunk: int = 1000, timeout_s: float = 5.0
@@ -527,7 +527,9 @@ def _error_text(payload: bytes) -> str:
     return reply.error or "error reply"
 
 
-def _page(agent_id: str, since: int, chunks: Sequence[LogChunk]) -> LogPage:
+def page_from_chunks(agent_id: str, since: int, chunks: Sequence[LogChunk]) -> LogPage:
+    """Merge the chunks of one ``@log`` query into a page of consecutive records from
+    ``since`` on (duplicates dropped; at a hole the page stops and says there is more)."""
     records = sorted(
         {r.seq: r for c in chunks for r in c.records if r.seq >= since}.values(),
         key=lambda r: r.seq,
