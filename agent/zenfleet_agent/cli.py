@@ -3,41 +3,35 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 
+import zenoh
+
+from zenfleet_agent.commands import CommandError, Control
 from zenfleet_agent.controllers import DEFAULT_CONTROLLER, controller_names, make_controller
+from zenfleet_agent.layer_registry import LayerLoadError, discover, resolve
+from zenfleet_agent.layers import LayerCommandError, UserLayer
+from zenfleet_agent.memory import DEFAULT_RETAIN, LogStoreError, Memory
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
 from zenfleet_agent.service import run_agent
 from zenfleet_protocol import keys
-from zenfleet_protocol.bus import (
-    BusConfigError,
-    BusError,
-    BusOptions,
-    add_bus_arguments,
-    open_session,
-)
+from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
 from zenfleet_protocol.process import (
     EXIT_OK,
     OneLineParser,
     RuntimeFailure,
     StopFlag,
     UsageError,
+    positive,
     run_cli,
-    stop_on_signals,
 )
 
 PROG = "zenfleet agent"
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+log = logging.getLogger("zenfleet.agent")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,23 +50,65 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--sensor-timeout",
-        type=_positive,
+        type=positive(),
         default=0.5,
         metavar="S",
         help="stop the wheels when no sensor packet arrived for S seconds (default 0.5)",
     )
     parser.add_argument(
         "--goal-tolerance",
-        type=_positive,
+        type=positive(),
         default=DEFAULT_GOAL_TOLERANCE_M,
         metavar="M",
         help=f"distance at which the goal counts as reached (default {DEFAULT_GOAL_TOLERANCE_M})",
+    )
+    parser.add_argument(
+        "--layer",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="load a user layer: a registered name (gripper, patrol, follow, or any entry point "
+        "of group zenfleet.layers) or module:Class, optionally =JSON configure arguments; "
+        "repeatable, stacked in order (first lowest)",
+    )
+    parser.add_argument(
+        "--log-dir",
+        type=Path,
+        metavar="DIR",
+        help="durable Layer-4 memory in DIR/<id>.sqlite: survives restarts, the agent resumes "
+        "its goal from it (default: a throw-away log in a temporary directory)",
+    )
+    parser.add_argument(
+        "--log-every",
+        type=positive(int),
+        default=10,
+        metavar="N",
+        help="record sensor, state and field samples every N packets (default 10)",
+    )
+    parser.add_argument(
+        "--log-retain",
+        type=positive(int),
+        default=DEFAULT_RETAIN,
+        metavar="N",
+        help=f"keep at most N records, dropping the oldest (default {DEFAULT_RETAIN})",
     )
     parser.add_argument(
         "--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR")
     )
     add_bus_arguments(parser)
     return parser
+
+
+def _layers(specs: Sequence[str]) -> tuple[list[UserLayer], list[tuple[str, dict[str, object]]]]:
+    try:
+        resolved = resolve(specs, discover())
+        layers = [spec.cls() for spec in resolved]
+    except LayerLoadError as exc:
+        raise UsageError(str(exc)) from None
+    except Exception as exc:  # a layer class whose constructor fails
+        raise UsageError(f"cannot build a layer: {type(exc).__name__}: {exc}") from None
+    configs = [(s.cls.name, s.config) for s in resolved if s.config is not None]
+    return layers, configs
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -88,21 +124,61 @@ def main(argv: Sequence[str] | None = None) -> int:
         logging.basicConfig(
             level=args.log_level, format=f"%(asctime)s {PROG} {agent_id}: %(message)s"
         )
-        runtime = AgentRuntime(
-            agent_id=agent_id,
-            controller_name=args.controller,
-            make_controller=lambda platform: make_controller(args.controller, platform),
-            sensor_timeout_s=args.sensor_timeout,
+        layers, configs = _layers(args.layer)
+        control = Control(
             goal_tolerance_m=args.goal_tolerance,
+            sensor_timeout_s=args.sensor_timeout,
+            log_every=args.log_every,
         )
-        options = BusOptions.from_args(args)
-        try:
-            with stop_on_signals(StopFlag()) as stop, open_session(options) as session:
-                run_agent(session, runtime, stop)
-        except BusConfigError as exc:
-            raise UsageError(str(exc)) from None
-        except BusError as exc:
-            raise RuntimeFailure(str(exc)) from None
+        with tempfile.TemporaryDirectory(prefix=f"zenfleet-{agent_id}-") as scratch:
+            log_dir = args.log_dir if args.log_dir is not None else Path(scratch)
+            try:
+                memory = Memory(log_dir, agent_id, retain=args.log_retain)
+            except LogStoreError as exc:
+                raise RuntimeFailure(str(exc)) from None
+            try:
+                runtime = AgentRuntime(
+                    agent_id=agent_id,
+                    controller_name=args.controller,
+                    make_controller=lambda platform: make_controller(args.controller, platform),
+                    control=control,
+                    layers=layers,
+                    next_seq=memory.next_seq,
+                )
+                for name, config in configs:
+                    try:
+                        runtime.configure_layer(name, dict(config))
+                    except (CommandError, LayerCommandError) as exc:
+                        raise UsageError(f"--layer {name}: {exc}") from None
+                _resume(runtime, memory)
+
+                def serve_agent(session: zenoh.Session, stop: StopFlag) -> None:
+                    run_agent(session, runtime, stop, memory=memory)
+
+                serve(BusOptions.from_args(args), serve_agent)
+            finally:
+                memory.close()
         return EXIT_OK
 
     return run_cli(PROG, body)
+
+
+def _resume(runtime: AgentRuntime, memory: Memory) -> None:
+    snapshot = memory.control()
+    if snapshot is None:
+        return
+    try:
+        control = Control.from_dict(snapshot)
+    except CommandError as exc:
+        log.warning("not resuming from %s: %s", memory.path, exc)
+        return
+    # Goal, running, enables and speed come back from memory; the process settings given
+    # on this command line (sensor timeout, log decimation) stay as given.
+    runtime.restore(
+        dataclasses.replace(
+            control,
+            sensor_timeout_s=runtime.control.sensor_timeout_s,
+            log_every=runtime.control.log_every,
+        )
+    )
+    log.info("resumed from %s: goal %s", memory.path, control.goal)

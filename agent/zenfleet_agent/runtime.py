@@ -1,30 +1,58 @@
 """The agent's pure runtime: decoded messages in, messages to publish out (no I/O).
 
-The Zenoh adapter (:mod:`zenfleet_agent.service`) feeds it world info, sensor packets and the
-passage of time; it answers with the wheel command, the state (which doubles as the agent's
-heartbeat) and events. Safety lives here so it is testable without a network: when sensor
-packets stop for ``sensor_timeout_s`` the wheels go to 0 and the status becomes ``no-world``,
-and the agent recovers by itself when packets return.
+The Zenoh adapter (:mod:`zenfleet_agent.service`) feeds it world info, sensor packets,
+commands, agent-to-agent messages, watched agents' states and the passage of time; it answers
+with the wheel command, the state (which doubles as the agent's heartbeat), events, the
+Layer-4 records to commit, outgoing messages and, when it changed, the control snapshot to
+persist. Safety lives here so it is testable without a network: when sensor packets stop for
+``sensor_timeout`` the wheels go to 0 and the status becomes ``no-world``, and the agent
+recovers by itself when packets return.
+
+Per sensor packet: user layers step (lowest first) and their motion requests are combined
+(:func:`zenfleet_agent.layers.combine`); the request's goal overrides the operator's, a hold,
+``stop`` or ``disable drive`` give the controller ``enables.drive = False`` *and* force the
+wheels to 0 here (whatever the controller does), and the speed scales multiply both wheels.
+
+Every record gets the next ``seq`` of this agent (``next_seq`` comes from memory on start);
+events are records too, published with the same seq.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from zenfleet_agent.commands import SETTINGS, CommandError, Control
 from zenfleet_agent.controller import Controller, ControlOutput, Observation, Platform
+from zenfleet_agent.layers import (
+    NO_REQUEST,
+    LayerCommandError,
+    LayerContext,
+    LayerInput,
+    MotionRequest,
+    Outgoing,
+    PeerState,
+    UserLayer,
+    combine,
+)
 from zenfleet_protocol.messages import (
     AgentEvent,
     AgentState,
     Arbitration,
-    Enables,
+    Command,
+    CommandReply,
+    LogRecord,
+    ProtocolError,
     SensorPacket,
     SlotInfo,
     WheelCommand,
     WorldInfo,
+    check_data,
+    decode_command,
 )
 
 DEFAULT_GOAL_TOLERANCE_M = 0.1
@@ -36,11 +64,19 @@ class SlotError(Exception):
 
 @dataclass(frozen=True, slots=True)
 class Outputs:
-    """What the service publishes after one runtime call."""
+    """What the service commits and publishes after one runtime call.
+
+    ``records`` (seq order, events included) go to memory in one transaction together with
+    ``control`` (the new snapshot, None when unchanged); only then are ``wheels``, ``state``,
+    ``events`` and ``messages`` published, so nothing seen outside can be lost by a crash.
+    """
 
     state: AgentState
     wheels: WheelCommand | None = None
     events: tuple[AgentEvent, ...] = ()
+    records: tuple[LogRecord, ...] = ()
+    messages: tuple[Outgoing, ...] = ()
+    control: Control | None = None
 
 
 @dataclass(slots=True)
@@ -48,7 +84,6 @@ class _Slot:
     platform: Platform
     controller: Controller[Any]
     controller_state: Any
-    enables: Enables
 
 
 @dataclass(slots=True)
@@ -56,33 +91,75 @@ class AgentRuntime:
     """One agent's runtime state machine.
 
     ``make_controller`` builds the controller once the world has told the agent its platform
-    (body and sensor layout); a new world (different info) rebuilds it.
+    (body and sensor layout); a new world (different info) rebuilds it. ``layers`` are the
+    user layers, lowest first. ``next_seq`` is the seq of the next record.
     """
 
     agent_id: str
     controller_name: str
     make_controller: Callable[[Platform], Controller[Any]]
-    sensor_timeout_s: float = 0.5
-    goal_tolerance_m: float = DEFAULT_GOAL_TOLERANCE_M
-    goal: tuple[float, float] | None = None
+    control: Control = field(default_factory=Control)
+    layers: Sequence[UserLayer] = ()
+    next_seq: int = 0
+    _seeded: bool = False
+    _control_dirty: bool = False
     _slot: _Slot | None = None
     _info: WorldInfo | None = None
     _last_packet_s: float | None = None
+    _packets: int = 0
     _tick: int = 0
     _t_s: float = 0.0
     _pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     _status: str = "no-world"
-    _next_seq: int = 0
+    _goal: tuple[float, float] | None = None  # the goal driven to (a layer may override)
     _last: ControlOutput | None = None
+    _records: list[LogRecord] = field(default_factory=list)
     _events: list[AgentEvent] = field(default_factory=list)
+    _outgoing: list[Outgoing] = field(default_factory=list)
+    _peers: dict[str, tuple[AgentState, float]] = field(default_factory=dict)
+    _contexts: dict[str, LayerContext] = field(default_factory=dict)
+    _failing: set[str] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        names = [layer.name for layer in self.layers]
+        if len(set(names)) != len(names):
+            raise ValueError(f"duplicate layer names in {names}")
+        for layer in self.layers:
+            self._contexts[layer.name] = LayerContext(
+                layer.name,
+                log=self._log_record,
+                send=self._outgoing.append,
+            )
+        self._goal = self.control.goal
 
     @property
     def status(self) -> str:
         return self._status
 
     @property
+    def goal(self) -> tuple[float, float] | None:
+        """The operator's goal (a layer's override is in the state message, not here)."""
+        return self.control.goal
+
+    @property
     def has_world(self) -> bool:
         return self._info is not None
+
+    def restore(self, control: Control) -> None:
+        """Resume from memory after a restart: the remembered goal, enables and settings win
+        over the world's slot."""
+        self.control = control
+        self._goal = control.goal
+        self._seeded = True
+        self._event("resumed", control.to_dict())
+
+    def watched_agents(self) -> frozenset[str]:
+        """Agents whose state the layers need (the service subscribes to them)."""
+        watched: set[str] = set()
+        for layer in self.layers:
+            watched |= layer.watched_agents()
+        watched.discard(self.agent_id)
+        return frozenset(watched)
 
     def on_world_info(self, info: WorldInfo) -> None:
         """Take this agent's slot from the world's info; raise SlotError if there is none."""
@@ -96,11 +173,18 @@ class AgentRuntime:
             )
         platform = _platform(slot, dt_s=info.dt)
         controller = self.make_controller(platform)
-        self._slot = _Slot(platform, controller, controller.initial_state(), slot.enable)
-        first_world = self._info is None
+        self._slot = _Slot(platform, controller, controller.initial_state())
+        first_world = self._info is None and not self._seeded
         self._info = info
-        if first_world and self.goal is None:
-            self.goal = slot.goal
+        if first_world:
+            # The scenario's goal and enables are the starting point; commands change them.
+            self._seeded = True
+            self._set_control(
+                dataclasses.replace(
+                    self.control, goal=self.control.goal or slot.goal, enables=slot.enable
+                )
+            )
+            self._goal = self.control.goal
         self._event("world", {"name": info.name, "dt": info.dt, "mode": info.mode})
 
     def on_world_lost(self) -> Outputs:
@@ -112,6 +196,89 @@ class AgentRuntime:
     def on_shutdown(self) -> Outputs:
         """The agent process is stopping: wheels to 0, status ``stopped``."""
         return self._stop("stopped")
+
+    def on_peer_state(self, state: AgentState, now_s: float) -> None:
+        """The newest broadcast state of a watched agent."""
+        self._peers[state.id] = (state, now_s)
+
+    def on_message(self, subject: str, data: dict[str, Any]) -> None:
+        """An agent-to-agent message on ``msg/<subject>``: logged, then handed to every layer."""
+        self._record("msg", {"subject": subject, "data": data})
+        for layer in self.layers:
+            try:
+                layer.on_message(subject, data, self._contexts[layer.name])
+            except Exception as exc:  # a user layer's bug must not stop the agent
+                self._event("layer_error", {"layer": layer.name, "error": _line(exc)})
+
+    def on_command(self, verb: str, payload: bytes) -> CommandReply:
+        """Validate and apply one ``@ctl/<verb>`` command; the reply is the ack.
+
+        Every command received (applied or refused) is a ``command`` event and record.
+        """
+        verb = verb[:64]
+        try:
+            command = decode_command(verb, payload)
+            data = self._apply(command)
+        except (ProtocolError, CommandError, LayerCommandError) as exc:
+            seq = self._event("command", {"verb": verb, "ok": False, "error": str(exc)})
+            return CommandReply(
+                ok=False, id=self.agent_id, verb=verb, error=str(exc), data={"seq": seq}
+            )
+        seq = self._event("command", {"verb": verb, "ok": True, "args": command.args})
+        return CommandReply(ok=True, id=self.agent_id, verb=verb, data={**data, "seq": seq})
+
+    def _apply(self, command: Command) -> dict[str, Any]:
+        args, control = command.args, self.control
+        match command.verb:
+            case "goto":
+                control = dataclasses.replace(
+                    control,
+                    goal=(args["x"], args["y"]),
+                    goal_tolerance_m=args.get("tolerance", control.goal_tolerance_m),
+                )
+                self._set_control(control)
+                self._goal = control.goal
+                return {"goal": [args["x"], args["y"]], "running": control.running}
+            case "stop" | "start":
+                self._set_control(dataclasses.replace(control, running=command.verb == "start"))
+                return {"running": self.control.running}
+            case "enable" | "disable":
+                enables = control.enables.with_layer(args["layer"], command.verb == "enable")
+                self._set_control(dataclasses.replace(control, enables=enables))
+                return {"enables": enables.to_dict()}
+            case "set":
+                self._set_control(control.set(args["name"], args["value"]))
+                return {
+                    "name": args["name"],
+                    "value": getattr(self.control, SETTINGS[args["name"]].attr),
+                }
+            case "gripper":
+                return self._layer_command("gripper", args["action"], {})
+            case "layer":
+                return self._layer_command(args["name"], args["verb"], args.get("args", {}))
+        raise CommandError(f"verb {command.verb!r} is not handled")  # pragma: no cover
+
+    def _layer_command(self, name: str, verb: str, args: dict[str, Any]) -> dict[str, Any]:
+        layer = next((layer for layer in self.layers if layer.name == name), None)
+        if layer is None:
+            loaded = ", ".join(layer.name for layer in self.layers) or "none"
+            raise CommandError(
+                f"no layer {name!r:.60} is loaded (loaded: {loaded}; start the agent with "
+                f"--layer {name:.60})"
+            )
+        try:
+            result = layer.command(verb, args, self._contexts[name])
+            checked = check_data(result, f"layer {name} reply")
+        except LayerCommandError:
+            raise
+        except Exception as exc:  # a user layer's bug is the command's failure, not the agent's
+            raise CommandError(f"layer {name!r} failed: {_line(exc)}") from None
+        return {"layer": name, "result": checked}
+
+    def configure_layer(self, name: str, args: dict[str, Any]) -> None:
+        """Send ``configure`` with the ``--layer SPEC=JSON`` arguments; CommandError or
+        LayerCommandError on refusal."""
+        self._layer_command(name, "configure", args)
 
     def on_sensors(self, packet: SensorPacket, now_s: float) -> Outputs:
         """Run one control step for ``packet``; answer with wheels for the same tick."""
@@ -126,67 +293,182 @@ class AgentRuntime:
             )
         self._last_packet_s = now_s
         self._tick, self._t_s, self._pose = packet.tick, packet.t, packet.pose
+        control = self.control
+        request = self._step_layers(packet, ranges, slot.platform, now_s)
+        self._goal = request.goal if request.goal is not None else control.goal
+        drive = control.enables.drive and control.running and not request.hold
         obs = Observation(
             tick=packet.tick,
             t_s=packet.t,
             pose=packet.pose,
             wheels_mps=packet.wheels,
             ranges_m=ranges,
-            goal=self.goal,
-            goal_tolerance_m=self.goal_tolerance_m,
-            enables=slot.enables,
+            goal=self._goal,
+            goal_tolerance_m=control.goal_tolerance_m,
+            enables=dataclasses.replace(control.enables, drive=drive),
         )
         slot.controller_state, output = slot.controller.step(slot.controller_state, obs)
+        status = output.status
+        if not drive:
+            output = dataclasses.replace(output, wheels_ref_mps=(0.0, 0.0))
+            if not control.running or status not in ("arrived", "idle"):
+                status = "stopped"
+        else:
+            scale = control.speed_scale * request.speed_scale
+            if scale != 1.0:
+                vr, vl = output.wheels_ref_mps
+                output = dataclasses.replace(output, wheels_ref_mps=(vr * scale, vl * scale))
         self._last = output
-        self._set_status(output.status)
+        self._set_status(status)
+        state = self._state()
+        self._packets += 1
+        if self._packets % control.log_every == 1 or control.log_every == 1:
+            self._log_sample(packet, state)
         wheels = WheelCommand(tick=packet.tick, wheels=output.wheels_ref_mps)
-        return Outputs(state=self._state(), wheels=wheels, events=self._take_events())
+        return self._outputs(state, wheels)
+
+    def _step_layers(
+        self, packet: SensorPacket, ranges: Any, platform: Platform, now_s: float
+    ) -> MotionRequest:
+        if not self.layers:
+            return NO_REQUEST
+        control = self.control
+        base = LayerInput(
+            tick=packet.tick,
+            t_s=packet.t,
+            pose=packet.pose,
+            wheels_mps=packet.wheels,
+            ranges_m=ranges,
+            contact=packet.contact,
+            fields=packet.fields,
+            goal=control.goal,
+            goal_tolerance_m=control.goal_tolerance_m,
+            enables=control.enables,
+            running=control.running,
+            previous=self._last,
+            platform=platform,
+            peers={k: PeerState(s, now_s - at) for k, (s, at) in self._peers.items()},
+        )
+        request = NO_REQUEST
+        for layer in self.layers:
+            try:
+                asked = layer.step(
+                    dataclasses.replace(base, below=request), self._contexts[layer.name]
+                )
+                if not isinstance(asked, MotionRequest):
+                    raise TypeError(f"step returned {type(asked).__name__}, not MotionRequest")
+                self._failing.discard(layer.name)
+            except Exception as exc:  # safety first: a failing layer holds the agent still
+                if layer.name not in self._failing:
+                    self._failing.add(layer.name)
+                    self._event("layer_error", {"layer": layer.name, "error": _line(exc)})
+                asked = MotionRequest(hold=True, reason=f"layer {layer.name} failed")
+            request = combine(request, asked)
+        return request
+
+    def _log_sample(self, packet: SensorPacket, state: AgentState) -> None:
+        self._record(
+            "sensors",
+            {
+                "pose": list(packet.pose),
+                "wheels": list(packet.wheels),
+                "ranges": list(packet.ranges),
+                "contact": packet.contact,
+            },
+        )
+        if packet.fields:
+            self._record("field", {"pose": list(packet.pose), "fields": dict(packet.fields)})
+        self._record(
+            "state",
+            {
+                "status": state.status,
+                "goal": list(state.goal) if state.goal is not None else None,
+                "enables": state.enables.to_dict(),
+                "wheels_ref": list(state.wheels_ref),
+                "arb": state.arb.to_dict(),
+            },
+        )
 
     def on_idle(self, now_s: float) -> Outputs:
         """No packet arrived in time: keep the heartbeat, and stop if sensors went silent."""
-        silent = self._last_packet_s is None or now_s - self._last_packet_s > self.sensor_timeout_s
+        silent = (
+            self._last_packet_s is None
+            or now_s - self._last_packet_s > self.control.sensor_timeout_s
+        )
         if silent and self._status != "no-world":
             return self._stop("no-world")
-        return Outputs(state=self._state(), events=self._take_events())
+        return self._outputs(self._state(), None)
 
     def _stop(self, status: str) -> Outputs:
         self._last = None
         self._set_status(status)
         wheels = WheelCommand(tick=self._tick, wheels=(0.0, 0.0))
-        return Outputs(state=self._state(), wheels=wheels, events=self._take_events())
+        return self._outputs(self._state(), wheels)
+
+    def _outputs(self, state: AgentState, wheels: WheelCommand | None) -> Outputs:
+        records, self._records = tuple(self._records), []
+        events, self._events = tuple(self._events), []
+        messages = tuple(self._outgoing)
+        self._outgoing.clear()  # in place: the layer contexts hold its append
+        control = self.control if self._control_dirty else None
+        self._control_dirty = False
+        return Outputs(state, wheels, events, records, messages, control)
+
+    def _set_control(self, control: Control) -> None:
+        if control != self.control:
+            self.control = control
+            self._control_dirty = True
 
     def _set_status(self, status: str) -> None:
         if status != self._status:
             previous, self._status = self._status, status
             self._event("status", {"from": previous, "to": status})
-            if status == "arrived" and self.goal is not None:
-                self._event("goal_reached", {"goal": list(self.goal)})
+            if status == "arrived" and self._goal is not None:
+                self._event("goal_reached", {"goal": list(self._goal)})
 
-    def _event(self, kind: str, data: dict[str, Any]) -> None:
-        self._events.append(
-            AgentEvent(seq=self._next_seq, tick=self._tick, t=self._t_s, kind=kind, data=data)
-        )
-        self._next_seq += 1
+    def _record(self, kind: str, data: dict[str, Any]) -> int:
+        seq = self.next_seq
+        self.next_seq += 1
+        self._records.append(LogRecord(seq=seq, tick=self._tick, t=self._t_s, kind=kind, data=data))
+        return seq
 
-    def _take_events(self) -> tuple[AgentEvent, ...]:
-        events, self._events = tuple(self._events), []
-        return events
+    def _log_record(self, kind: str, data: dict[str, Any]) -> None:
+        self._record(kind, data)
+
+    def _event(self, kind: str, data: dict[str, Any]) -> int:
+        seq = self._record(kind, data)
+        self._events.append(AgentEvent(seq=seq, tick=self._tick, t=self._t_s, kind=kind, data=data))
+        return seq
+
+    def _layer_status(self) -> dict[str, Any]:
+        status: dict[str, Any] = {}
+        for layer in self.layers:
+            try:
+                status[layer.name] = check_data(layer.status(), f"layer {layer.name} status")
+            except Exception as exc:
+                status[layer.name] = {"error": _line(exc)}
+        return status
 
     def _state(self) -> AgentState:
         output = self._last
-        enables = self._slot.enables if self._slot is not None else Enables()
         return AgentState(
             tick=self._tick,
             t=self._t_s,
             id=self.agent_id,
             pose=self._pose,
             status=self._status,
-            goal=self.goal,
-            enables=enables,
+            goal=self._goal,
+            enables=self.control.enables,
             arb=output.arb if output is not None else Arbitration(),
             wheels_ref=output.wheels_ref_mps if output is not None else (0.0, 0.0),
             controller=self.controller_name,
+            layers=self._layer_status(),
         )
+
+
+def _line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"[:300]
 
 
 def _platform(slot: SlotInfo, *, dt_s: float) -> Platform:

@@ -1,33 +1,50 @@
 """The agent's Zenoh adapter: subscriptions in, publications out, the runtime in between.
 
 Callbacks only hand samples over (:class:`~zenfleet_protocol.channels.Latest` for the periodic
-sensor stream, an :class:`~zenfleet_protocol.channels.Inbox` for the world's liveliness); the
-main loop decodes, steps the runtime and publishes. A bad message is counted and reported once
-per kind, never fatal.
+sensor stream and the watched agents' states, :class:`~zenfleet_protocol.channels.Inbox` for
+the world's liveliness, ``@ctl`` queries and ``msg/**`` messages); the main loop decodes,
+steps the runtime, commits the Layer-4 records of the iteration (one transaction) and only
+then publishes and answers the commands, so whatever anyone saw is in memory. ``@log``
+queries are answered on their own thread (:mod:`zenfleet_agent.logserver`). A bad message is
+counted and reported once per kind, never fatal.
 """
 
 from __future__ import annotations
 
 import logging
+import sqlite3
 import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import msgpack
 import zenoh
 
+from zenfleet_agent.logserver import LogServer
+from zenfleet_agent.memory import Memory
 from zenfleet_agent.runtime import AgentRuntime, Outputs, SlotError
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox, Latest
-from zenfleet_protocol.messages import ProtocolError, SensorPacket, WorldInfo
+from zenfleet_protocol.messages import (
+    AgentState,
+    CommandReply,
+    ProtocolError,
+    SensorPacket,
+    WorldInfo,
+    decode_data,
+)
 from zenfleet_protocol.process import RuntimeFailure, StopFlag
 
 log = logging.getLogger("zenfleet.agent")
 
+_MSG_MARK = "/msg/"
+
 
 @dataclass(frozen=True, slots=True)
 class AgentTiming:
-    #: Heartbeat period while no sensor packet arrives (the state message is the heartbeat).
+    #: Heartbeat period while no sensor packet arrives (the state message is the heartbeat);
+    #: also the longest a command waits for the loop when no sensors arrive.
     heartbeat_s: float = 0.1
     #: How long one world/info query may take.
     info_timeout_s: float = 1.0
@@ -45,21 +62,58 @@ class _BadInput:
             log.warning("rejected %s: %s (further ones are counted, not logged)", what, error)
 
 
+def _put_payload(latest: Latest[bytes]) -> Callable[[zenoh.Sample], None]:
+    def put(sample: zenoh.Sample) -> None:
+        latest.put(sample.payload.to_bytes())
+
+    return put
+
+
+class _Peers:
+    """Subscriptions to the state of the agents the layers watch (follow-the-leader)."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self._session = session
+        self._subs: dict[str, tuple[zenoh.Subscriber[None], Latest[bytes]]] = {}
+
+    def sync(self, wanted: frozenset[str]) -> None:
+        for agent_id in set(self._subs) - wanted:
+            self._subs.pop(agent_id)[0].undeclare()
+        for agent_id in wanted - set(self._subs):
+            latest: Latest[bytes] = Latest()
+            sub = self._session.declare_subscriber(keys.agent_state(agent_id), _put_payload(latest))
+            self._subs[agent_id] = (sub, latest)
+
+    def take(self) -> list[tuple[str, bytes]]:
+        out = []
+        for agent_id, (_, latest) in self._subs.items():
+            payload = latest.take()
+            if payload is not None:
+                out.append((agent_id, payload))
+        return out
+
+    def close(self) -> None:
+        self.sync(frozenset())
+
+
 def run_agent(
     session: zenoh.Session,
     runtime: AgentRuntime,
     stop: StopFlag,
     *,
+    memory: Memory,
     timing: AgentTiming = AgentTiming(),
     clock: Callable[[], float] = time.monotonic,
 ) -> None:
-    """Serve one agent on ``session`` until ``stop`` is set.
+    """Serve one agent on ``session`` until ``stop`` is set; ``memory`` is its Layer-4 log.
 
-    Raises RuntimeFailure if the world has no slot for this agent.
+    Raises RuntimeFailure if the world has no slot for this agent or memory fails.
     """
     agent_id = runtime.agent_id
     sensors: Latest[bytes] = Latest()
     world_liveliness: Inbox[zenoh.SampleKind] = Inbox(64)
+    commands: Inbox[zenoh.Query] = Inbox(256)
+    messages: Inbox[tuple[str, bytes]] = Inbox(256)
     bad = _BadInput()
     state_pub = session.declare_publisher(keys.agent_state(agent_id))
     wheels_pub = session.declare_publisher(
@@ -72,7 +126,20 @@ def run_agent(
     world_sub = session.liveliness().declare_subscriber(
         keys.ALIVE_WORLD, lambda sample: world_liveliness.put(sample.kind), history=True
     )
+    ctl = session.declare_queryable(keys.agent_ctl_queryable(agent_id), commands.put)
+    msg_sub = session.declare_subscriber(
+        keys.agent_msg(agent_id),
+        lambda sample: messages.put((str(sample.key_expr), sample.payload.to_bytes())),
+    )
+    peers = _Peers(session)
+    log_server = LogServer(session, agent_id, memory.path)
     token = session.liveliness().declare_token(keys.alive_agent(agent_id))
+
+    def commit(out: Outputs) -> None:
+        try:
+            memory.write(out.records, out.control.to_dict() if out.control else None)
+        except (sqlite3.Error, OSError) as exc:
+            raise RuntimeFailure(f"memory {memory.path}: cannot write: {exc}") from None
 
     def publish(out: Outputs) -> None:
         if out.wheels is not None:
@@ -80,6 +147,13 @@ def run_agent(
         state_pub.put(out.state.encode())
         for event in out.events:
             events_pub.put(event.encode())
+        for message in out.messages:
+            try:
+                key = keys.agent_msg(message.to, message.subject)
+            except keys.InvalidIdError as exc:
+                bad.report("outgoing message", exc)
+                continue
+            session.put(key, msgpack.packb(message.data, use_bin_type=True))
 
     def fetch_info() -> None:
         for reply in session.get(keys.WORLD_INFO, timeout=timing.info_timeout_s):
@@ -97,6 +171,42 @@ def run_agent(
             log.info("joined world %r", info.name)
             return
 
+    def take_commands() -> list[tuple[zenoh.Query, CommandReply]]:
+        answered = []
+        for query in commands.drain():
+            verb = str(query.key_expr).rpartition("/")[2]
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            answered.append((query, runtime.on_command(verb, payload)))
+        return answered
+
+    def answer(replies: list[tuple[zenoh.Query, CommandReply]]) -> None:
+        for query, reply in replies:
+            try:
+                query.reply(keys.agent_ctl(agent_id, reply.verb), reply.encode())
+            except (keys.InvalidIdError, zenoh.ZError):
+                # Not a verb-shaped key chunk (e.g. a wildcard): no concrete key to reply on.
+                query.reply_err(reply.encode())
+            finally:
+                query.drop()
+
+    def take_messages(now: float) -> None:
+        for key, payload in messages.drain():
+            subject = key.partition(_MSG_MARK)[2]
+            try:
+                data = decode_data(payload, f"msg/{subject[:80]}")
+            except ProtocolError as exc:
+                bad.report("agent message", exc)
+                continue
+            runtime.on_message(subject, data)
+        for peer_id, payload in peers.take():
+            try:
+                state = AgentState.decode(payload)
+            except ProtocolError as exc:
+                bad.report(f"state of {peer_id}", exc)
+                continue
+            if state.id == peer_id:
+                runtime.on_peer_state(state, now)
+
     world_alive = False
     try:
         last_heartbeat = -1.0
@@ -104,29 +214,46 @@ def run_agent(
             for kind in world_liveliness.drain():
                 alive = kind == zenoh.SampleKind.PUT
                 if world_alive and not alive:
-                    publish(runtime.on_world_lost())
+                    out_lost = runtime.on_world_lost()
+                    commit(out_lost)
+                    publish(out_lost)
                 world_alive = alive
             if not runtime.has_world and world_alive:
                 fetch_info()
             payload = sensors.wait(timing.heartbeat_s)
             now = clock()
+            replies = take_commands()
+            take_messages(now)
             out: Outputs | None = None
             if payload is not None and runtime.has_world:
                 try:
                     out = runtime.on_sensors(SensorPacket.decode(payload), now)
                 except (ProtocolError, SlotError) as exc:
                     bad.report("sensor packet", exc)
-            if out is None and now - last_heartbeat >= timing.heartbeat_s:
+            if out is None and (replies or now - last_heartbeat >= timing.heartbeat_s):
                 out = runtime.on_idle(now)
             if out is not None:
+                commit(out)  # durable first: nothing published below can be lost by a crash
                 publish(out)
                 last_heartbeat = now
+            answer(replies)
+            peers.sync(runtime.watched_agents())
     finally:
         # Stop the wheels on the way out, whatever the reason, then undeclare everything
         # before the session closes (a callback subscriber left declared can hang exit).
-        publish(runtime.on_shutdown())
+        out = runtime.on_shutdown()
+        try:
+            commit(out)
+        except RuntimeFailure as exc:
+            log.warning("%s", exc)
+        publish(out)
         token.undeclare()
-        sensor_sub.undeclare()
-        world_sub.undeclare()
+        log_server.close()
+        peers.close()
+        for handle in (sensor_sub, world_sub, msg_sub):
+            handle.undeclare()
+        ctl.undeclare()
+        for query in commands.drain():
+            query.drop()
         for pub in (state_pub, wheels_pub, events_pub):
             pub.undeclare()

@@ -56,7 +56,6 @@ def _runtime() -> AgentRuntime:
         agent_id="a1",
         controller_name="gotogoal",
         make_controller=lambda p: make_controller("gotogoal", p),
-        sensor_timeout_s=0.5,
     )
 
 
