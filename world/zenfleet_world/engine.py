@@ -1,25 +1,44 @@
-"""The in-process world: bodies, sensors and the clock of one scenario (no I/O).
+"""The in-process world: bodies, movers, sensors, fields and the clock of one scenario (no I/O).
 
 Tick k is time ``k * dt``. :meth:`WorldEngine.sense` returns the readings of the state at tick
 k; :meth:`WorldEngine.step` integrates k -> k+1 with the wheel commands for tick k. The Zenoh
 world service and the in-process bench both drive this class, so a lockstep run over Zenoh
 reproduces an in-process run to the bit.
+
+Bodies are the scenario's slots, in order, followed by dynamic joiners admitted with
+:meth:`WorldEngine.admit` (ids not in the scenario), each placed at a free spot drawn from its
+own seeded generator.
 """
 
 from __future__ import annotations
 
+import math
 import zlib
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from zenfleet_world.fields import sample_field
 from zenfleet_world.geometry import FloatArray, Geometry, build_geometry
+from zenfleet_world.movers import MoverTrack, build_tracks
 from zenfleet_world.physics import clamp_wheels, step_bodies, wrap_angle
-from zenfleet_world.scenario import Scenario
-from zenfleet_world.sensors import apply_faults, cast_ranges
+from zenfleet_world.scenario import AgentSpec, EnableFlags, Placement, Scenario
+from zenfleet_world.sensors import FaultTable, RingTable, apply_faults, cast_flat
 
-__all__ = ["BodyReading", "WorldEngine"]
+__all__ = ["BodyReading", "NoFreeSpotError", "WorldEngine", "mover_label"]
+
+#: Bisection halvings when a mover is held at contact with a body.
+_MOVER_BISECTION = 12
+
+
+class NoFreeSpotError(RuntimeError):
+    """No free position could be found for a dynamic joiner."""
+
+
+def mover_label(index: int) -> str:
+    """Contact label of mover ``index``: ``"mover:<i>"``."""
+    return f"mover:{index}"
 
 
 @dataclass(frozen=True)
@@ -28,39 +47,115 @@ class BodyReading:
 
     ``pose`` ``(x_m, y_m, heading_rad)``; ``wheels`` ``(vR, vL)`` m/s actually applied in the
     last step (after clamping; zero at tick 0 and while frozen); ``ranges`` (S,) m with faults;
-    ``contact`` whether the body touched something in the last step.
+    ``contact`` whether the body touched something in the last step; ``fields`` the value of
+    each scenario field at the body's position.
     """
 
     pose: tuple[float, float, float]
     wheels: tuple[float, float]
     ranges: tuple[float, ...]
     contact: bool
+    fields: dict[str, float] = field(default_factory=dict)
 
 
 class WorldEngine:
     """Deterministic world of one scenario: same scenario and commands -> same run, bit for bit.
 
-    Each agent owns a noise generator ``np.random.default_rng([seed, crc32(id)])``, so one
-    agent's sensor faults do not depend on which other agents exist.
+    Sensor faults are counter-based draws of ``(seed, crc32(id), tick, sensor)``
+    (:mod:`zenfleet_world.noise`), so one agent's faults do not depend on which other agents
+    exist. Movers follow their paths at their speed, and hold where they would overlap a body.
     """
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.geometry: Geometry = build_geometry(scenario)
-        agents = scenario.agents
-        self.agent_ids: tuple[str, ...] = tuple(a.id for a in agents)
-        self._index = {agent_id: i for i, agent_id in enumerate(self.agent_ids)}
-        self._radius = np.array([a.body.radius_m for a in agents], dtype=np.float64)
-        self._wheel_base = np.array([a.body.wheel_base_m for a in agents], dtype=np.float64)
-        self._max_speed = np.array([a.body.max_wheel_speed_mps for a in agents], dtype=np.float64)
-        self._layouts = tuple(a.sensors for a in agents)
+        self._tracks: tuple[MoverTrack, ...] = build_tracks(scenario.movers)
+        self._mover_radius = np.array([t.radius_m for t in self._tracks], dtype=np.float64)
+        self._mover_labels = tuple(mover_label(i) for i in range(len(self._tracks)))
+        self._specs: list[AgentSpec] = list(scenario.agents)
         self.tick = 0
-        self._pose: FloatArray = np.zeros((len(agents), 3))
-        self._wheels: FloatArray = np.zeros((len(agents), 2))
-        self._contact = np.zeros(len(agents), dtype=np.bool_)
-        self._rngs: tuple[np.random.Generator, ...] = ()
+        self._mover_s: FloatArray = np.zeros(len(self._tracks))
+        self._pose: FloatArray = np.zeros((0, 3))
+        self._wheels: FloatArray = np.zeros((0, 2))
+        self._contact: np.ndarray = np.zeros(0, dtype=np.bool_)
         self._readings: dict[str, BodyReading] | None = None
+        self._rebuild()
         self.reset()
+
+    # ---- membership ------------------------------------------------------------------------
+
+    @property
+    def agent_ids(self) -> tuple[str, ...]:
+        """Ids of every body: scenario slots in order, then dynamic joiners in joining order."""
+        return self._ids
+
+    @property
+    def slots(self) -> tuple[AgentSpec, ...]:
+        """The spec of every body (a joiner's ``start`` is where it was placed)."""
+        return tuple(self._specs)
+
+    def slot(self, agent_id: str) -> AgentSpec | None:
+        """The spec of ``agent_id``'s body, or None."""
+        i = self._index.get(agent_id)
+        return None if i is None else self._specs[i]
+
+    def admit(self, agent_id: str) -> AgentSpec:
+        """The body of ``agent_id``; an unknown id gets a new body at a free spot, now.
+
+        The joiner has the scenario's default body, sensors and enables and no goal; its spot
+        is drawn from ``default_rng([seed, crc32(id)])``, clear of obstacles, mover paths and
+        the other bodies' current positions. Raises :class:`NoFreeSpotError` if none is found.
+        """
+        spec = self.slot(agent_id)
+        if spec is not None:
+            return spec
+        body = self.scenario.body
+        placed = Placement(
+            self.scenario.world.size_m,
+            list(self.scenario.obstacles),
+            [
+                (float(p[0]), float(p[1]), float(r))
+                for p, r in zip(self._pose, self._radius, strict=True)
+            ]
+            + [(x, y, r) for x, y, r in self.movers()],
+            list(self.scenario.movers),
+        )
+        rng = np.random.default_rng([self.scenario.seed, zlib.crc32(agent_id.encode())])
+        w, h = self.scenario.world.size_m
+        spot = placed.find(rng, (0.0, 0.0, w, h), body.radius_m)
+        if spot is None:
+            raise NoFreeSpotError(f"no free spot for agent {agent_id!r} in the arena")
+        heading = float(rng.uniform(-math.pi, math.pi))
+        spec = AgentSpec(
+            id=agent_id,
+            start=(spot[0], spot[1], heading),
+            goal=None,
+            enable=EnableFlags(),
+            body=body,
+            sensors=self.scenario.sensors,
+        )
+        self._specs.append(spec)
+        self._rebuild()
+        phi = float(wrap_angle(np.array([heading]))[0])
+        self._pose = np.vstack([self._pose, [[spot[0], spot[1], phi]]])
+        self._wheels = np.vstack([self._wheels, np.zeros((1, 2))])
+        self._contact = np.append(self._contact, False)
+        self._readings = None
+        return spec
+
+    def _rebuild(self) -> None:
+        specs = self._specs
+        self._ids: tuple[str, ...] = tuple(a.id for a in specs)
+        self._index = {agent_id: i for i, agent_id in enumerate(self._ids)}
+        self._radius = np.array([a.body.radius_m for a in specs], dtype=np.float64)
+        self._wheel_base = np.array([a.body.wheel_base_m for a in specs], dtype=np.float64)
+        self._max_speed = np.array([a.body.max_wheel_speed_mps for a in specs], dtype=np.float64)
+        layouts = [a.sensors for a in specs]
+        self._rings = RingTable.build(layouts)
+        self._faults = FaultTable.build(layouts, [zlib.crc32(i.encode()) for i in self._ids])
+        self._bounds = np.cumsum(self._rings.body_count)[:-1]
+
+    # ---- clock -----------------------------------------------------------------------------
 
     @property
     def t_s(self) -> float:
@@ -68,35 +163,73 @@ class WorldEngine:
         return self.tick * self.scenario.world.dt_s
 
     def reset(self) -> None:
-        """Back to tick 0: scenario starts, wheels 0, no contact, fresh noise generators."""
+        """Back to tick 0: every body at its start, wheels 0, no contact, movers at their start."""
         self.tick = 0
-        starts = np.array([a.start for a in self.scenario.agents], dtype=np.float64).reshape(-1, 3)
+        starts = np.array([a.start for a in self._specs], dtype=np.float64).reshape(-1, 3)
         starts[:, 2] = wrap_angle(starts[:, 2])
         self._pose = starts
-        self._wheels = np.zeros((len(self.agent_ids), 2))
-        self._contact = np.zeros(len(self.agent_ids), dtype=np.bool_)
-        self._rngs = tuple(
-            np.random.default_rng([self.scenario.seed, zlib.crc32(agent_id.encode())])
-            for agent_id in self.agent_ids
-        )
+        self._wheels = np.zeros((len(self._specs), 2))
+        self._contact = np.zeros(len(self._specs), dtype=np.bool_)
+        self._mover_s = np.zeros(len(self._tracks))
         self._readings = None
+
+    # ---- state -----------------------------------------------------------------------------
+
+    def movers(self) -> tuple[tuple[float, float, float], ...]:
+        """``(x_m, y_m, radius_m)`` of every mover at the current tick."""
+        return tuple(
+            (*track.position(float(s)), track.radius_m)
+            for track, s in zip(self._tracks, self._mover_s, strict=True)
+        )
+
+    def _mover_array(self) -> FloatArray:
+        return np.array(self.movers(), dtype=np.float64).reshape(-1, 3)
+
+    def poses(self) -> dict[str, tuple[float, float, float]]:
+        """Current pose ``(x_m, y_m, heading_rad)`` of every body."""
+        return {
+            agent_id: (p[0], p[1], p[2])
+            for agent_id, p in zip(self._ids, self._pose.tolist(), strict=True)
+        }
+
+    def ranges_flat(self) -> FloatArray:
+        """Readings (S,) m of every sensor of every body (bodies in order), faults applied."""
+        clean = cast_flat(
+            self.geometry, self._rings, self._pose, self._radius, extra_circles=self._mover_array()
+        )
+        return apply_faults(
+            clean,
+            self._rings.sensor_range,
+            self._faults,
+            seed=self.scenario.seed,
+            tick=self.tick,
+        )
 
     def sense(self) -> dict[str, BodyReading]:
         """Readings of every body for the current tick (computed once per tick, then cached)."""
         if self._readings is None:
-            clean = cast_ranges(self.geometry, self._pose, self._radius, self._layouts)
-            readings: dict[str, BodyReading] = {}
-            for i, agent_id in enumerate(self.agent_ids):
-                ranges = apply_faults(clean[i], self._layouts[i], self._rngs[i])
-                x, y, phi = (float(v) for v in self._pose[i])
-                readings[agent_id] = BodyReading(
-                    pose=(x, y, phi),
-                    wheels=(float(self._wheels[i, 0]), float(self._wheels[i, 1])),
-                    ranges=tuple(float(r) for r in ranges),
-                    contact=bool(self._contact[i]),
+            ranges = np.split(self.ranges_flat(), self._bounds)
+            values = [
+                (spec.name, sample_field(spec, self._pose[:, :2]).tolist())
+                for spec in self.scenario.fields
+            ]
+            poses = self._pose.tolist()
+            wheels = self._wheels.tolist()
+            contact = self._contact.tolist()
+            readings = {
+                agent_id: BodyReading(
+                    pose=(poses[i][0], poses[i][1], poses[i][2]),
+                    wheels=(wheels[i][0], wheels[i][1]),
+                    ranges=tuple(ranges[i].tolist()),
+                    contact=contact[i],
+                    fields={name: vals[i] for name, vals in values},
                 )
+                for i, agent_id in enumerate(self._ids)
+            }
             self._readings = readings
         return dict(self._readings)
+
+    # ---- step ------------------------------------------------------------------------------
 
     def step(
         self, wheels: Mapping[str, tuple[float, float]], *, frozen: Collection[str] = ()
@@ -105,11 +238,13 @@ class WorldEngine:
 
         ``wheels`` maps agent id -> ``(vR, vL)`` m/s (clamped to the body's limit keeping the
         curvature; a missing id drives 0, a non-finite command stops); bodies in ``frozen`` do
-        not move. Returns the contacts of this step as ``(agent_id, other)`` with ``other`` an
-        agent id or a geometry label (``"wall"``, ``"obstacle:<i>"``). Unknown ids raise
-        ``KeyError``.
+        not move. Bodies stop at contact with obstacles, walls, movers (at their tick-k
+        positions) and each other; then movers advance, holding where they would overlap a
+        body. Returns the contacts of this step as ``(agent_id, other)`` with ``other`` an
+        agent id or a label (``"wall"``, ``"obstacle:<i>"``, ``"mover:<i>"``), each once.
+        Unknown ids raise ``KeyError``.
         """
-        n = len(self.agent_ids)
+        n = len(self._ids)
         command = np.zeros((n, 2))
         for agent_id, (v_right, v_left) in wheels.items():
             command[self._require(agent_id)] = (v_right, v_left)
@@ -126,23 +261,77 @@ class WorldEngine:
             self._wheel_base,
             self.scenario.world.dt_s,
             frozen=mask,
+            extra_circles=self._mover_array(),
+            extra_labels=self._mover_labels,
         )
         self._pose = result.pose
         self._wheels = command
-        self._contact = result.contact
-        self.tick += 1
-        self._readings = None
-        return [
-            (self.agent_ids[i], other if isinstance(other, str) else self.agent_ids[other])
+        contact = result.contact.copy()
+        named = [
+            (self._ids[i], other if isinstance(other, str) else self._ids[other])
             for i, other in result.contacts
         ]
+        for i, m in self._advance_movers():
+            contact[i] = True
+            pair = (self._ids[i], self._mover_labels[m])
+            if pair not in named:
+                named.append(pair)
+        self._contact = contact
+        self.tick += 1
+        self._readings = None
+        return named
 
-    def poses(self) -> dict[str, tuple[float, float, float]]:
-        """Current pose ``(x_m, y_m, heading_rad)`` of every body."""
-        return {
-            agent_id: (float(p[0]), float(p[1]), float(p[2]))
-            for agent_id, p in zip(self.agent_ids, self._pose, strict=True)
-        }
+    def _advance_movers(self) -> list[tuple[int, int]]:
+        """Move every mover by ``speed·dt`` along its path, holding at contact with a body.
+
+        Returns ``(body, mover)`` for every body a mover touched (held at). A mover already
+        overlapping a body (a joiner placed while it passed) may move away but not deeper.
+        """
+        dt = self.scenario.world.dt_s
+        touched: list[tuple[int, int]] = []
+        xy = self._pose[:, :2]
+        for m, track in enumerate(self._tracks):
+            s0 = float(self._mover_s[m])
+            ds = track.speed_mps * dt
+            if ds <= 0.0 or track.period_m <= 0.0:
+                continue
+            reach = ds + track.radius_m + self._radius + 1e-9
+            p0 = np.array(track.position(s0))
+            near = np.flatnonzero(np.hypot(xy[:, 0] - p0[0], xy[:, 1] - p0[1]) <= reach)
+            if len(near) == 0:
+                self._mover_s[m] = s0 + ds
+                continue
+            pts, rad = xy[near], self._radius[near] + track.radius_m
+            gap0 = np.hypot(*(pts - p0).T) - rad
+
+            def blocked(
+                s: float,
+                pts: FloatArray = pts,
+                rad: FloatArray = rad,
+                gap0: FloatArray = gap0,
+                track: MoverTrack = track,
+            ) -> np.ndarray:
+                gap = np.hypot(*(pts - np.array(track.position(s))).T) - rad
+                out: np.ndarray = (gap < 0.0) & (gap < gap0)
+                return out
+
+            n_sub = max(1, math.ceil(ds / (0.5 * track.radius_m)))
+            stop = s0 + ds
+            for k in range(1, n_sub + 1):
+                s_k = s0 + ds * k / n_sub
+                if blocked(s_k).any():
+                    lo, hi = s0 + ds * (k - 1) / n_sub, s_k
+                    for _ in range(_MOVER_BISECTION):
+                        mid = 0.5 * (lo + hi)
+                        if blocked(mid).any():
+                            hi = mid
+                        else:
+                            lo = mid
+                    stop = lo
+                    touched.extend((int(near[j]), m) for j in np.flatnonzero(blocked(hi)))
+                    break
+            self._mover_s[m] = stop
+        return touched
 
     def _require(self, agent_id: str) -> int:
         try:

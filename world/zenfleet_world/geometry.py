@@ -6,12 +6,13 @@ array is read-only. Lengths in metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from zenfleet_world.scenario import CircleObstacle, PolygonObstacle, Scenario, SegmentObstacle
+from zenfleet_world.spatial import Grid
 
 __all__ = [
     "WALL_LABEL",
@@ -48,8 +49,9 @@ class Geometry:
     """Static obstacles of one scenario (read-only arrays, metres).
 
     - ``circles`` (K, 3): ``[x, y, r]`` of every circle obstacle; ``circle_labels`` (K).
-    - ``segments`` (M, 4): ``[x1, y1, x2, y2]``: first the 4 arena border walls (counter-
-      clockwise from the origin), then the segment obstacles, then every polygon's edges
+    - ``segments`` (M, 4): ``[x1, y1, x2, y2]``: first the ``n_walls`` arena border walls (4
+      counter-clockwise from the origin, or 0 when ``world.border`` is false), then the
+      segment obstacles, then every polygon's edges
       (polygon by polygon, so the last ``len(polygon_edges)`` rows equal ``polygon_edges``);
       ``segment_labels`` (M) names what each row belongs to.
     - ``polygons``: vertex array (P_i, 2) of each polygon; ``polygon_labels``.
@@ -57,6 +59,8 @@ class Geometry:
       ``polygon_edge_starts[p]`` (shape (n_polygons,)).
 
     Labels are ``"wall"`` or ``"obstacle:<i>"`` with i the obstacle's index in the scenario.
+    ``cell_m`` is the edge of the culling grids ``circle_grid``, ``segment_grid`` and
+    ``polygon_grid`` (bounding boxes of each kind, see :class:`zenfleet_world.spatial.Grid`).
     """
 
     size_m: tuple[float, float]
@@ -68,6 +72,36 @@ class Geometry:
     polygon_labels: tuple[str, ...]
     polygon_edges: FloatArray
     polygon_edge_starts: IntArray
+    n_walls: int = 4
+    cell_m: float = 2.0
+    circle_grid: Grid = field(init=False, repr=False)
+    segment_grid: Grid = field(init=False, repr=False)
+    polygon_grid: Grid = field(init=False, repr=False)
+    polygon_edge_counts: IntArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # Culling grids, built once per scenario (see zenfleet_world.spatial).
+        c = self.circles
+        object.__setattr__(
+            self,
+            "circle_grid",
+            Grid(c[:, :2] - c[:, 2:3], c[:, :2] + c[:, 2:3], cell_m=self.cell_m),
+        )
+        s = self.segments
+        object.__setattr__(
+            self,
+            "segment_grid",
+            Grid(
+                np.minimum(s[:, 0:2], s[:, 2:4]),
+                np.maximum(s[:, 0:2], s[:, 2:4]),
+                cell_m=self.cell_m,
+            ),
+        )
+        lo = np.array([p.min(axis=0) for p in self.polygons]).reshape(-1, 2)
+        hi = np.array([p.max(axis=0) for p in self.polygons]).reshape(-1, 2)
+        object.__setattr__(self, "polygon_grid", Grid(lo, hi, cell_m=self.cell_m))
+        counts = np.array([len(p) for p in self.polygons], dtype=np.intp)
+        object.__setattr__(self, "polygon_edge_counts", counts)
 
     @property
     def free_segments(self) -> FloatArray:
@@ -85,10 +119,12 @@ def build_geometry(scenario: Scenario) -> Geometry:
     w, h = scenario.world.size_m
     corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]
     walls = [(*corners[i], *corners[(i + 1) % 4]) for i in range(4)]
+    if not scenario.world.border:
+        walls = []
     circles: list[tuple[float, float, float]] = []
     circle_labels: list[str] = []
     free: list[tuple[float, float, float, float]] = list(walls)
-    free_labels: list[str] = [WALL_LABEL] * 4
+    free_labels: list[str] = [WALL_LABEL] * len(walls)
     polygons: list[FloatArray] = []
     polygon_labels: list[str] = []
     edges: list[tuple[float, float, float, float]] = []
@@ -121,7 +157,15 @@ def build_geometry(scenario: Scenario) -> Geometry:
         polygon_labels=tuple(polygon_labels),
         polygon_edges=_frozen(edges, (4,)),
         polygon_edge_starts=start_array,
+        n_walls=len(walls),
+        cell_m=_cell_size(scenario),
     )
+
+
+def _cell_size(scenario: Scenario) -> float:
+    """Culling cell edge: the longest sensor range (what a query spans), at least 0.5 m."""
+    ranges = [scenario.sensors.range_m] + [a.sensors.range_m for a in scenario.agents]
+    return max(0.5, *ranges)
 
 
 def point_segment_distances(points: FloatArray, segments: FloatArray) -> FloatArray:

@@ -17,13 +17,8 @@ from typing import Final
 
 import numpy as np
 
-from zenfleet_world.geometry import (
-    BoolArray,
-    FloatArray,
-    Geometry,
-    point_segment_distances,
-    polygon_signed_distances,
-)
+from zenfleet_world.geometry import BoolArray, FloatArray, Geometry, IntArray
+from zenfleet_world.spatial import Grid
 
 __all__ = [
     "StepResult",
@@ -121,46 +116,68 @@ class StepResult:
     contacts: list[tuple[int, str | int]]
 
 
-class _Stepper:
-    """State of one :func:`step_bodies` call (kept in one object to keep the loop readable)."""
+class _StaticPairs:
+    """Candidate (body, static object) pairs of one step: discs and segments, culled by reach.
 
-    def __init__(
+    Discs are the scenario's circles followed by the extra circles (movers); segments are the
+    geometry's segments (walls, thin walls, polygon edges). ``obj`` orders objects (discs first)
+    so that ties between equal gaps resolve the same way every time.
+    """
+
+    def __init__(  # noqa: PLR0917 - internal
         self,
-        geometry: Geometry,
-        pose: FloatArray,
-        wheels: FloatArray,
-        radius_m: FloatArray,
-        wheel_base_m: FloatArray,
+        discs: FloatArray,
+        segments: FloatArray,
+        cb: IntArray,
+        cc: IntArray,
+        sb: IntArray,
+        sg: IntArray,
     ) -> None:
-        self.pose0 = pose
-        self.wheels = wheels
-        self.radius = radius_m
-        self.wheel_base = wheel_base_m
-        self.circles = geometry.circles
-        self.segments = geometry.free_segments
-        self.geometry = geometry
-        self.labels: tuple[str, ...] = (
-            geometry.circle_labels + geometry.free_segment_labels + geometry.polygon_labels
+        self.discs, self.segments = discs, segments
+        self.cb, self.cc, self.sb, self.sg = cb, cc, sb, sg
+        self.body = np.concatenate([cb, sb])
+        self.obj = np.concatenate([cc, len(discs) + sg])
+
+    def subset(self, bodies: BoolArray) -> tuple[_StaticPairs, IntArray]:
+        """The pairs of the bodies marked in ``bodies`` (N,), and their rows in ``self``."""
+        keep_c = bodies[self.cb]
+        keep_s = bodies[self.sb]
+        rows = np.concatenate([np.flatnonzero(keep_c), len(self.cb) + np.flatnonzero(keep_s)])
+        sub = _StaticPairs(
+            self.discs,
+            self.segments,
+            self.cb[keep_c],
+            self.cc[keep_c],
+            self.sb[keep_s],
+            self.sg[keep_s],
         )
+        return sub, rows
 
-    def at(self, idx: np.ndarray, t: float | FloatArray) -> FloatArray:
-        """Poses (len(idx), 3) of bodies idx after moving for time t along their arcs."""
-        return _integrate(self.pose0[idx], self.wheels[idx], self.wheel_base[idx], t)
+    def gaps(self, xy: FloatArray, radius: FloatArray) -> FloatArray:
+        """Gap (m) of every pair with bodies at ``xy`` (N, 2); negative = overlap."""
+        d = self.discs[self.cc]
+        g_c = np.hypot(xy[self.cb, 0] - d[:, 0], xy[self.cb, 1] - d[:, 1]) - (
+            radius[self.cb] + d[:, 2]
+        )
+        g_s = _point_segment(xy[self.sb], self.segments[self.sg]) - radius[self.sb]
+        return np.concatenate([g_c, g_s])
 
-    def poses_at(self, cur: FloatArray, idx: np.ndarray, stops: FloatArray) -> FloatArray:
-        """All (N, 3) poses: bodies idx at arc time ``stops[idx]``, the others at ``cur``."""
-        out = cur.copy()
-        out[idx] = self.at(idx, stops[idx])
+    def blocked_bodies(self, n: int, bad: BoolArray) -> BoolArray:
+        out = np.zeros(n, dtype=np.bool_)
+        out[self.body[bad]] = True
         return out
 
-    def static_clearance(self, xy: FloatArray, radius: FloatArray) -> FloatArray:
-        """Gap (m) between each disc (P,) and each static object: (P, O), negative = overlap."""
-        d_circ = np.hypot(
-            xy[:, None, 0] - self.circles[None, :, 0], xy[:, None, 1] - self.circles[None, :, 1]
-        ) - (radius[:, None] + self.circles[None, :, 2])
-        d_seg = point_segment_distances(xy, self.segments) - radius[:, None]
-        d_poly = polygon_signed_distances(self.geometry, xy) - radius[:, None]
-        return np.concatenate([d_circ, d_seg, d_poly], axis=1)
+
+def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
+    """Elementwise distance (P,) from points (P, 2) to segments (P, 4)."""
+    dx = segments[:, 2] - segments[:, 0]
+    dy = segments[:, 3] - segments[:, 1]
+    rx = points[:, 0] - segments[:, 0]
+    ry = points[:, 1] - segments[:, 1]
+    length2 = dx * dx + dy * dy
+    u = np.clip((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
+    out: FloatArray = np.hypot(rx - u * dx, ry - u * dy)
+    return out
 
 
 def _blocked(gap: FloatArray, gap0: FloatArray) -> BoolArray:
@@ -169,13 +186,30 @@ def _blocked(gap: FloatArray, gap0: FloatArray) -> BoolArray:
     return out
 
 
-def _pair_gaps(pose: FloatArray, radius: FloatArray) -> FloatArray:
-    """(N, N) gaps between body discs (m); the diagonal is +inf."""
-    gap = np.hypot(pose[:, None, 0] - pose[None, :, 0], pose[:, None, 1] - pose[None, :, 1]) - (
-        radius[:, None] + radius[None, :]
+def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray, cell_m: float) -> IntArray:
+    """Candidate body pairs (P, 2), ``i < j``, sorted, at least one moving, within reach."""
+    n = len(pose)
+    if n < 2:
+        return np.zeros((0, 2), dtype=np.intp)
+    xy = pose[:, :2]
+    grid = Grid(xy - reach[:, None], xy + reach[:, None], cell_m=cell_m)
+    mi = np.flatnonzero(moving)
+    q, j = grid.query(xy[mi] - reach[mi, None], xy[mi] + reach[mi, None])
+    i = mi[q]
+    keep = (i != j) & (np.hypot(*(xy[i] - xy[j]).T) <= reach[i] + reach[j])
+    lo = np.minimum(i[keep], j[keep])
+    hi = np.maximum(i[keep], j[keep])
+    code = np.unique(lo * n + hi)
+    return np.column_stack([code // n, code % n]).astype(np.intp)
+
+
+def _pair_gaps(pose: FloatArray, radius: FloatArray, pairs: IntArray) -> FloatArray:
+    """Gaps (P,) m between the body discs of each candidate pair."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    out: FloatArray = np.hypot(pose[i, 0] - pose[j, 0], pose[i, 1] - pose[j, 1]) - (
+        radius[i] + radius[j]
     )
-    np.fill_diagonal(gap, np.inf)
-    return gap
+    return out
 
 
 def _contact_order(item: tuple[int, str | int]) -> tuple[int, int, str, int]:
@@ -184,6 +218,13 @@ def _contact_order(item: tuple[int, str | int]) -> tuple[int, int, str, int]:
     if isinstance(other, str):
         return (body, 0, other, 0)
     return (body, 1, "", other)
+
+
+def _first_per_body(body: IntArray, gap: FloatArray, obj: IntArray) -> tuple[IntArray, IntArray]:
+    """For each body among ``body``, the row with the smallest gap (ties: smallest obj)."""
+    order = np.lexsort((obj, gap, body))
+    bodies, first = np.unique(body[order], return_index=True)
+    return bodies, order[first]
 
 
 def step_bodies(  # noqa: PLR0917 - positional order of the documented API
@@ -195,20 +236,25 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     dt_s: float,
     *,
     frozen: BoolArray | None = None,
+    extra_circles: FloatArray | None = None,
+    extra_labels: tuple[str, ...] = (),
 ) -> StepResult:
     """Move N bodies for ``dt_s`` along their eq. 1 arcs, stopping each at contact.
 
     pose (N, 3), wheels (N, 2) ``[vR, vL]`` m/s (already clamped), radius_m (N,), wheel_base_m
-    (N,); ``frozen`` (N,) bool marks bodies that do not move (obstacles for the others).
+    (N,); ``frozen`` (N,) bool marks bodies that do not move (obstacles for the others);
+    ``extra_circles`` (K, 3) ``[x, y, r]`` further static discs for this step (the movers at
+    this tick), named by ``extra_labels`` in contacts.
 
     The step is split into equal substeps so that no body moves more than half its radius in
     one (no tunnelling through zero-thickness walls). Within a substep, a body whose arc would
-    overlap a static circle, segment or polygon stops where it touches (bisection along its own
-    arc); then bodies whose new positions would overlap are stopped at the common time of first
-    contact (bisection over the substep's time), repeated until no pair overlaps. A body that
-    stops stays stopped for the rest of the step. Overlap is tested at substep ends, so a body
-    grazing the tip of a segment may dip into it by at most ~3 % of its radius mid-substep;
-    it can never cross a wall. Deterministic: no randomness, fixed order.
+    overlap a static circle, segment, polygon edge or extra disc stops where it touches
+    (bisection along its own arc); then bodies whose new positions would overlap are stopped at
+    the common time of first contact (bisection over the substep's time), repeated until no
+    pair overlaps. A body that stops stays stopped for the rest of the step. Overlap is tested
+    at substep ends, so a body grazing the tip of a segment may dip into it by at most ~3 % of
+    its radius mid-substep; it can never cross a wall. Only pairs within reach of a body's
+    move (found on a grid) are tested. Deterministic: no randomness, fixed order.
     """
     pose = np.array(pose, dtype=np.float64).reshape(-1, 3)
     n = len(pose)
@@ -222,10 +268,33 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     if n == 0 or not moving.any() or dt_s <= 0.0:
         return StepResult(pose=pose, contact=contact, contacts=contacts)
 
-    st = _Stepper(geometry, pose, wheels, radius, base)
+    extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
+    discs = np.concatenate([geometry.circles, extra], axis=0)
+    labels = geometry.circle_labels + tuple(extra_labels) + geometry.segment_labels
     path_m = 0.5 * np.abs(wheels[:, 0] + wheels[:, 1]) * dt_s
+    reach = np.where(moving, path_m, 0.0) + radius + 1e-9
+    mi = np.flatnonzero(moving)
+    lo = pose[mi, :2] - reach[mi, None]
+    hi = pose[mi, :2] + reach[mi, None]
+    q_c, cc = geometry.circle_grid.query(lo, hi)
+    q_s, sg = geometry.segment_grid.query(lo, hi)
+    cb = mi[q_c]
+    if len(extra):
+        near = (
+            np.hypot(pose[mi, None, 0] - extra[None, :, 0], pose[mi, None, 1] - extra[None, :, 1])
+            <= reach[mi, None] + extra[None, :, 2]
+        )
+        eb, ek = np.nonzero(near)
+        cb = np.concatenate([cb, mi[eb]])
+        cc = np.concatenate([cc, len(geometry.circles) + ek])
+    pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, mi[q_s], sg)
+    body_pairs = _body_pairs(pose, reach, moving, geometry.cell_m)
+
     ratio = np.where(moving, path_m / (_SUBSTEP_FRACTION * radius), 0.0)
     n_sub = max(1, math.ceil(float(ratio.max())))
+
+    def at(idx: IntArray, t: float | FloatArray) -> FloatArray:
+        return _integrate(pose[idx], wheels[idx], base[idx], t)
 
     cur = pose.copy()
     active = moving.copy()
@@ -236,60 +305,72 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         t0 = dt_s * s / n_sub
         t1 = dt_s if s == n_sub - 1 else dt_s * (s + 1) / n_sub
         idx = np.flatnonzero(active)
-        r_idx = radius[idx]
 
         # --- static obstacles: each body on its own arc --------------------------------------
-        gap0 = st.static_clearance(cur[idx, :2], r_idx)
-        t_stop = np.full(len(idx), t1)
-        end = st.at(idx, t1)
-        hit = _blocked(st.static_clearance(end[:, :2], r_idx), gap0).any(axis=1)
-        static_label = np.full(len(idx), -1, dtype=np.intp)
+        pairs, _ = pairs_all.subset(active)
+        gap0 = pairs.gaps(cur[:, :2], radius)
+        t_stop = np.full(n, t1)
+        xy = cur[:, :2].copy()
+        xy[idx] = at(idx, t1)[:, :2]
+        hit = pairs.blocked_bodies(n, _blocked(pairs.gaps(xy, radius), gap0))
+        static_label = np.full(n, -1, dtype=np.intp)
         if hit.any():
-            hidx = idx[hit]
-            lo = np.full(len(hidx), t0)
-            hi = np.full(len(hidx), t1)
+            hidx = np.flatnonzero(hit)
+            hpairs, rows = pairs.subset(hit)
+            hgap0 = gap0[rows]
+            lo_t = np.full(n, t0)
+            hi_t = np.full(n, t1)
             for _ in range(_BISECTION_STEPS):
-                mid = 0.5 * (lo + hi)
-                bad = _blocked(
-                    st.static_clearance(st.at(hidx, mid)[:, :2], radius[hidx]), gap0[hit]
-                ).any(axis=1)
-                hi = np.where(bad, mid, hi)
-                lo = np.where(bad, lo, mid)
-            gap_hi = st.static_clearance(st.at(hidx, hi)[:, :2], radius[hidx])
-            gap_hi = np.where(_blocked(gap_hi, gap0[hit]), gap_hi, np.inf)
-            static_label[hit] = np.argmin(gap_hi, axis=1)
-            t_stop[hit] = lo
+                mid = 0.5 * (lo_t[hidx] + hi_t[hidx])
+                xy = cur[:, :2].copy()
+                xy[hidx] = at(hidx, mid)[:, :2]
+                bad = hpairs.blocked_bodies(n, _blocked(hpairs.gaps(xy, radius), hgap0))[hidx]
+                hi_t[hidx] = np.where(bad, mid, hi_t[hidx])
+                lo_t[hidx] = np.where(bad, lo_t[hidx], mid)
+            xy = cur[:, :2].copy()
+            xy[hidx] = at(hidx, hi_t[hidx])[:, :2]
+            g = hpairs.gaps(xy, radius)
+            bad = _blocked(g, hgap0)
+            bodies, rows_first = _first_per_body(hpairs.body[bad], g[bad], hpairs.obj[bad])
+            static_label[bodies] = hpairs.obj[bad][rows_first]
+            t_stop[hidx] = lo_t[hidx]
 
         # --- body pairs: common time of first contact ----------------------------------------
         # Each moving body follows its arc up to its stop time; every other body stays put.
         stop_all = np.full(n, t0)
-        stop_all[idx] = t_stop
-        pair_gap0 = _pair_gaps(cur, radius)
+        stop_all[idx] = t_stop[idx]
+        pair_gap0 = _pair_gaps(cur, radius, body_pairs)
         body_stopped = np.zeros(n, dtype=np.bool_)
 
+        def poses_at(stops: FloatArray, idx: IntArray = idx) -> FloatArray:
+            out = cur.copy()
+            out[idx] = at(idx, stops[idx])
+            return out
+
         for _round in range(4 * n + 4):
-            now = st.poses_at(cur, idx, stop_all)
-            bad_pairs = np.argwhere(np.triu(_blocked(_pair_gaps(now, radius), pair_gap0)))
+            now = poses_at(stop_all)
+            bad_mask = _blocked(_pair_gaps(now, radius, body_pairs), pair_gap0)
+            bad_pairs = body_pairs[bad_mask]
             if len(bad_pairs) == 0:
                 break
+            bad_gap0 = pair_gap0[bad_mask]
             members = np.unique(bad_pairs)
             movable = members[stop_all[members] > t0]
             if _round >= 2 * n + 2 or len(movable) == 0:
                 # Fallback that always terminates: put the offenders back where they started.
                 stop_all[members] = t0
             else:
-                lo_t, hi_t = t0, t1
+                lo_s, hi_s = t0, t1
                 for _ in range(_BISECTION_STEPS):
-                    mid_t = 0.5 * (lo_t + hi_t)
+                    mid_t = 0.5 * (lo_s + hi_s)
                     trial = stop_all.copy()
                     trial[movable] = np.minimum(trial[movable], mid_t)
-                    probe = st.poses_at(cur, idx, trial)
-                    gaps = _pair_gaps(probe, radius)[bad_pairs[:, 0], bad_pairs[:, 1]]
-                    if _blocked(gaps, pair_gap0[bad_pairs[:, 0], bad_pairs[:, 1]]).any():
-                        hi_t = mid_t
+                    gaps = _pair_gaps(poses_at(trial), radius, bad_pairs)
+                    if _blocked(gaps, bad_gap0).any():
+                        hi_s = mid_t
                     else:
-                        lo_t = mid_t
-                stop_all[movable] = np.minimum(stop_all[movable], lo_t)
+                        lo_s = mid_t
+                stop_all[movable] = np.minimum(stop_all[movable], lo_s)
             body_stopped[members] = True
             for i, j in bad_pairs:
                 pair = (int(i), int(j))
@@ -299,11 +380,11 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
 
         # --- commit the substep --------------------------------------------------------------
         t_final = stop_all[idx]
-        cur[idx] = st.at(idx, t_final)
+        cur[idx] = at(idx, t_final)
         for k, i in enumerate(idx):
-            label = static_label[k]
-            if label >= 0 and t_final[k] >= t_stop[k]:
-                contacts.append((int(i), st.labels[label]))
+            label = static_label[i]
+            if label >= 0 and t_final[k] >= t_stop[i]:
+                contacts.append((int(i), labels[label]))
                 contact[i] = True
         contact |= body_stopped
         active[idx] = (t_final >= t1) & ~body_stopped[idx]

@@ -8,17 +8,20 @@ Every problem is reported as a :class:`ScenarioError` with a one-line message
 ``<file>: <dotted.key>: <reason>``, e.g.
 ``my.toml: agents[1].start: expected 3 numbers [x, y, heading_rad], got 2``.
 
-Supported so far: ``name``, ``description``, ``seed``, ``[world]``, ``[body]``, ``[sensors]``,
-``[[obstacles]]`` and ``[[agents]]``. ``movers``, ``groups`` and ``fields`` belong to the full
-schema but are refused with a clear error until they are implemented.
+The whole schema of DESIGN §5: ``name``, ``description``, ``seed``, ``[world]`` (with
+``border``: whether the arena edge is a wall, default true), ``[body]``, ``[sensors]``,
+``[[obstacles]]``, ``[[movers]]``, ``[[agents]]``, ``[[groups]]`` (``circle`` and ``random``
+patterns, expanded into agents at load time, after the explicit agents) and ``[[fields]]``.
 """
 
 from __future__ import annotations
 
 import importlib.resources
+import itertools
 import math
 import re
 import tomllib
+import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import date, datetime, time
@@ -26,12 +29,18 @@ from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any, Final
 
+import numpy as np
+
 __all__ = [
     "AgentSpec",
     "BodySpec",
     "CircleObstacle",
     "EnableFlags",
+    "FieldSource",
+    "FieldSpec",
+    "MoverSpec",
     "Obstacle",
+    "Placement",
     "PolygonObstacle",
     "Scenario",
     "ScenarioError",
@@ -44,7 +53,9 @@ __all__ = [
 ]
 
 _ID_PATTERN: Final = re.compile(r"[A-Za-z0-9_-]{1,64}")
-_UNSUPPORTED: Final = ("movers", "groups", "fields")
+_FIELD_NAME_PATTERN: Final = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
+_MAX_GROUP: Final = 10_000
+_PLACEMENT_TRIES: Final = 200
 _MAX_SENSORS: Final = 256
 _MAX_RAYS: Final = 32
 
@@ -65,6 +76,7 @@ class WorldSpec:
     size_m: tuple[float, float]
     dt_s: float
     duration_s: float
+    border: bool = True
 
 
 @dataclass(frozen=True)
@@ -170,6 +182,60 @@ class PolygonObstacle:
 
 Obstacle = CircleObstacle | SegmentObstacle | PolygonObstacle
 
+MOVER_LOOPS: Final = ("bounce", "cycle")
+
+
+@dataclass(frozen=True)
+class MoverSpec:
+    """A scripted moving disc: ``radius_m``, waypoints ``path`` (m), ``speed_mps`` along it.
+
+    ``loop = "bounce"`` goes back and forth along the path; ``"cycle"`` returns from the last
+    waypoint to the first and goes round. It starts at ``path[0]`` at t = 0.
+    """
+
+    radius_m: float
+    path: tuple[tuple[float, float], ...]
+    speed_mps: float
+    loop: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario's TOML form ``{radius, path, speed, loop}``."""
+        return {
+            "radius": self.radius_m,
+            "path": [list(p) for p in self.path],
+            "speed": self.speed_mps,
+            "loop": self.loop,
+        }
+
+
+@dataclass(frozen=True)
+class FieldSource:
+    """A Gaussian bump ``strength * exp(-|p - center|^2 / (2 sigma_m^2))``."""
+
+    center: tuple[float, float]
+    strength: float
+    sigma_m: float
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """An environmental scalar field: ``base`` plus the sum of its sources, sampled at a point."""
+
+    name: str
+    sources: tuple[FieldSource, ...]
+    base: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario's TOML form ``{name, base, sources = [{center, strength, sigma}]}``."""
+        return {
+            "name": self.name,
+            "base": self.base,
+            "sources": [
+                {"center": list(src.center), "strength": src.strength, "sigma": src.sigma_m}
+                for src in self.sources
+            ],
+        }
+
 
 @dataclass(frozen=True)
 class AgentSpec:
@@ -199,13 +265,15 @@ class Scenario:
     obstacles: tuple[Obstacle, ...]
     agents: tuple[AgentSpec, ...]
     source: str = field(default="<string>")
+    movers: tuple[MoverSpec, ...] = ()
+    fields: tuple[FieldSpec, ...] = ()
 
 
 # --------------------------------------------------------------------------------------------
 # Parsing
 # --------------------------------------------------------------------------------------------
 
-_WORLD_KEYS: Final = ("size", "dt", "duration")
+_WORLD_KEYS: Final = ("size", "dt", "duration", "border")
 _BODY_KEYS: Final = ("radius", "wheel_base", "max_wheel_speed")
 _SENSOR_KEYS: Final = (
     "count",
@@ -223,6 +291,17 @@ _OBSTACLE_KEYS: Final[Mapping[str, tuple[str, ...]]] = {
     "polygon": ("type", "points"),
 }
 _AGENT_KEYS: Final = ("id", "start", "goal", "enable", "body", "sensors")
+_MOVER_KEYS: Final = ("radius", "path", "speed", "loop")
+_FIELD_KEYS: Final = ("name", "sources", "base")
+_SOURCE_KEYS: Final = ("center", "strength", "sigma")
+_GROUP_KEYS: Final[Mapping[str, tuple[str, ...]]] = {
+    "circle": ("pattern", "count", "center", "radius", "prefix", "enable", "body", "sensors"),
+    "random": ("pattern", "count", "region", "goals", "prefix", "enable", "body", "sensors"),
+}
+_GROUP_REQUIRED: Final[Mapping[str, tuple[str, ...]]] = {
+    "circle": ("count", "center", "radius"),
+    "random": ("count",),
+}
 _ENABLE_KEYS: Final = ("oa", "dtg", "drive")
 _TOP_KEYS: Final = (
     "name",
@@ -232,7 +311,10 @@ _TOP_KEYS: Final = (
     "body",
     "sensors",
     "obstacles",
+    "movers",
     "agents",
+    "groups",
+    "fields",
 )
 
 _BODY_DEFAULTS: Final[Mapping[str, float]] = {
@@ -270,6 +352,7 @@ class _Parser:
 
     def __init__(self, source: str) -> None:
         self.source = source
+        self.seed = 0
 
     def error(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(
@@ -380,7 +463,8 @@ class _Parser:
                 raise self.error(f"world.size[{i}]", f"expected a number > 0, got {_fmt(extent)}")
         dt = self.in_range(table.get("dt", 0.05), "world.dt", 0.0, 1.0, low_open=True)
         duration = self.positive(table.get("duration", 60.0), "world.duration")
-        return WorldSpec(size_m=(w, h), dt_s=dt, duration_s=duration)
+        border = self.boolean(table.get("border", True), "world.border")
+        return WorldSpec(size_m=(w, h), dt_s=dt, duration_s=duration, border=border)
 
     def body(self, table: Mapping[str, Any], key_of: Callable[[str], str]) -> BodySpec:
         return BodySpec(
@@ -476,6 +560,73 @@ class _Parser:
         flags = {name: self.boolean(item, f"{key}.{name}") for name, item in table.items()}
         return EnableFlags(**flags)
 
+    def mover(self, value: object, key: str, size: tuple[float, float]) -> MoverSpec:
+        table = self.table(value, key)
+        self.check_keys(table, key, _MOVER_KEYS, required=("radius", "path", "speed"))
+        radius = self.positive(table["radius"], f"{key}.radius")
+        pkey = f"{key}.path"
+        items = self.array(table["path"], pkey, "an array of [x, y] waypoints")
+        if not 1 <= len(items) <= 1024:
+            raise self.error(pkey, f"expected 1..1024 waypoints, got {len(items)}")
+        path = tuple(self.point(item, f"{pkey}[{i}]") for i, item in enumerate(items))
+        w, h = size
+        for i, (x, y) in enumerate(path):
+            if not (0.0 <= x <= w and 0.0 <= y <= h):
+                raise self.error(
+                    f"{pkey}[{i}]",
+                    f"waypoint ({_fmt(x)}, {_fmt(y)}) is outside the {_fmt(w)} x {_fmt(h)} m arena",
+                )
+        speed = self.non_negative(table["speed"], f"{key}.speed")
+        if speed > 1e3:
+            raise self.error(f"{key}.speed", f"expected a number <= 1000, got {_fmt(speed)}")
+        loop = self.string(table.get("loop", "bounce"), f"{key}.loop")
+        if loop not in MOVER_LOOPS:
+            raise self.error(f"{key}.loop", f"expected bounce or cycle, got {loop!r}")
+        if speed > 0.0 and all(p == path[0] for p in path):
+            raise self.error(pkey, "a moving mover needs a path of non-zero length")
+        return MoverSpec(radius_m=radius, path=path, speed_mps=speed, loop=loop)
+
+    def field_spec(self, value: object, key: str) -> FieldSpec:
+        table = self.table(value, key)
+        self.check_keys(table, key, _FIELD_KEYS, required=("name", "sources"))
+        name = self.string(table["name"], f"{key}.name")
+        if not _FIELD_NAME_PATTERN.fullmatch(name):
+            raise self.error(
+                f"{key}.name",
+                f"expected a name matching [A-Za-z_][A-Za-z0-9_.-]{{0,63}}, got {name!r}",
+            )
+        skey = f"{key}.sources"
+        items = self.array(table["sources"], skey, "an array of tables")
+        if not 1 <= len(items) <= 1024:
+            raise self.error(skey, f"expected 1..1024 sources, got {len(items)}")
+        sources = []
+        for i, item in enumerate(items):
+            k = f"{skey}[{i}]"
+            src = self.table(item, k)
+            self.check_keys(src, k, _SOURCE_KEYS, required=_SOURCE_KEYS)
+            strength = self.number(src["strength"], f"{k}.strength")
+            if abs(strength) > 1e6:
+                raise self.error(f"{k}.strength", f"expected |strength| <= 1e6, got {strength:g}")
+            sources.append(
+                FieldSource(
+                    center=self.point(src["center"], f"{k}.center"),
+                    strength=strength,
+                    sigma_m=self.positive(src["sigma"], f"{k}.sigma"),
+                )
+            )
+        base = self.number(table.get("base", 0.0), f"{key}.base")
+        if abs(base) > 1e6:
+            raise self.error(f"{key}.base", f"expected |base| <= 1e6, got {base:g}")
+        return FieldSpec(name=name, sources=tuple(sources), base=base)
+
+
+@dataclass(frozen=True)
+class _Context:
+    """What agents and groups are merged with: the raw default tables."""
+
+    body_raw: Mapping[str, Any]
+    sensor_table: Mapping[str, Any]
+
 
 def _join(prefix: str, name: str) -> str:
     return f"{prefix}.{name}" if prefix else name
@@ -537,6 +688,178 @@ def _merged(
     return merged, key_of
 
 
+def _platform(
+    p: _Parser, ctx: _Context, table: Mapping[str, Any], key: str
+) -> tuple[BodySpec, SensorSpec, EnableFlags]:
+    """Body, sensors and enables of an agent or group table (defaults merged with overrides)."""
+    body_override = p.table(table.get("body", {}), f"{key}.body")
+    p.check_keys(body_override, f"{key}.body", _BODY_KEYS)
+    body = p.body(*_merged(ctx.body_raw, body_override, f"{key}.body", "body"))
+    sensor_override = p.table(table.get("sensors", {}), f"{key}.sensors")
+    p.check_keys(sensor_override, f"{key}.sensors", _SENSOR_KEYS)
+    base = dict(ctx.sensor_table)
+    if "count" in sensor_override or "angles_deg" in sensor_override:
+        # The layout (count or explicit angles) is overridden as a whole.
+        base.pop("count", None)
+        base.pop("angles_deg", None)
+    sensors = p.sensors(*_merged(base, sensor_override, f"{key}.sensors", "sensors"))
+    enable = p.enable(table["enable"], f"{key}.enable") if "enable" in table else EnableFlags()
+    return body, sensors, enable
+
+
+def _check_id(p: _Parser, agent_id: str, key: str, first_key: dict[str, str]) -> None:
+    if not _ID_PATTERN.fullmatch(agent_id):
+        raise p.error(key, f"expected an id matching [A-Za-z0-9_-]{{1,64}}, got {agent_id!r}")
+    if agent_id in first_key:
+        raise p.error(key, f"duplicate id {agent_id!r} (first used by {first_key[agent_id]})")
+
+
+def _agent(
+    p: _Parser, ctx: _Context, item: object, key: str, first_key: dict[str, str]
+) -> AgentSpec:
+    table = p.table(item, key)
+    p.check_keys(table, key, _AGENT_KEYS, required=("id", "start"))
+    agent_id = p.string(table["id"], f"{key}.id")
+    _check_id(p, agent_id, f"{key}.id", first_key)
+    first_key[agent_id] = key
+    x, y, heading = p.vector(table["start"], f"{key}.start", "x, y, heading_rad")
+    body, sensors, enable = _platform(p, ctx, table, key)
+    goal = p.point(table["goal"], f"{key}.goal") if "goal" in table else None
+    return AgentSpec(
+        id=agent_id, start=(x, y, heading), goal=goal, enable=enable, body=body, sensors=sensors
+    )
+
+
+def _group(  # noqa: PLR0917 - internal helper
+    p: _Parser,
+    ctx: _Context,
+    item: object,
+    key: str,
+    first_key: dict[str, str],
+    placed: Placement,
+) -> list[AgentSpec]:
+    """Expand one ``[[groups]]`` table into agents (ids ``<prefix><1..count>``)."""
+    table = p.table(item, key)
+    if "pattern" not in table:
+        raise p.error(f"{key}.pattern", "missing required key (circle or random)")
+    pattern = p.string(table["pattern"], f"{key}.pattern")
+    if pattern not in _GROUP_KEYS:
+        raise p.error(f"{key}.pattern", f"unknown pattern {pattern!r} (expected circle or random)")
+    p.check_keys(table, key, _GROUP_KEYS[pattern], required=_GROUP_REQUIRED[pattern])
+    count = p.integer(table["count"], f"{key}.count", 1, _MAX_GROUP)
+    index = key[key.index("[") + 1 : key.index("]")]
+    prefix = p.string(table.get("prefix", f"g{index}-"), f"{key}.prefix")
+    body, sensors, enable = _platform(p, ctx, table, key)
+    ids = [f"{prefix}{i + 1}" for i in range(count)]
+    for agent_id in ids:
+        _check_id(p, agent_id, f"{key}.prefix", first_key)
+        first_key[agent_id] = key
+    if pattern == "circle":
+        cx, cy = p.point(table["center"], f"{key}.center")
+        radius = p.positive(table["radius"], f"{key}.radius")
+        agents = []
+        for i, agent_id in enumerate(ids):
+            angle = 2.0 * math.pi * i / count
+            ux, uy = math.cos(angle), math.sin(angle)
+            agents.append(
+                AgentSpec(
+                    id=agent_id,
+                    start=(cx + radius * ux, cy + radius * uy, math.atan2(-uy, -ux)),
+                    goal=(cx - radius * ux, cy - radius * uy),
+                    enable=enable,
+                    body=body,
+                    sensors=sensors,
+                )
+            )
+        return agents
+    w, h = placed.size
+    region = (0.0, 0.0, w, h)
+    if "region" in table:
+        region = p.vector(table["region"], f"{key}.region", "x_min, y_min, x_max, y_max")  # type: ignore[assignment]
+        if not (region[0] < region[2] and region[1] < region[3]):
+            raise p.error(f"{key}.region", "expected x_min < x_max and y_min < y_max")
+    with_goals = p.boolean(table.get("goals", True), f"{key}.goals")
+    seed = p.seed
+    rng = np.random.default_rng([seed, zlib.crc32(key.encode())])
+    agents = []
+    goals = Placement(placed.size, list(placed.obstacles), [], list(placed.movers))
+    for agent_id in ids:
+        start = placed.find(rng, region, body.radius_m)
+        if start is None:
+            raise p.error(
+                f"{key}.count",
+                f"could not place agent {agent_id!r} without overlap in {_PLACEMENT_TRIES} tries "
+                "(too many agents for the free space)",
+            )
+        placed.discs.append((start[0], start[1], body.radius_m))
+        goal = None
+        if with_goals:
+            goal = goals.find(rng, region, body.radius_m)
+            if goal is None:
+                raise p.error(f"{key}.goals", f"could not place a free goal for agent {agent_id!r}")
+            goals.discs.append((goal[0], goal[1], body.radius_m))
+        heading = float(rng.uniform(-math.pi, math.pi))
+        agents.append(
+            AgentSpec(
+                id=agent_id,
+                start=(start[0], start[1], heading),
+                goal=goal,
+                enable=enable,
+                body=body,
+                sensors=sensors,
+            )
+        )
+    return agents
+
+
+@dataclass
+class Placement:
+    """What a new disc must not overlap: the arena edge, obstacles, placed discs ``(x, y, r)``
+    and the area mover paths sweep. Used for random groups and for dynamic joiners."""
+
+    size: tuple[float, float]
+    obstacles: list[Obstacle]
+    discs: list[tuple[float, float, float]]
+    movers: list[MoverSpec]
+
+    def free(self, x: float, y: float, radius_m: float) -> bool:
+        w, h = self.size
+        if not (radius_m <= x <= w - radius_m and radius_m <= y <= h - radius_m):
+            return False
+        if any(_overlaps((x, y), radius_m, o) for o in self.obstacles):
+            return False
+        if any(math.hypot(x - dx, y - dy) < radius_m + dr for dx, dy, dr in self.discs):
+            return False
+        return not any(_on_mover_path((x, y), radius_m, m) for m in self.movers)
+
+    def find(
+        self, rng: np.random.Generator, region: tuple[float, ...], radius_m: float
+    ) -> tuple[float, float] | None:
+        """A free spot drawn uniformly in ``region`` (rejection sampling), or None."""
+        x0, y0, x1, y1 = region
+        for _ in range(_PLACEMENT_TRIES):
+            x = float(rng.uniform(x0, x1))
+            y = float(rng.uniform(y0, y1))
+            if self.free(x, y, radius_m):
+                return (x, y)
+        return None
+
+
+def _mover_segments(mover: MoverSpec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    path = list(mover.path)
+    if mover.loop == "cycle" and len(path) > 1:
+        path.append(path[0])
+    if len(path) == 1:
+        return [(path[0], path[0])]
+    return list(itertools.pairwise(path))
+
+
+def _on_mover_path(p: tuple[float, float], radius_m: float, mover: MoverSpec) -> bool:
+    """Whether a disc overlaps the area a mover sweeps (its path widened by its radius)."""
+    reach = radius_m + mover.radius_m
+    return any(_segment_distance(p, a, b) < reach for a, b in _mover_segments(mover))
+
+
 def parse_scenario(text: str, *, source: str) -> Scenario:
     """Parse and validate a scenario from TOML text; ``source`` prefixes every error message."""
     p = _Parser(source)
@@ -544,9 +867,6 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise p.error("", f"invalid TOML: {' '.join(str(exc).split())}") from None
-    for name in _UNSUPPORTED:
-        if name in doc:
-            raise p.error(name, f"{name} are not supported yet")
     p.check_keys(doc, "", _TOP_KEYS, required=("name",))
 
     name = p.string(doc["name"], "name")
@@ -554,6 +874,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         raise p.error("name", "must not be empty")
     description = p.string(doc.get("description", ""), "description")
     seed = p.integer(doc.get("seed", 0), "seed", 0)
+    p.seed = seed
     world = p.world(doc)
 
     body_table = p.table(doc.get("body", {}), "body")
@@ -564,57 +885,48 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
     sensor_table = p.table(doc.get("sensors", {}), "sensors")
     p.check_keys(sensor_table, "sensors", _SENSOR_KEYS)
     default_sensors = p.sensors(sensor_table, lambda k: f"sensors.{k}")
+    ctx = _Context(body_raw=body_raw, sensor_table=sensor_table)
 
     obstacle_items = p.array(doc.get("obstacles", []), "obstacles", "an array of tables")
     obstacles = tuple(p.obstacle(item, f"obstacles[{i}]") for i, item in enumerate(obstacle_items))
+    mover_items = p.array(doc.get("movers", []), "movers", "an array of tables")
+    movers = tuple(
+        p.mover(item, f"movers[{i}]", world.size_m) for i, item in enumerate(mover_items)
+    )
+    field_items = p.array(doc.get("fields", []), "fields", "an array of tables")
+    fields = tuple(p.field_spec(item, f"fields[{i}]") for i, item in enumerate(field_items))
+    seen_fields: dict[str, int] = {}
+    for i, spec in enumerate(fields):
+        if spec.name in seen_fields:
+            raise p.error(
+                f"fields[{i}].name",
+                f"duplicate field name {spec.name!r} "
+                f"(first used by fields[{seen_fields[spec.name]}])",
+            )
+        seen_fields[spec.name] = i
 
+    first_key: dict[str, str] = {}
     agent_items = p.array(doc.get("agents", []), "agents", "an array of tables")
-    agents: list[AgentSpec] = []
-    first_index: dict[str, int] = {}
-    for i, item in enumerate(agent_items):
-        key = f"agents[{i}]"
-        table = p.table(item, key)
-        p.check_keys(table, key, _AGENT_KEYS, required=("id", "start"))
-        agent_id = p.string(table["id"], f"{key}.id")
-        if not _ID_PATTERN.fullmatch(agent_id):
-            raise p.error(
-                f"{key}.id", f"expected an id matching [A-Za-z0-9_-]{{1,64}}, got {agent_id!r}"
-            )
-        if agent_id in first_index:
-            raise p.error(
-                f"{key}.id",
-                f"duplicate id {agent_id!r} (first used by agents[{first_index[agent_id]}])",
-            )
-        first_index[agent_id] = i
-        x, y, heading = p.vector(table["start"], f"{key}.start", "x, y, heading_rad")
+    agents = [_agent(p, ctx, item, f"agents[{i}]", first_key) for i, item in enumerate(agent_items)]
+    keys = [f"agents[{i}]" for i in range(len(agents))]
+    _check_placement(p, world, obstacles, movers, agents, keys)
 
-        body_override = p.table(table.get("body", {}), f"{key}.body")
-        p.check_keys(body_override, f"{key}.body", _BODY_KEYS)
-        body = p.body(*_merged(body_raw, body_override, f"{key}.body", "body"))
+    group_items = p.array(doc.get("groups", []), "groups", "an array of tables")
+    placed = Placement(
+        world.size_m,
+        list(obstacles),
+        [(a.start[0], a.start[1], a.body.radius_m) for a in agents],
+        list(movers),
+    )
+    for g, item in enumerate(group_items):
+        key = f"groups[{g}]"
+        members = _group(p, ctx, item, key, first_key, placed)
+        agents.extend(members)
+        keys.extend([key] * len(members))
+        _check_placement(p, world, obstacles, movers, agents, keys)
+        placed.discs = [(a.start[0], a.start[1], a.body.radius_m) for a in agents]
 
-        sensor_override = p.table(table.get("sensors", {}), f"{key}.sensors")
-        p.check_keys(sensor_override, f"{key}.sensors", _SENSOR_KEYS)
-        base = dict(sensor_table)
-        if "count" in sensor_override or "angles_deg" in sensor_override:
-            # The layout (count or explicit angles) is overridden as a whole.
-            base.pop("count", None)
-            base.pop("angles_deg", None)
-        sensors = p.sensors(*_merged(base, sensor_override, f"{key}.sensors", "sensors"))
-
-        enable = p.enable(table["enable"], f"{key}.enable") if "enable" in table else EnableFlags()
-        goal = p.point(table["goal"], f"{key}.goal") if "goal" in table else None
-        agents.append(
-            AgentSpec(
-                id=agent_id,
-                start=(x, y, heading),
-                goal=goal,
-                enable=enable,
-                body=body,
-                sensors=sensors,
-            )
-        )
-
-    scenario = Scenario(
+    return Scenario(
         name=name,
         description=description,
         seed=seed,
@@ -624,42 +936,54 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         obstacles=obstacles,
         agents=tuple(agents),
         source=source,
+        movers=movers,
+        fields=fields,
     )
-    _check_placement(p, scenario)
-    return scenario
 
 
-def _check_placement(p: _Parser, scenario: Scenario) -> None:
-    """Starts inside the arena, clear of obstacles and of each other; goals reachable."""
-    w, h = scenario.world.size_m
+def _check_placement(  # noqa: PLR0917 - internal helper
+    p: _Parser,
+    world: WorldSpec,
+    obstacles: tuple[Obstacle, ...],
+    movers: tuple[MoverSpec, ...],
+    agents: list[AgentSpec],
+    keys: list[str],
+) -> None:
+    """Starts inside the arena, clear of obstacles, movers and each other; goals reachable.
+
+    ``keys[i]`` names where agent i came from (``agents[3]`` or ``groups[0]``), for messages.
+    """
+    w, h = world.size_m
     arena = f"{_fmt(w)} x {_fmt(h)} m arena"
-    for i, agent in enumerate(scenario.agents):
+    for i, agent in enumerate(agents):
+        key = keys[i]
+        where = f"{key}.start" if key.startswith("agents") else key
         r = agent.body.radius_m
         x, y, _ = agent.start
         if not (r <= x <= w - r and r <= y <= h - r):
             raise p.error(
-                f"agents[{i}].start",
+                where,
                 f"agent {agent.id!r} at ({_fmt(x)}, {_fmt(y)}) with radius {_fmt(r)} m is not "
                 f"inside the {arena}",
             )
-        for k, obstacle in enumerate(scenario.obstacles):
+        for k, obstacle in enumerate(obstacles):
             if _overlaps((x, y), r, obstacle):
                 kind = obstacle.to_dict()["type"]
-                raise p.error(
-                    f"agents[{i}].start", f"agent {agent.id!r} overlaps obstacles[{k}] ({kind})"
-                )
-        for j, other in enumerate(scenario.agents[:i]):
+                raise p.error(where, f"agent {agent.id!r} overlaps obstacles[{k}] ({kind})")
+        for k, mover in enumerate(movers):
+            mx, my = mover.path[0]
+            if math.hypot(x - mx, y - my) < r + mover.radius_m:
+                raise p.error(where, f"agent {agent.id!r} overlaps movers[{k}] at its start")
+        for j, other in enumerate(agents[:i]):
             ox, oy, _ = other.start
             if math.hypot(x - ox, y - oy) < r + other.body.radius_m:
-                raise p.error(
-                    f"agents[{i}].start",
-                    f"agent {agent.id!r} overlaps agent {other.id!r} (agents[{j}])",
-                )
+                where_j = keys[j]
+                raise p.error(where, f"agent {agent.id!r} overlaps agent {other.id!r} ({where_j})")
         if agent.goal is not None:
             gx, gy = agent.goal
             if not (r <= gx <= w - r and r <= gy <= h - r):
                 raise p.error(
-                    f"agents[{i}].goal",
+                    f"{key}.goal" if key.startswith("agents") else key,
                     f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} (radius {_fmt(r)} m) is "
                     f"not inside the {arena}",
                 )

@@ -4,20 +4,32 @@ Sensor i of a body sits on the body's rim at angle ``angles_rad[i]`` from the he
 cone of width ``fov_rad`` around the outward direction of that angle. The cone is sampled by
 ``rays_per_cone`` rays at the centres of equal sub-cones (one ray: the cone axis). A reading is
 the distance (m) from the rim point to the nearest hit of any of its rays on a static circle, a
-segment (arena walls, thin walls, polygon edges) or another body, capped at ``range_m`` (nothing
-seen -> exactly ``range_m``), and 0 when the rim point is inside or touching something.
+segment (arena walls, thin walls, polygon edges), a mover or another body, capped at
+``range_m`` (nothing seen -> exactly ``range_m``), and 0 when the rim point is inside or
+touching something.
+
+Cost grows with what each sensor can see, not with the size of the scene: candidate objects
+come from uniform grids (:mod:`zenfleet_world.spatial`), are kept per body when within its
+sensor reach, per sensor when within its range and (circles) its cone, and only then are the
+sensor's rays intersected with them.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from zenfleet_world.geometry import BoolArray, FloatArray, Geometry, IntArray, inside_polygons
+from zenfleet_world.geometry import BoolArray, FloatArray, Geometry, IntArray
+from zenfleet_world.noise import normals, uniforms
 from zenfleet_world.scenario import SensorSpec
+from zenfleet_world.spatial import Grid, expand
 
-__all__ = ["apply_faults", "cast_ranges", "ray_offsets"]
+__all__ = ["FaultTable", "RingTable", "apply_faults", "cast_flat", "cast_ranges", "ray_offsets"]
+
+#: Slack (rad / m) on culling tests so that rounding never drops a true candidate.
+_EPS = 1e-9
 
 
 def ray_offsets(spec: SensorSpec) -> FloatArray:
@@ -25,6 +37,64 @@ def ray_offsets(spec: SensorSpec) -> FloatArray:
     k = np.arange(spec.rays_per_cone, dtype=np.float64)
     out: FloatArray = ((k + 0.5) / spec.rays_per_cone - 0.5) * spec.fov_rad
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class RingTable:
+    """Flat per-sensor and per-ray tables of N bodies' sensor rings (built once per layout set).
+
+    Per sensor (S,): ``sensor_body``, ``sensor_angle`` (rad), ``sensor_range`` (m),
+    ``sensor_half_fov`` (rad), ``sensor_rays``, ``sensor_first_ray``. Per ray (T,):
+    ``ray_sensor``, ``ray_offset`` (rad). Per body (N,): ``body_first``, ``body_count``
+    (its sensors' slice), ``body_range`` (longest range).
+    """
+
+    sensor_body: IntArray
+    sensor_angle: FloatArray
+    sensor_range: FloatArray
+    sensor_half_fov: FloatArray
+    sensor_rays: IntArray
+    sensor_first_ray: IntArray
+    ray_sensor: IntArray
+    ray_offset: FloatArray
+    body_first: IntArray
+    body_count: IntArray
+    body_range: FloatArray
+
+    @classmethod
+    def build(cls, layouts: Sequence[SensorSpec]) -> RingTable:
+        counts = np.array([spec.count for spec in layouts], dtype=np.intp)
+        n = len(layouts)
+        sensor_body = np.repeat(np.arange(n, dtype=np.intp), counts)
+        angle = np.concatenate(
+            [np.asarray(spec.angles_rad, dtype=np.float64) for spec in layouts] or [np.zeros(0)]
+        )
+        rng = np.repeat([spec.range_m for spec in layouts], counts).astype(np.float64)
+        half = np.repeat([0.5 * spec.fov_rad for spec in layouts], counts).astype(np.float64)
+        rays = np.repeat([spec.rays_per_cone for spec in layouts], counts).astype(np.intp)
+        tiled: dict[tuple[int, float, int], FloatArray] = {}
+        parts = []
+        for spec in layouts:
+            key = (spec.rays_per_cone, spec.fov_rad, spec.count)
+            if key not in tiled:
+                tiled[key] = np.tile(ray_offsets(spec), spec.count)
+            parts.append(tiled[key])
+        first_ray = (np.cumsum(rays) - rays).astype(np.intp)
+        return cls(
+            sensor_body=sensor_body,
+            sensor_angle=angle,
+            sensor_range=rng,
+            sensor_half_fov=half,
+            sensor_rays=rays,
+            sensor_first_ray=first_ray,
+            ray_sensor=np.repeat(np.arange(len(rays), dtype=np.intp), rays),
+            ray_offset=np.concatenate(parts or [np.zeros(0)]),
+            body_first=(np.cumsum(counts) - counts).astype(np.intp),
+            body_count=counts,
+            body_range=np.array(
+                [spec.range_m if spec.count else 0.0 for spec in layouts], dtype=np.float64
+            ).reshape(n),
+        )
 
 
 def _ray_circle(origin: FloatArray, direction: FloatArray, circles: FloatArray) -> FloatArray:
@@ -43,22 +113,145 @@ def _ray_circle(origin: FloatArray, direction: FloatArray, circles: FloatArray) 
 
 
 def _ray_segment(origin: FloatArray, direction: FloatArray, segments: FloatArray) -> FloatArray:
-    """Distance along each ray (T,) to each segment (M, 4): (T, M), inf on a miss.
-
-    A ray parallel to a segment misses it.
-    """
-    a = segments[None, :, 0:2]
-    s = segments[None, :, 2:4] - a
-    d = direction[:, None, :]
-    ao = a - origin[:, None, :]
-    denom = d[..., 0] * s[..., 1] - d[..., 1] * s[..., 0]
+    """Distance along each ray to its segment, elementwise: origin, direction (P, 2),
+    segments (P, 4) -> (P,); inf on a miss. A ray parallel to its segment misses it."""
+    ax = segments[:, 0] - origin[:, 0]
+    ay = segments[:, 1] - origin[:, 1]
+    sx = segments[:, 2] - segments[:, 0]
+    sy = segments[:, 3] - segments[:, 1]
+    dx, dy = direction[:, 0], direction[:, 1]
+    denom = dx * sy - dy * sx
     parallel = denom == 0.0
     safe = np.where(parallel, 1.0, denom)
-    t = (ao[..., 0] * s[..., 1] - ao[..., 1] * s[..., 0]) / safe
-    u = (ao[..., 0] * d[..., 1] - ao[..., 1] * d[..., 0]) / safe
+    t = (ax * sy - ay * sx) / safe
+    u = (ax * dy - ay * dx) / safe
     hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
     out: FloatArray = np.where(hit, t, np.inf)
     return out
+
+
+def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
+    """Elementwise distance (P,) from points (P, 2) to segments (P, 4)."""
+    dx = segments[:, 2] - segments[:, 0]
+    dy = segments[:, 3] - segments[:, 1]
+    rx = points[:, 0] - segments[:, 0]
+    ry = points[:, 1] - segments[:, 1]
+    length2 = dx * dx + dy * dy
+    u = np.clip((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
+    out: FloatArray = np.hypot(rx - u * dx, ry - u * dy)
+    return out
+
+
+def _to_sensors(table: RingTable, body: IntArray, item: IntArray) -> tuple[IntArray, IntArray]:
+    """Expand (body, item) pairs to (sensor, item) pairs over each body's sensors."""
+    k, sensor = expand(table.body_first[body], table.body_count[body])
+    return sensor, item[k]
+
+
+def _to_rays(table: RingTable, sensor: IntArray, item: IntArray) -> tuple[IntArray, IntArray]:
+    """Expand (sensor, item) pairs to (ray, item) pairs over each sensor's rays."""
+    k, ray = expand(table.sensor_first_ray[sensor], table.sensor_rays[sensor])
+    return ray, item[k]
+
+
+def _cone_keep(
+    table: RingTable,
+    rim: FloatArray,
+    mount: FloatArray,
+    sensor: IntArray,
+    circles: FloatArray,
+) -> BoolArray:
+    """Whether each (sensor, circle) pair can hit: within range, and the circle meets the cone."""
+    vx = circles[:, 0] - rim[sensor, 0]
+    vy = circles[:, 1] - rim[sensor, 1]
+    d = np.hypot(vx, vy)
+    r = circles[:, 2]
+    near = d - r <= table.sensor_range[sensor] + _EPS
+    bearing = np.remainder(np.arctan2(vy, vx) - mount[sensor] + np.pi, 2.0 * np.pi) - np.pi
+    half = np.arcsin(np.clip(r / np.maximum(d, 1e-300), 0.0, 1.0))
+    out: BoolArray = near & (
+        (d <= r) | (np.abs(bearing) <= table.sensor_half_fov[sensor] + half + _EPS)
+    )
+    return out
+
+
+def cast_flat(
+    geometry: Geometry,
+    table: RingTable,
+    pose: FloatArray,
+    radius_m: FloatArray,
+    *,
+    extra_circles: FloatArray | None = None,
+    exclude_self: bool = True,
+) -> FloatArray:
+    """Noise-free readings (S,) m of every sensor of ``table``, bodies' sensors in order.
+
+    pose (N, 3), radius_m (N,): the bodies ``table`` was built for (other bodies are discs of
+    their radius; with ``exclude_self=False`` a body's own disc is an obstacle too);
+    ``extra_circles`` (K, 3) ``[x, y, r]`` further discs (movers).
+    """
+    n_sensors = len(table.sensor_body)
+    if n_sensors == 0:
+        return np.zeros(0)
+    sb = table.sensor_body
+    mount = pose[sb, 2] + table.sensor_angle
+    rim = pose[sb, :2] + radius_m[sb, None] * np.stack([np.cos(mount), np.sin(mount)], axis=1)
+    heading = mount[table.ray_sensor] + table.ray_offset
+    direction = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    origin = rim[table.ray_sensor]
+    dist = np.full(len(table.ray_sensor), np.inf)
+    reach = radius_m + table.body_range
+    centre = pose[:, :2]
+    qlo = centre - reach[:, None]
+    qhi = centre + reach[:, None]
+
+    # Discs: static circles, then bodies and movers (gridded afresh, they move).
+    extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
+    dynamic = np.concatenate([np.column_stack([centre, radius_m]), extra], axis=0)
+    dyn_grid = Grid(
+        dynamic[:, :2] - dynamic[:, 2:3], dynamic[:, :2] + dynamic[:, 2:3], cell_m=geometry.cell_m
+    )
+    for grid, circles, own in (
+        (geometry.circle_grid, geometry.circles, False),
+        (dyn_grid, dynamic, exclude_self),
+    ):
+        b, c = grid.query(qlo, qhi)
+        keep = np.hypot(*(centre[b] - circles[c, :2]).T) - circles[c, 2] <= reach[b] + _EPS
+        if own:
+            keep &= b != c
+        s, c = _to_sensors(table, b[keep], c[keep])
+        keep = _cone_keep(table, rim, mount, s, circles[c])
+        ray, c = _to_rays(table, s[keep], c[keep])
+        if len(ray):
+            np.minimum.at(dist, ray, _ray_circle(origin[ray], direction[ray], circles[c]))
+
+    # Segments: walls, thin walls and polygon edges.
+    segments = geometry.segments
+    b, g = geometry.segment_grid.query(qlo, qhi)
+    keep = _point_segment(centre[b], segments[g]) <= reach[b] + _EPS
+    s, g = _to_sensors(table, b[keep], g[keep])
+    keep = _point_segment(rim[s], segments[g]) <= table.sensor_range[s] + _EPS
+    ray, g = _to_rays(table, s[keep], g[keep])
+    if len(ray):
+        np.minimum.at(dist, ray, _ray_segment(origin[ray], direction[ray], segments[g]))
+
+    per_sensor = np.minimum(np.minimum.reduceat(dist, table.sensor_first_ray), table.sensor_range)
+    # A rim point inside a polygon reads 0 (even-odd rule over the polygon's edges).
+    b, pg = geometry.polygon_grid.query(
+        centre - radius_m[:, None] - _EPS, centre + radius_m[:, None] + _EPS
+    )
+    if len(b):
+        s, pg = _to_sensors(table, b, pg)
+        k, e = expand(geometry.polygon_edge_starts[pg], geometry.polygon_edge_counts[pg])
+        edges = geometry.polygon_edges[e]
+        x, y = rim[s[k], 0], rim[s[k], 1]
+        y1, y2 = edges[:, 1], edges[:, 3]
+        straddles = (y1 > y) != (y2 > y)
+        dy = np.where(straddles, y2 - y1, 1.0)
+        crossing = straddles & (x < edges[:, 0] + (y - y1) * (edges[:, 2] - edges[:, 0]) / dy)
+        odd = np.bincount(k, weights=crossing, minlength=len(s)).astype(np.intp) % 2 == 1
+        per_sensor[s[odd]] = 0.0
+    return per_sensor
 
 
 def cast_ranges(
@@ -68,96 +261,77 @@ def cast_ranges(
     layouts: Sequence[SensorSpec],
     *,
     exclude_self: bool = True,
+    extra_circles: FloatArray | None = None,
 ) -> list[FloatArray]:
-    """Noise-free readings of every body's sensors.
+    """Noise-free readings of every body's sensors: a list of N arrays, body b's (S_b,) m.
 
-    pose (N, 3) ``[x, y, φ]``, radius_m (N,), ``layouts[b]`` the sensor ring of body b. Returns a
-    list of N arrays, body b's of shape (S_b,) in metres. Other bodies are discs of their
-    radius; with ``exclude_self=False`` a body's own disc is an obstacle too.
+    pose (N, 3) ``[x, y, φ]``, radius_m (N,), ``layouts[b]`` the sensor ring of body b (see
+    :func:`cast_flat`, which this wraps).
     """
     pose = np.asarray(pose, dtype=np.float64).reshape(-1, 3)
     radius = np.asarray(radius_m, dtype=np.float64).reshape(-1)
     n = len(pose)
     if len(layouts) != n or len(radius) != n:
         raise ValueError(f"got {n} poses, {len(radius)} radii and {len(layouts)} layouts")
-    counts = [spec.count for spec in layouts]
-    if sum(counts) == 0:
-        return [np.zeros(0) for _ in range(n)]
-
-    # Per sensor (S_total,): owner body, mounting angle, range, rays.
-    sensor_body = np.repeat(np.arange(n), counts)
-    sensor_angle = np.concatenate(
-        [np.asarray(spec.angles_rad, dtype=np.float64) for spec in layouts]
+    table = RingTable.build(layouts)
+    flat = cast_flat(
+        geometry, table, pose, radius, extra_circles=extra_circles, exclude_self=exclude_self
     )
-    sensor_range = np.repeat([spec.range_m for spec in layouts], counts)
-    rays = np.repeat([spec.rays_per_cone for spec in layouts], counts)
-    # Per ray (T,): owner sensor and direction offset inside its cone.
-    ray_sensor = np.repeat(np.arange(len(sensor_body)), rays)
-    tiled: dict[tuple[int, float, int], FloatArray] = {}
-    for spec in layouts:
-        key = (spec.rays_per_cone, spec.fov_rad, spec.count)
-        if key not in tiled:
-            tiled[key] = np.tile(ray_offsets(spec), spec.count)
-    ray_offset = np.concatenate(
-        [tiled[(spec.rays_per_cone, spec.fov_rad, spec.count)] for spec in layouts]
-    )
-
-    mount = pose[sensor_body, 2] + sensor_angle
-    rim = pose[sensor_body, :2] + radius[sensor_body, None] * np.stack(
-        [np.cos(mount), np.sin(mount)], axis=1
-    )
-    origin = rim[ray_sensor]
-    heading = mount[ray_sensor] + ray_offset
-    direction = np.stack([np.cos(heading), np.sin(heading)], axis=1)
-
-    dist = np.full(len(ray_sensor), np.inf)
-    if len(geometry.segments):
-        dist = np.minimum(dist, _ray_segment(origin, direction, geometry.segments).min(axis=1))
-    # Static circles and bodies: only the (ray, circle) pairs whose circle comes within the
-    # sensor's range of its rim point can change a reading, so cull per sensor first.
-    circles = np.concatenate(
-        [geometry.circles, np.concatenate([pose[:, :2], radius[:, None]], axis=1)], axis=0
-    )
-    near = (
-        np.hypot(rim[:, None, 0] - circles[None, :, 0], rim[:, None, 1] - circles[None, :, 1])
-        - circles[None, :, 2]
-        <= sensor_range[:, None]
-    )
-    if exclude_self:
-        near[np.arange(len(sensor_body)), len(geometry.circles) + sensor_body] = False
-    ray_idx, circle_idx = np.nonzero(near[ray_sensor])
-    if len(ray_idx):
-        hits = _ray_circle(origin[ray_idx], direction[ray_idx], circles[circle_idx])
-        np.minimum.at(dist, ray_idx, hits)
-    in_polygon: BoolArray = np.any(inside_polygons(geometry, origin), axis=1)
-    dist = np.where(in_polygon, 0.0, dist)
-
-    starts: IntArray = np.concatenate([[0], np.cumsum(rays)[:-1]]).astype(np.intp)
-    per_sensor = np.minimum(np.minimum.reduceat(dist, starts), sensor_range)
-    bounds = np.cumsum(counts)[:-1]
-    return [np.array(part) for part in np.split(per_sensor, bounds)]
+    bounds = np.cumsum(table.body_count)[:-1]
+    return [np.array(part) for part in np.split(flat, bounds)]
 
 
-def apply_faults(ranges: FloatArray, spec: SensorSpec, rng: np.random.Generator) -> FloatArray:
-    """Readings (S,) m with the layout's faults applied; returns a new array.
+@dataclass(frozen=True, eq=False)
+class FaultTable:
+    """Per-sensor fault parameters (S,): ``noise_m`` std, ``dropout`` probability, ``dead``
+    flags, ``stream`` (the owner agent's noise stream, crc32 of its id) and ``index`` (the
+    sensor's index on its body)."""
+
+    noise_m: FloatArray
+    dropout: FloatArray
+    dead: BoolArray
+    stream: np.ndarray
+    index: np.ndarray
+
+    @classmethod
+    def build(cls, layouts: Sequence[SensorSpec], streams: Sequence[int]) -> FaultTable:
+        counts = [spec.count for spec in layouts]
+        dead = np.zeros(sum(counts), dtype=np.bool_)
+        offset = 0
+        for spec in layouts:
+            dead[[offset + i for i in spec.dead]] = True
+            offset += spec.count
+        return cls(
+            noise_m=np.repeat([spec.noise_m for spec in layouts], counts).astype(np.float64),
+            dropout=np.repeat([spec.dropout for spec in layouts], counts).astype(np.float64),
+            dead=dead,
+            stream=np.repeat(np.asarray(streams, dtype=np.uint64), counts),
+            index=np.concatenate(
+                [np.arange(c, dtype=np.uint64) for c in counts] or [np.zeros(0, dtype=np.uint64)]
+            ),
+        )
+
+
+def apply_faults(
+    ranges: FloatArray, range_m: FloatArray, faults: FaultTable, *, seed: int, tick: int
+) -> FloatArray:
+    """Readings (S,) m with faults applied (a new array); ``range_m`` (S,) each sensor's range.
 
     In this fixed order: Gaussian noise of std ``noise_m`` on every reading that saw something
-    (result clipped to [0, range_m]; a reading at ``range_m`` stays there), then each reading is
-    lost with probability ``dropout`` (reads ``range_m``), then dead sensors read ``range_m``.
-    Noise (S normal draws) and dropout (S uniform draws) are drawn for all sensors on every
-    call when enabled, and nothing is drawn when both are 0, so the rng stream only depends on
-    the layout and the number of calls.
+    (clipped to [0, range]; a reading at its range stays there), then each reading is lost with
+    probability ``dropout`` (reads its range), then dead sensors read their range. Every draw
+    is :mod:`zenfleet_world.noise` of ``(seed, stream, tick, sensor index)``: reproducible,
+    and independent of the other agents.
     """
     out = np.array(ranges, dtype=np.float64).reshape(-1)
-    if len(out) != spec.count:
-        raise ValueError(f"got {len(out)} readings for {spec.count} sensors")
-    limit = spec.range_m
-    if spec.noise_m > 0.0:
-        noise = rng.normal(0.0, spec.noise_m, size=len(out))
-        out = np.where(out >= limit, limit, np.clip(out + noise, 0.0, limit))
-    if spec.dropout > 0.0:
-        lost = rng.random(len(out)) < spec.dropout
-        out = np.where(lost, limit, out)
-    if spec.dead:
-        out[list(spec.dead)] = limit
+    if len(out) != len(faults.dead):
+        raise ValueError(f"got {len(out)} readings for {len(faults.dead)} sensors")
+    if faults.noise_m.any():
+        noise = faults.noise_m * normals(seed, faults.stream, faults.index, tick=tick, kind=0)
+        out = np.where(out >= range_m, range_m, np.clip(out + noise, 0.0, range_m))
+    if faults.dropout.any():
+        lost = uniforms(seed, faults.stream, faults.index, tick=tick, kind=2) < faults.dropout
+        out = np.where(lost, range_m, out)
+    if faults.dead.any():
+        out = np.where(faults.dead, range_m, out)
     return out

@@ -145,7 +145,7 @@ def test_obstacle_types_and_to_dict() -> None:
         (
             "size = [10.0, 6.0]",
             "sizee = [10.0, 6.0]",
-            "my.toml: world.sizee: unknown key (expected one of size, dt, duration)",
+            "my.toml: world.sizee: unknown key (expected one of size, dt, duration, border)",
         ),
         ("radius = 0.5", "radius = 0.5\nrdius = 1", "my.toml: obstacles[0].rdius: unknown key"),
         ('id = "a1"', 'id = "a1"\nspeed = 1', "my.toml: agents[0].speed: unknown key"),
@@ -247,22 +247,152 @@ def test_obstacle_types_and_to_dict() -> None:
             "start = [1.0, 1.0, 0.0]\ngoal = [10.5, 1.0]",
             "agents[0].goal: goal",
         ),
-        # not supported yet
+        (
+            "size = [10.0, 6.0]",
+            "size = [10.0, 6.0]\nborder = 1",
+            "world.border: expected a boolean",
+        ),
+        # movers
         (
             'name = "t"',
-            'name = "t"\n[[movers]]\nradius = 0.3',
-            "my.toml: movers: movers are not supported yet",
+            'name = "t"\n[[movers]]\nradius = 0.3\nspeed = 1.0',
+            "my.toml: movers[0].path: missing required key",
         ),
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1.0, 1.0]]\nspeed = 0.1',
+            "my.toml: movers[0].path: a moving mover needs a path of non-zero length",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1.0, 1.0], [12.0, 1.0]]\nspeed = 0.1',
+            "my.toml: movers[0].path[1]: waypoint (12, 1) is outside the 10 x 6 m arena",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1, 5], [2, 5]]\nspeed = 0.1\n'
+            'loop = "x"',
+            "my.toml: movers[0].loop: expected bounce or cycle, got 'x'",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1, 5], [2, 5]]\nspeed = -1',
+            "my.toml: movers[0].speed: expected a number >= 0",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1, 5], [2, 5]]\nspeed = 1\nsped = 1',
+            "my.toml: movers[0].sped: unknown key (expected one of radius, path, speed, loop)",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1, 1.2], [2, 5]]\nspeed = 1',
+            "my.toml: agents[0].start: agent 'a1' overlaps movers[0] at its start",
+        ),
+        # groups
         (
             'name = "t"',
             'name = "t"\n[[groups]]\ncount = 3',
-            "my.toml: groups: groups are not supported yet",
+            "my.toml: groups[0].pattern: missing required key (circle or random)",
         ),
         (
             'name = "t"',
-            'name = "t"\n[[fields]]\nname = "r"',
-            "my.toml: fields: fields are not supported yet",
+            'name = "t"\n[[groups]]\npattern = "line"\ncount = 3',
+            "my.toml: groups[0].pattern: unknown pattern 'line' (expected circle or random)",
         ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "circle"\ncount = 3\ncenter = [5.0, 3.0]',
+            "my.toml: groups[0].radius: missing required key",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "circle"\ncount = 0\ncenter = [5, 3]\nradius = 2',
+            "my.toml: groups[0].count: expected an integer in 1..10000, got 0",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "circle"\ncount = 40\ncenter = [5, 3]\nradius = 2',
+            "my.toml: groups[0]: agent 'g0-2' overlaps agent 'g0-1' (groups[0])",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "circle"\ncount = 4\ncenter = [5, 3]\nradius = 2.9',
+            "my.toml: groups[0]: agent 'g0-2' at (5, 5.9) with radius 0.2 m is not inside",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "circle"\ncount = 4\ncenter = [5, 3]\nradius = 2\n'
+            "region = [0, 0, 1, 1]",
+            "my.toml: groups[0].region: unknown key (expected one of pattern, count, center",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "circle"\ncount = 2\ncenter = [5, 3]\nradius = 2\n'
+            'prefix = "a"',
+            "my.toml: groups[0].prefix: duplicate id 'a1' (first used by agents[0])",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "random"\ncount = 2\nprefix = "a b"',
+            "my.toml: groups[0].prefix: expected an id matching",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "random"\ncount = 500',
+            "my.toml: groups[0].count: could not place agent",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "random"\ncount = 2\nregion = [3, 0, 1, 1]',
+            "my.toml: groups[0].region: expected x_min < x_max and y_min < y_max",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[groups]]\npattern = "random"\ncount = 2\nbody = { radius = 0 }',
+            "my.toml: groups[0].body.radius: expected a number > 0",
+        ),
+        # fields
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"',
+            "my.toml: fields[0].sources: missing required key",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r r"\nsources = []',
+            "my.toml: fields[0].name: expected a name matching",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"\nsources = []',
+            "my.toml: fields[0].sources: expected 1..1024 sources, got 0",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"\nsources = [{ center = [1, 1], strength = 1 }]',
+            "my.toml: fields[0].sources[0].sigma: missing required key",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"\n'
+            "sources = [{ center = [1, 1], strength = 1, sigma = 0 }]",
+            "my.toml: fields[0].sources[0].sigma: expected a number > 0, got 0",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"\n'
+            "sources = [{ center = [1, 1], strength = 1, sigma = 1, x = 2 }]",
+            "my.toml: fields[0].sources[0].x: unknown key",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"\n'
+            "sources = [{ center = [1, 1], strength = 1, sigma = 1 }]\n"
+            '[[fields]]\nname = "r"\nsources = [{ center = [1, 1], strength = 1, sigma = 1 }]',
+            "my.toml: fields[1].name: duplicate field name 'r' (first used by fields[0])",
+        ),
+        ('name = "t"', 'name = "t"\nfields = 3', "my.toml: fields: expected an array of tables"),
         # TOML syntax
         ('name = "t"', 'name = "t', "my.toml: invalid TOML: "),
     ],
@@ -310,5 +440,102 @@ def test_files_and_refs(tmp_path: Path) -> None:
     assert str(info.value) == f"{missing}: no such file"
     with pytest.raises(ScenarioError) as info:
         load_scenario("nonesuch")
-    assert str(info.value).startswith("unknown scenario 'nonesuch' (built-ins: default")
+    assert str(info.value).startswith("unknown scenario 'nonesuch' (built-ins: circle8, default")
     assert str(info.value).endswith("; or give a path to a .toml file)")
+
+
+MORE = """
+name = "full"
+seed = 3
+[world]
+size = [12.0, 8.0]
+border = false
+[[movers]]
+radius = 0.3
+path = [[2.0, 7.0], [2.0, 1.0]]
+speed = 0.3
+[[movers]]
+radius = 0.2
+path = [[10.0, 1.0], [11.0, 1.0], [11.0, 2.0]]
+speed = 0.5
+loop = "cycle"
+[[agents]]
+id = "a1"
+start = [5.0, 4.0, 0.0]
+[[groups]]
+pattern = "circle"
+count = 8
+center = [6.0, 4.0]
+radius = 3.0
+prefix = "c"
+enable = { oa = false }
+[[groups]]
+pattern = "random"
+count = 20
+prefix = "r"
+body = { radius = 0.15 }
+[[fields]]
+name = "radiation"
+base = 0.5
+sources = [{ center = [6.0, 4.0], strength = 1.0, sigma = 1.5 }]
+"""
+
+
+def test_movers_groups_fields_and_border() -> None:
+    scenario = parse_scenario(MORE, source="full.toml")
+    assert scenario.world.border is False
+    m0, m1 = scenario.movers
+    assert (m0.radius_m, m0.path, m0.speed_mps, m0.loop) == (
+        0.3,
+        ((2.0, 7.0), (2.0, 1.0)),
+        0.3,
+        "bounce",
+    )
+    assert m1.loop == "cycle"
+    assert m0.to_dict() == {
+        "radius": 0.3,
+        "path": [[2.0, 7.0], [2.0, 1.0]],
+        "speed": 0.3,
+        "loop": "bounce",
+    }
+    ids = [a.id for a in scenario.agents]
+    assert ids == ["a1"] + [f"c{i}" for i in range(1, 9)] + [f"r{i}" for i in range(1, 21)]
+    circle = scenario.agents[1:9]
+    for agent in circle:
+        x, y, heading = agent.start
+        assert math.hypot(x - 6.0, y - 4.0) == pytest.approx(3.0)
+        assert agent.goal is not None
+        gx, gy = agent.goal
+        assert (gx + x, gy + y) == pytest.approx((12.0, 8.0))  # antipodal
+        assert (math.cos(heading), math.sin(heading)) == pytest.approx(
+            ((gx - x) / 6.0, (gy - y) / 6.0)
+        )
+        assert agent.enable.oa is False
+    randoms = scenario.agents[9:]
+    discs = [(a.start[0], a.start[1], a.body.radius_m) for a in scenario.agents]
+    for i, (x, y, r) in enumerate(discs):
+        for xo, yo, ro in discs[:i]:
+            assert math.hypot(x - xo, y - yo) >= r + ro
+    for agent in randoms:
+        assert agent.body.radius_m == 0.15
+        assert agent.goal is not None
+        x, y, _ = agent.start
+        # clear of both mover paths (widened by both radii)
+        assert not (abs(x - 2.0) < 0.45 and 0.55 < y < 7.45)
+    (radiation,) = scenario.fields
+    assert radiation.name == "radiation"
+    assert radiation.base == 0.5
+    assert radiation.to_dict()["sources"] == [{"center": [6.0, 4.0], "strength": 1.0, "sigma": 1.5}]
+    # Seeded: the same file gives the same placement; another seed another one.
+    assert parse_scenario(MORE, source="full.toml").agents == scenario.agents
+    other = parse_scenario(MORE.replace("seed = 3", "seed = 4"), source="full.toml")
+    assert other.agents[9:] != scenario.agents[9:]
+    assert other.agents[:9] == scenario.agents[:9]
+
+
+def test_every_builtin_loads() -> None:
+    rows = builtin_scenarios()
+    assert len(rows) >= 3
+    for name, description in rows:
+        assert description, name
+        assert load_scenario(name).name == name

@@ -16,7 +16,7 @@ from zenfleet_world.scenario import (
     SensorSpec,
     parse_scenario,
 )
-from zenfleet_world.sensors import apply_faults, cast_ranges
+from zenfleet_world.sensors import FaultTable, apply_faults, cast_ranges
 
 
 def layout(
@@ -92,7 +92,11 @@ def inside(p: Point, pts: tuple[Point, ...]) -> bool:
 
 
 def brute_force(
-    scenario: Scenario, pose: list[list[float]], radius: list[float], layouts: list[SensorSpec]
+    scenario: Scenario,
+    pose: list[list[float]],
+    radius: list[float],
+    layouts: list[SensorSpec],
+    movers: list[tuple[float, float, float]] = (),  # type: ignore[assignment]
 ) -> list[list[float]]:
     w, h = scenario.world.size_m
     walls = [((0.0, 0.0), (w, 0.0)), ((w, 0.0), (w, h)), ((w, h), (0.0, h)), ((0.0, h), (0.0, 0.0))]
@@ -125,6 +129,8 @@ def brute_force(
                 for j, (xj, yj, _) in enumerate(pose):
                     if j != b:
                         best = min(best, ray_circle(o, d, (xj, yj), radius[j]))
+                for mx, my, mr in movers:
+                    best = min(best, ray_circle(o, d, (mx, my), mr))
             readings.append(min(best, spec.range_m))
         out.append(readings)
     return out
@@ -168,6 +174,52 @@ def test_matches_brute_force_on_random_scenes(seed: int) -> None:
         assert g.tolist() == pytest.approx(w, abs=1e-9)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_culled_cast_matches_brute_force_in_a_crowded_scene(seed: int) -> None:
+    """Many obstacles, bodies and movers in a large arena: the grid culling drops nothing."""
+    rng = np.random.default_rng(100 + seed)
+    size = (24.0, 18.0)
+    obstacles = []
+    for _ in range(60):
+        cx, cy = rng.uniform(0.5, 23.5), rng.uniform(0.5, 17.5)
+        obstacles.append(
+            f'type = "circle"\ncenter = [{cx}, {cy}]\nradius = {rng.uniform(0.05, 1.5)}'
+        )
+    for _ in range(20):
+        x1, y1 = rng.uniform(0.5, 23.5), rng.uniform(0.5, 17.5)
+        x2, y2 = x1 + rng.uniform(-6, 6), y1 + rng.uniform(-6, 6)
+        obstacles.append(f'type = "segment"\nstart = [{x1}, {y1}]\nend = [{x2}, {y2}]')
+    for _ in range(8):
+        px, py = rng.uniform(1, 22), rng.uniform(1, 16)
+        pts = [[px, py], [px + rng.uniform(0.3, 3), py], [px + 0.5, py + rng.uniform(0.3, 3)]]
+        obstacles.append(f'type = "polygon"\npoints = {pts}')
+    scenario = scene(obstacles, size=size)
+    n = 40
+    pose = np.column_stack(
+        [rng.uniform(0.3, 23.7, n), rng.uniform(0.3, 17.7, n), rng.uniform(-4, 4, n)]
+    )
+    radius = rng.uniform(0.1, 0.4, n)
+    movers = [(float(rng.uniform(0, 24)), float(rng.uniform(0, 18)), 0.3) for _ in range(6)]
+    layouts = [
+        layout(
+            int(rng.integers(1, 20)),
+            range_m=float(rng.uniform(0.3, 5.0)),
+            fov_deg=float(rng.uniform(1.0, 120.0)),
+            rays=int(rng.integers(1, 5)),
+        )
+        for _ in range(n)
+    ]
+    got = cast_ranges(
+        build_geometry(scenario), pose, radius, layouts, extra_circles=np.array(movers)
+    )
+    want = brute_force(scenario, pose.tolist(), radius.tolist(), layouts, movers)
+    hits = 0
+    for g, w, spec in zip(got, want, layouts, strict=True):
+        assert g.tolist() == pytest.approx(w, abs=1e-9)
+        hits += sum(1 for r in w if r < spec.range_m)
+    assert hits > 50  # the scene is crowded enough to test the culling
+
+
 def test_nothing_seen_reads_exactly_range_and_touching_reads_zero() -> None:
     scenario = scene(['type = "circle"\ncenter = [5.0, 3.0]\nradius = 0.5'], size=(10.0, 6.0))
     geometry = build_geometry(scenario)
@@ -191,57 +243,70 @@ def test_sees_other_bodies_but_not_itself() -> None:
     assert b[1] == pytest.approx(2.7)  # heading π: sensor 1 points down, wall at y = 0
 
 
-# ---- faults -------------------------------------------------------------------------------
+# ---- faults ------------------------------------------------------------------------------
 
 
-def test_no_faults_draw_nothing() -> None:
-    rng = np.random.default_rng(0)
-    before = rng.bit_generator.state
+def faults_of(spec: SensorSpec, agent: int = 1) -> tuple[FaultTable, np.ndarray]:
+    return FaultTable.build([spec], [agent]), np.full(spec.count, spec.range_m)
+
+
+def test_no_faults_leave_readings_alone() -> None:
     ranges = np.array([0.5, 1.0, 2.0])
-    out = apply_faults(ranges, layout(3), rng)
+    table, limit = faults_of(layout(3))
+    out = apply_faults(ranges, limit, table, seed=0, tick=0)
     assert out.tolist() == ranges.tolist()
     assert out is not ranges
-    assert rng.bit_generator.state == before
 
 
 def test_dead_sensors_read_range() -> None:
-    out = apply_faults(np.array([0.5, 1.0, 0.2]), layout(3, dead=(0, 2)), np.random.default_rng(0))
+    table, limit = faults_of(layout(3, dead=(0, 2)))
+    out = apply_faults(np.array([0.5, 1.0, 0.2]), limit, table, seed=0, tick=0)
     assert out.tolist() == [2.0, 1.0, 2.0]
 
 
 def test_dropout() -> None:
-    spec = layout(1000, dropout=0.3)
-    out = apply_faults(np.full(1000, 0.5), spec, np.random.default_rng(1))
+    table, limit = faults_of(layout(1000, dropout=0.3))
+    out = apply_faults(np.full(1000, 0.5), limit, table, seed=1, tick=0)
     lost = np.count_nonzero(out == 2.0)
     assert 230 < lost < 370
     assert set(out.tolist()) == {0.5, 2.0}
-    assert (
-        apply_faults(np.full(5, 0.5), layout(5, dropout=1.0), np.random.default_rng(1)).tolist()
-        == [2.0] * 5
-    )
+    table, limit = faults_of(layout(5, dropout=1.0))
+    assert apply_faults(np.full(5, 0.5), limit, table, seed=1, tick=0).tolist() == [2.0] * 5
 
 
 def test_noise_clipped_and_free_readings_stay_at_range() -> None:
-    spec = layout(2000, noise_m=0.5)
+    table, limit = faults_of(layout(2000, noise_m=0.5))
     ranges = np.where(np.arange(2000) % 2 == 0, 0.3, 2.0)
-    out = apply_faults(ranges, spec, np.random.default_rng(2))
+    out = apply_faults(ranges, limit, table, seed=2, tick=0)
     assert np.all(out[1::2] == 2.0)
     assert np.all((out >= 0.0) & (out <= 2.0))
     assert np.any(out[0::2] == 0.0)  # clipped at 0
     assert np.std(out[0::2]) > 0.2
 
 
-def test_fault_stream_is_deterministic() -> None:
+def test_noise_is_gaussian_and_streams_are_independent() -> None:
+    table, limit = faults_of(layout(20000, noise_m=0.1, range_m=10.0))
+    out = apply_faults(np.full(20000, 5.0), limit * 0 + 10.0, table, seed=3, tick=4) - 5.0
+    assert abs(out.mean()) < 0.005
+    assert out.std() == pytest.approx(0.1, rel=0.03)
+    assert np.mean(np.abs(out) < 0.1) == pytest.approx(0.6827, abs=0.02)
+    other, _ = faults_of(layout(20000, noise_m=0.1, range_m=10.0), agent=2)
+    out2 = apply_faults(np.full(20000, 5.0), limit * 0 + 10.0, other, seed=3, tick=4) - 5.0
+    assert abs(np.corrcoef(out, out2)[0, 1]) < 0.03
+
+
+def test_fault_draws_depend_only_on_seed_stream_tick_and_sensor() -> None:
     spec = layout(8, noise_m=0.05, dropout=0.2, dead=(1,))
     ranges = np.linspace(0.1, 1.9, 8)
-    a = np.random.default_rng(7)
-    b = np.random.default_rng(7)
-    for _ in range(5):
-        assert apply_faults(ranges, spec, a).tobytes() == apply_faults(ranges, spec, b).tobytes()
-    # Exactly S normal draws then S uniform draws per call, whatever the readings.
-    c = np.random.default_rng(9)
-    apply_faults(np.full(8, 2.0), spec, c)
-    d = np.random.default_rng(9)
-    d.normal(0.0, 0.05, size=8)
-    d.random(8)
-    assert c.bit_generator.state == d.bit_generator.state
+    table, limit = faults_of(spec)
+    a = [apply_faults(ranges, limit, table, seed=7, tick=k).tobytes() for k in range(5)]
+    b = [apply_faults(ranges, limit, table, seed=7, tick=k).tobytes() for k in range(5)]
+    assert a == b
+    assert len(set(a)) == 5  # fresh draws every tick
+    assert apply_faults(ranges, limit, table, seed=8, tick=0).tobytes() != a[0]
+    # Two agents in one table draw exactly what each draws alone.
+    both = FaultTable.build([spec, spec], [1, 2])
+    joint = apply_faults(np.tile(ranges, 2), np.tile(limit, 2), both, seed=7, tick=3)
+    alone2, _ = faults_of(spec, agent=2)
+    assert joint[:8].tobytes() == apply_faults(ranges, limit, table, seed=7, tick=3).tobytes()
+    assert joint[8:].tobytes() == apply_faults(ranges, limit, alone2, seed=7, tick=3).tobytes()

@@ -1,0 +1,104 @@
+"""A uniform grid over axis-aligned boxes, for culling candidate pairs (pure numpy).
+
+Items (circles, segments, polygons, bodies) are binned into every cell their bounding box
+touches; a query box returns every ``(query, item)`` pair whose cells meet. An item spanning
+several cells can come back more than once for one query: callers reduce with ``min`` or
+``any``, for which duplicates are harmless, so no de-duplication pass is paid for.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+
+__all__ = ["Grid", "expand"]
+
+#: Upper bound on cells per axis, so that a huge arena with a small cell stays cheap.
+_MAX_CELLS_PER_AXIS: Final = 512
+
+
+def expand(starts: IntArray, counts: IntArray) -> tuple[IntArray, IntArray]:
+    """CSR expansion: for each row r, ``counts[r]`` consecutive positions from ``starts[r]``.
+
+    Returns ``(row, position)`` arrays of length ``counts.sum()``, row-major.
+    """
+    counts = np.asarray(counts, dtype=np.intp)
+    total = int(counts.sum())
+    row = np.repeat(np.arange(len(counts), dtype=np.intp), counts)
+    if total == 0:
+        return row, np.zeros(0, dtype=np.intp)
+    first = np.cumsum(counts) - counts
+    pos = np.arange(total, dtype=np.intp) - first[row] + np.asarray(starts, dtype=np.intp)[row]
+    return row, pos
+
+
+class Grid:
+    """Items given by bounding boxes ``lo``, ``hi`` (K, 2) m, binned into square cells."""
+
+    def __init__(self, lo: FloatArray, hi: FloatArray, *, cell_m: float) -> None:
+        lo = np.asarray(lo, dtype=np.float64).reshape(-1, 2)
+        hi = np.asarray(hi, dtype=np.float64).reshape(-1, 2)
+        self.size = len(lo)
+        self.items: IntArray = np.zeros(0, dtype=np.intp)
+        self.starts: IntArray = np.zeros(2, dtype=np.intp)
+        self.origin: FloatArray = np.zeros(2)
+        self.cell_m = 1.0
+        self.shape = (1, 1)
+        if self.size == 0:
+            return
+        self.origin = lo.min(axis=0)
+        extent = float((hi.max(axis=0) - self.origin).max())
+        self.cell_m = max(float(cell_m), extent / _MAX_CELLS_PER_AXIS, 1e-6)
+        c0 = self._cells(lo)
+        c1 = self._cells(hi)
+        nx = int(c1[:, 0].max()) + 1
+        ny = int(c1[:, 1].max()) + 1
+        self.shape = (nx, ny)
+        width = c1[:, 0] - c0[:, 0] + 1
+        counts = width * (c1[:, 1] - c0[:, 1] + 1)
+        item, local = expand(np.zeros(self.size, dtype=np.intp), counts)
+        cx = c0[item, 0] + local % width[item]
+        cy = c0[item, 1] + local // width[item]
+        cell = cy * nx + cx
+        order = np.argsort(cell, kind="stable")
+        self.items = item[order]
+        self.starts = np.searchsorted(cell[order], np.arange(nx * ny + 1)).astype(np.intp)
+
+    def _cells(self, xy: FloatArray) -> IntArray:
+        out: IntArray = np.floor((xy - self.origin) / self.cell_m).astype(np.intp)
+        return out
+
+    def query(self, lo: FloatArray, hi: FloatArray) -> tuple[IntArray, IntArray]:
+        """``(query, item)`` pairs whose cells meet, for query boxes ``lo``, ``hi`` (Q, 2)."""
+        lo = np.asarray(lo, dtype=np.float64).reshape(-1, 2)
+        hi = np.asarray(hi, dtype=np.float64).reshape(-1, 2)
+        if self.size == 0 or len(lo) == 0:
+            empty = np.zeros(0, dtype=np.intp)
+            return empty, empty
+        nx, ny = self.shape
+        # Clamp in float first: a box far outside the grid must not overflow the int cast.
+        limit = np.array([nx - 1, ny - 1], dtype=np.float64)
+        c0f = np.clip(np.floor((lo - self.origin) / self.cell_m), 0.0, limit)
+        c1f = np.clip(np.floor((hi - self.origin) / self.cell_m), -1.0, limit)
+        outside = np.any(hi < self.origin, axis=1) | np.any(c1f < c0f, axis=1)
+        c0 = c0f.astype(np.intp)
+        c1 = c1f.astype(np.intp)
+        width = np.where(outside, 0, c1[:, 0] - c0[:, 0] + 1)
+        counts = np.where(outside, 0, width * (c1[:, 1] - c0[:, 1] + 1))
+        q, local = expand(np.zeros(len(lo), dtype=np.intp), counts)
+        cell = (c0[q, 1] + local // width[q]) * nx + c0[q, 0] + local % width[q]
+        first = self.starts[cell]
+        n_items = self.starts[cell + 1] - first
+        k, pos = expand(first, n_items)
+        return q[k], self.items[pos]
+
+
+def cell_size_for(reach_m: float) -> float:
+    """A sensible cell edge for queries of half-width ``reach_m``."""
+    return max(reach_m, 1e-3) if math.isfinite(reach_m) else 1.0
