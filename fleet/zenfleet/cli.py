@@ -44,6 +44,12 @@ def _operator(argv: Sequence[str]) -> int:
     return main(argv)
 
 
+def _monitor(argv: Sequence[str]) -> int:
+    from zenfleet_operator.monitor_cli import main
+
+    return main(argv)
+
+
 def _scenarios(argv: Sequence[str]) -> int:
     from zenfleet.scenarios_cmd import main
 
@@ -57,6 +63,7 @@ VERBS: dict[str, tuple[Main, str]] = {
     "world": (_world, "run the world simulator of a scenario"),
     "agent": (_agent, "run one agent (robot) process"),
     "operator": (_operator, "the operator console, or one-shot verbs: fleet, goto, collect, …"),
+    "monitor": (_monitor, "stream the fleet into Rerun: --save FILE.rrd, --serve, --spawn"),
     "scenarios": (_scenarios, "list the built-in scenarios"),
 }
 

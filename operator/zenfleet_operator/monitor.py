@@ -1,0 +1,369 @@
+"""The Rerun adapter of ``zenfleet monitor``: sinks, the default blueprint, and one method per
+kind of batched array from :mod:`zenfleet_operator.monitor_model`.
+
+Entities (the fleet is a few batched entities, one instance per agent, whatever its size):
+
+* ``map`` — a static y-flip so the 2D view shows y up; under it ``map/arena``,
+  ``map/obstacles/discs`` and ``map/obstacles/outlines`` (static), and per world tick
+  ``map/agents`` (points coloured by status, labelled), ``map/headings`` (arrows),
+  ``map/movers``, ``map/trail`` (one segment per agent every few ticks, shown over a time range),
+  ``map/rays`` (optional), ``map/goals`` (when they change);
+* ``series/<quantity>`` — one scalar per agent per tick (A², B², Δφ_OA, Δφ_DTG, φ_ref, v_ref,
+  wheel references, measured speed), each line named by agent id;
+* ``events/<agent id>`` and ``events/monitor`` — text logs.
+
+Timelines: ``tick`` (sequence) and ``sim_time`` (seconds, a duration).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+from urllib.parse import quote
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from zenfleet_operator.monitor_model import (
+    QUANTITIES,
+    SPEED,
+    FleetIndex,
+    Floats,
+    MapFrame,
+    Rays,
+    SeriesRows,
+    StaticScene,
+    agent_colors,
+)
+
+APPLICATION_ID: Final = "zenfleet"
+TRAIL_SECONDS: Final = 20.0
+SERIES_NAMES: Final = {**QUANTITIES, SPEED: "speed (m/s)"}
+_OBSTACLE_COLOR: Final = (120, 120, 120, 255)
+_ARENA_COLOR: Final = (200, 200, 200, 255)
+_MOVER_COLOR: Final = (255, 120, 0, 255)
+_GOAL_COLOR: Final = (40, 200, 80, 200)
+_RAY_HIT: Final = (255, 80, 80, 200)
+_RAY_FREE: Final = (200, 200, 200, 60)
+
+
+class SinkError(RuntimeError):
+    """A sink could not be opened (unwritable file, port in use …); one readable line."""
+
+
+@dataclass(frozen=True, slots=True)
+class SinkOptions:
+    """Where the recording goes: any of a file, a served gRPC + web viewer, a native viewer.
+
+    ``bind`` is the address the served gRPC and web viewer listen on (loopback by default);
+    ``recording_id`` lets several processes log into one recording.
+    """
+
+    save: Path | None = None
+    serve: bool = False
+    spawn: bool = False
+    bind: str = "127.0.0.1"
+    grpc_port: int = 9876
+    web_port: int = 9090
+    spawn_port: int = 9877
+    recording_id: str | None = None
+
+    @property
+    def any(self) -> bool:
+        return self.save is not None or self.serve or self.spawn
+
+
+def blueprint() -> rrb.Blueprint:
+    """The default layout: the map and the event log on the left, the time series on the right."""
+    trail_range = [
+        rrb.VisibleTimeRange(
+            "sim_time",
+            start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_SECONDS),
+            end=rrb.TimeRangeBoundary.cursor_relative(),
+        ),
+        rrb.VisibleTimeRange(
+            "tick",
+            start=rrb.TimeRangeBoundary.cursor_relative(seq=-400),
+            end=rrb.TimeRangeBoundary.cursor_relative(),
+        ),
+    ]
+    plots = [
+        rrb.TimeSeriesView(origin=f"/series/{name}", name=title)
+        for name, title in SERIES_NAMES.items()
+    ]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial2DView(
+                    origin="/",
+                    contents="/map/**",
+                    name="map (y up)",
+                    background=(25, 25, 30, 255),
+                    overrides={
+                        "/map/trail": [
+                            rrb.VisibleTimeRanges(trail_range),
+                            rr.LineStrips2D.from_fields().visualizer(),
+                        ]
+                    },
+                ),
+                rrb.TextLogView(origin="/events", name="events"),
+                row_shares=[3, 1],
+            ),
+            rrb.Grid(*plots, grid_columns=3),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def _free_port_check(host: str, port: int) -> None:
+    with socket.socket() as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((host, port))
+        except OSError as exc:
+            raise SinkError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+
+
+def _wait_port(host: str, port: int, child: subprocess.Popen[bytes], timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if child.poll() is not None:
+            raise SinkError(f"the web viewer server exited with code {child.returncode}")
+        try:
+            with socket.create_connection((host, port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)  # polling a socket: the viewer server has no other readiness signal
+    raise SinkError(f"the web viewer did not open port {port} within {timeout_s:.0f} s")
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+def rerun_executable() -> Path:
+    """The ``rerun`` binary shipped in the rerun-sdk wheel."""
+    import rerun_cli  # type: ignore[import-untyped]
+
+    return Path(rerun_cli.__file__).parent / "rerun"
+
+
+def _client_host(bind: str) -> str:
+    return "127.0.0.1" if bind in ("0.0.0.0", "::", "") else bind
+
+
+class Recorder:
+    """One Rerun recording stream with its sinks; every ``log_*`` call is non-blocking."""
+
+    def __init__(self, options: SinkOptions) -> None:
+        self.options = options
+        self.recording_id = options.recording_id or str(uuid.uuid4())
+        self.rec = rr.RecordingStream(
+            APPLICATION_ID,
+            recording_id=self.recording_id,
+            # Fewer, larger chunks: a 0.1 s batch is still live, and the file stays small.
+            batcher_config=rr.ChunkBatcherConfig(flush_tick=0.1),
+        )
+        self.rec.set_log_tick_enabled(False)
+        self.grpc_url: str | None = None
+        self.viewer_url: str | None = None
+        self._web: subprocess.Popen[bytes] | None = None
+        self._styled_version = -1
+        self._had_movers = False
+        self._closed = False
+        sinks: list[rr.FileSink | rr.GrpcServerSink | rr.GrpcSink] = []
+        try:
+            if options.save is not None:
+                options.save.parent.mkdir(parents=True, exist_ok=True)
+                if options.save.is_dir():
+                    raise SinkError(f"--save {options.save}: is a folder")
+                sinks.append(rr.FileSink(options.save))
+            if options.serve:
+                _free_port_check(options.bind, options.grpc_port)
+                _free_port_check(options.bind, options.web_port)
+                sinks.append(rr.GrpcServerSink(bind_ip=options.bind, port=options.grpc_port))
+                host = _client_host(options.bind)
+                self.grpc_url = f"rerun+http://{host}:{options.grpc_port}/proxy"
+            if options.spawn:
+                self.rec.spawn(port=options.spawn_port, connect=False)
+                sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{options.spawn_port}/proxy"))
+            if sinks:
+                self.rec.set_sinks(*sinks, default_blueprint=blueprint())
+            else:
+                self.rec.send_blueprint(blueprint())
+            if options.serve:
+                self._start_web_viewer()
+        except (OSError, ValueError, RuntimeError) as exc:
+            self.close()
+            if isinstance(exc, SinkError):
+                raise
+            raise SinkError(
+                str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
+            ) from None
+
+    def _start_web_viewer(self) -> None:
+        # The SDK's own web server binds every interface; the rerun CLI honours --bind.
+        assert self.grpc_url is not None
+        opts = self.options
+        env = dict(os.environ, RERUN_APP_ONLY="true")
+        self._web = subprocess.Popen(
+            [
+                str(rerun_executable()),
+                "--serve-web",
+                "--bind",
+                opts.bind,
+                "--web-viewer-port",
+                str(opts.web_port),
+                self.grpc_url,
+            ],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=env,
+            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,  # noqa: PLW1509
+        )
+        host = _client_host(opts.bind)
+        _wait_port(host, opts.web_port, self._web, timeout_s=20.0)
+        self.viewer_url = f"http://{host}:{opts.web_port}/?url={quote(self.grpc_url, safe='')}"
+
+    # -- time ----------------------------------------------------------------------------------
+
+    def _at(self, tick: int, t_s: float) -> None:
+        self.rec.set_time("tick", sequence=tick)
+        self.rec.set_time("sim_time", duration=t_s)
+
+    # -- static --------------------------------------------------------------------------------
+
+    def log_scene(self, scene: StaticScene) -> None:
+        """The arena and the obstacles, as static data (logged again when the world changes)."""
+        rec = self.rec
+        rec.log("map", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+        rec.log(
+            "map/arena",
+            rr.LineStrips2D([scene.arena], colors=[_ARENA_COLOR], radii=0.02),
+            static=True,
+        )
+        rec.log(
+            "map/obstacles/discs",
+            rr.Points2D(scene.disc_centers, radii=scene.disc_radii, colors=[_OBSTACLE_COLOR]),
+            static=True,
+        )
+        rec.log(
+            "map/obstacles/outlines",
+            rr.LineStrips2D(list(scene.outlines), colors=[_OBSTACLE_COLOR], radii=0.03),
+            static=True,
+        )
+
+    def log_series_styles(self, index: FleetIndex) -> None:
+        """Name and colour every agent's line in every plot (again when agents are added)."""
+        if index.version == self._styled_version:
+            return
+        self._styled_version = index.version
+        names = list(index.ids)
+        colors = agent_colors(len(names))
+        for name in SERIES_NAMES:
+            self.rec.log(
+                f"series/{name}",
+                rr.SeriesLines(names=names, colors=colors, widths=1.5),
+                static=True,
+            )
+
+    # -- per tick ------------------------------------------------------------------------------
+
+    def log_frame(self, frame: MapFrame, ids: tuple[str, ...]) -> None:
+        """The fleet at one world tick, plus the measured speed of each agent."""
+        self._at(frame.tick, frame.t_s)
+        rec = self.rec
+        shown = ~np.isnan(frame.positions[:, 0])
+        labels = [agent_id for agent_id, ok in zip(ids, shown, strict=True) if ok]
+        positions = frame.positions[shown]
+        colors = frame.colors[shown]
+        rec.log(
+            "map/agents",
+            rr.Points2D(positions, radii=frame.radii[shown], colors=colors, labels=labels),
+        )
+        rec.log(
+            "map/headings",
+            rr.Arrows2D(
+                origins=positions, vectors=frame.headings[shown], colors=colors, radii=0.02
+            ),
+        )
+        if len(frame.movers) or self._had_movers:
+            # An empty batch clears movers that went away.
+            self._had_movers = len(frame.movers) > 0
+            rec.log(
+                "map/movers",
+                rr.Points2D(frame.movers[:, :2], radii=frame.movers[:, 2], colors=[_MOVER_COLOR]),
+            )
+        rec.log(f"series/{SPEED}", rr.Scalars(frame.speeds))
+
+    def log_trail(self, tick: int, t_s: float, segments: Floats) -> None:
+        self._at(tick, t_s)
+        keep = ~np.isnan(segments[:, 0, 0])
+        colors = agent_colors(len(segments))[keep]
+        self.rec.log(
+            "map/trail",
+            rr.LineStrips2D(segments[keep].astype(np.float32), colors=colors, radii=0.015),
+        )
+
+    def log_rays(self, tick: int, t_s: float, rays: Rays) -> None:
+        self._at(tick, t_s)
+        colors = np.where(rays.hits[:, None], np.array(_RAY_HIT), np.array(_RAY_FREE)).astype(
+            np.uint8
+        )
+        self.rec.log(
+            "map/rays",
+            rr.LineStrips2D(rays.segments.astype(np.float32), colors=colors, radii=0.005),
+        )
+
+    def log_goals(self, tick: int, t_s: float, ids: tuple[str, ...], goals: Floats) -> None:
+        self._at(tick, t_s)
+        self.rec.log(
+            "map/goals",
+            rr.Points2D(goals, radii=0.06, colors=[_GOAL_COLOR], labels=[f"goal {a}" for a in ids]),
+        )
+
+    def log_series(self, rows: SeriesRows) -> None:
+        """Controller internals, one row per tick (one scalar per agent in each plot)."""
+        for r in range(len(rows)):
+            self._at(int(rows.ticks[r]), float(rows.t_s[r]))
+            for name, values in rows.values.items():
+                self.rec.log(f"series/{name}", rr.Scalars(values[r]))
+
+    def log_event(self, tick: int, t_s: float, source: str, text: str, level: str) -> None:
+        self._at(tick, t_s)
+        self.rec.log(f"events/{source}", rr.TextLog(text, level=level))
+
+    # -- end -----------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Flush and close every sink (the .rrd gets its footer), stop the web viewer server."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            with contextlib.suppress(Exception):
+                self.rec.flush(timeout_sec=10.0)
+            with contextlib.suppress(Exception):
+                self.rec.disconnect()
+        finally:
+            if self._web is not None and self._web.poll() is None:
+                self._web.terminate()
+                try:
+                    self._web.wait(timeout=5.0)
+                except subprocess.TimeoutExpired:
+                    self._web.kill()
+                    self._web.wait()

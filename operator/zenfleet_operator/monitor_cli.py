@@ -1,0 +1,147 @@
+"""``zenfleet monitor``: stream the fleet into Rerun — a file, a served web viewer, a native one.
+
+A separate process: the world and the agents never import rerun and never wait on it.
+SIGINT/SIGTERM close the recording cleanly, so a saved .rrd is complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import zenoh
+
+from zenfleet_operator.monitor import Recorder, SinkError, SinkOptions
+from zenfleet_operator.monitor_service import MonitorOptions, run_monitor
+from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
+from zenfleet_protocol.process import (
+    EXIT_OK,
+    OneLineParser,
+    RuntimeFailure,
+    StopFlag,
+    UsageError,
+    run_cli,
+)
+
+PROG = "zenfleet monitor"
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port in 1..65535, got {text!r}")
+    return value
+
+
+def _recording_id(text: str) -> str:
+    if not 1 <= len(text) <= 128 or not all(c.isalnum() or c in "-_." for c in text):
+        raise argparse.ArgumentTypeError(
+            f"expected 1 to 128 of A-Z a-z 0-9 - _ ., got {text[:40]!r}"
+        )
+    return text
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(
+        prog=PROG,
+        description="Stream the fleet (world, agents, events) into Rerun. "
+        "Sinks can be combined; at least one is needed.",
+    )
+    parser.add_argument("--save", type=Path, metavar="FILE.rrd", help="write a recording file")
+    parser.add_argument(
+        "--serve", action="store_true", help="serve gRPC and a web viewer; prints the viewer URL"
+    )
+    parser.add_argument("--spawn", action="store_true", help="start the native Rerun viewer")
+    parser.add_argument(
+        "--bind",
+        default="127.0.0.1",
+        metavar="ADDR",
+        help="address --serve listens on (default 127.0.0.1: this machine only)",
+    )
+    parser.add_argument("--grpc-port", type=_port, default=9876, metavar="PORT")
+    parser.add_argument("--web-port", type=_port, default=9090, metavar="PORT")
+    parser.add_argument(
+        "--spawn-port", type=_port, default=9877, metavar="PORT", help="port of the native viewer"
+    )
+    parser.add_argument(
+        "--recording-id",
+        type=_recording_id,
+        metavar="ID",
+        help="log into this recording (share it to merge several processes into one)",
+    )
+    parser.add_argument("--rays", action="store_true", help="also draw every sensor ray")
+    parser.add_argument(
+        "--stats", type=Path, metavar="FILE.json", help="write counters and latencies on exit"
+    )
+    parser.add_argument(
+        "--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR")
+    )
+    add_bus_arguments(parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+
+    def body() -> int:
+        logging.basicConfig(level=args.log_level, format=f"{PROG}: %(message)s")
+        if args.save is not None and args.save.suffix != ".rrd":
+            raise UsageError(f"--save {args.save}: the file name must end in .rrd")
+        sinks = SinkOptions(
+            save=args.save,
+            serve=args.serve,
+            spawn=args.spawn,
+            bind=args.bind,
+            grpc_port=args.grpc_port,
+            web_port=args.web_port,
+            spawn_port=args.spawn_port,
+            recording_id=args.recording_id,
+        )
+        if not sinks.any:
+            raise UsageError("no sink: give --save FILE.rrd, --serve and/or --spawn")
+        if args.serve and args.grpc_port == args.web_port:
+            raise UsageError("--grpc-port and --web-port must differ")
+        options = BusOptions.from_args(args)
+
+        def follow(session: zenoh.Session, stop: StopFlag) -> None:
+            try:
+                recorder = Recorder(sinks)
+            except SinkError as exc:
+                raise RuntimeFailure(str(exc)) from None
+            try:
+                if args.save is not None:
+                    print(f"{PROG}: recording to {args.save}; open it with: rerun {args.save}")
+                if recorder.viewer_url is not None:
+                    print(f"{PROG}: web viewer at {recorder.viewer_url}")
+                    print(f"{PROG}: gRPC at {recorder.grpc_url}")
+                print(f"{PROG}: recording id {recorder.recording_id}", flush=True)
+                stats = run_monitor(
+                    session,
+                    recorder,
+                    stop,
+                    MonitorOptions(rays=args.rays, stats=args.stats),
+                    on_ready=lambda: print(f"{PROG}: following the fleet", flush=True),
+                )
+            finally:
+                recorder.close()
+            print(
+                f"{PROG}: {stop.reason or 'stopped'}; logged {stats.logged['world_state']} world "
+                f"ticks, {stats.logged['series_row']} controller rows, "
+                f"{stats.logged['event']} events; rejected {sum(stats.rejected.values())}",
+                flush=True,
+            )
+
+        serve(options, follow)
+        return EXIT_OK
+
+    return run_cli(PROG, body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
