@@ -178,7 +178,7 @@ def _agent_verb(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) 
     ok = result.ok
     if args.verb == "goto" and args.wait and result.acked_ids():
         goal = (request.command.args["x"], request.command.args["y"])
-        progress = _WaitProgress(quiet=args.json)
+        progress = _WaitProgress()
         try:
             arrival = client.wait_arrival(
                 result.acked_ids(), goal=goal, timeout_s=args.timeout, on_progress=progress.show
@@ -201,14 +201,13 @@ def _agent_verb(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) 
 class _WaitProgress:
     """A live table on stderr while ``goto --wait`` waits (plain lines when not a terminal)."""
 
-    def __init__(self, *, quiet: bool) -> None:
+    def __init__(self) -> None:
         from rich.console import Console
         from rich.live import Live
 
         self._console = Console(stderr=True)
         self._live: Live | None = None
         self._last: dict[str, str] = {}
-        self._quiet = quiet
         if self._console.is_terminal:
             self._live = Live(console=self._console, auto_refresh=False, transient=True)
             self._live.start()
@@ -218,8 +217,6 @@ class _WaitProgress:
 
         if self._live is not None:
             self._live.update(progress_table(views), refresh=True)
-            return
-        if self._quiet:
             return
         for view in views:  # one line per status change
             if self._last.get(view.id) != view.status:

@@ -1,0 +1,99 @@
+"""The console, driven headless with Textual's pilot against real router, world and agents."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+
+import pytest
+from textual.pilot import Pilot
+from textual.widgets import DataTable, Static
+
+from fleet_harness import Fleet
+from operator_harness import client_of, start_fleet
+from zenfleet_operator.console import OperatorConsole
+
+pytestmark = pytest.mark.integration
+
+
+async def _until(
+    pilot: Pilot[None], check: Callable[[], bool], what: str, timeout_s: float
+) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not check():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:.0f} s waiting for {what}")
+        await pilot.pause(0.1)
+
+
+async def _type(pilot: Pilot[None], line: str) -> None:
+    await pilot.press(*line)
+    await pilot.press("enter")
+
+
+def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fleet) -> None:
+    start_fleet(fleet, ("a1", "a2"))
+    with client_of(fleet) as client:
+        app = OperatorConsole(client, ack_timeout_s=5.0)
+
+        async def drive() -> None:
+            async with app.run_test(size=(160, 48)) as pilot:
+                table = app.query_one("#fleet", DataTable)
+
+                def rows() -> set[str]:
+                    return {str(key.value) for key in table.rows}
+
+                await _until(pilot, lambda: rows() == {"a1", "a2"}, "both agents' rows", 60)
+                await _until(
+                    pilot,
+                    lambda: all(v.state is not None for v in client.view.live()),
+                    "both agents' states",
+                    60,
+                )
+                row = table.get_row("a1")
+                assert row[0] == "a1" and row[1] in ("driving", "arrived", "idle")
+
+                await _type(pilot, "goto a1 2.5 2")
+                await _until(
+                    pilot,
+                    lambda: any(line.startswith("a1: ok") for line in app.lines),
+                    "the goto ack",
+                    30,
+                )
+
+                def goal_reached_agent() -> bool:
+                    state = client.view.agents["a1"].state
+                    return state is not None and state.goal == (2.5, 2.0)
+
+                await _until(pilot, goal_reached_agent, "a1 to report the new goal", 30)
+                await _until(
+                    pilot, lambda: "2.50 2.00" in table.get_row("a1")[3], "the goal cell", 10
+                )
+
+                message = app.query_one("#message", Static)
+                await _type(pilot, "goto a1 x 2")
+                await _until(pilot, lambda: app.last_error is not None, "the error line", 10)
+                assert app.last_error == "bad number 'x' for X"
+                assert "bad number 'x' for X" in str(message.render())
+
+                await _type(pilot, "teleport a1")
+                await _until(
+                    pilot,
+                    lambda: (app.last_error or "").startswith("unknown verb 'teleport'"),
+                    "the unknown-verb error",
+                    10,
+                )
+                await _type(pilot, "stop zz9")
+                await _until(
+                    pilot,
+                    lambda: "unknown agent 'zz9'" in (app.last_error or ""),
+                    "the unknown-agent error",
+                    30,
+                )
+                # history: up brings back the last line
+                await pilot.press("up")
+                assert app.query_one("#command").value == "stop zz9"  # type: ignore[attr-defined]
+                assert app.is_running
+
+        asyncio.run(drive())
