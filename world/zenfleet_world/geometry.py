@@ -78,6 +78,7 @@ class Geometry:
     segment_grid: Grid = field(init=False, repr=False)
     polygon_grid: Grid = field(init=False, repr=False)
     polygon_edge_counts: IntArray = field(init=False, repr=False)
+    segment_discs: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Culling grids, built once per scenario (see zenfleet_world.spatial).
@@ -102,6 +103,10 @@ class Geometry:
         object.__setattr__(self, "polygon_grid", Grid(lo, hi, cell_m=self.cell_m))
         counts = np.array([len(p) for p in self.polygons], dtype=np.intp)
         object.__setattr__(self, "polygon_edge_counts", counts)
+        # Bounding disc of each segment: midpoint, half length (for cone culling).
+        mid = 0.5 * (s[:, 0:2] + s[:, 2:4])
+        half = 0.5 * np.hypot(s[:, 2] - s[:, 0], s[:, 3] - s[:, 1])
+        object.__setattr__(self, "segment_discs", np.column_stack([mid, half]).reshape(-1, 3))
 
     @property
     def free_segments(self) -> FloatArray:

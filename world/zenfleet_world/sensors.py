@@ -46,7 +46,10 @@ class RingTable:
     Per sensor (S,): ``sensor_body``, ``sensor_angle`` (rad), ``sensor_range`` (m),
     ``sensor_half_fov`` (rad), ``sensor_rays``, ``sensor_first_ray``. Per ray (T,):
     ``ray_sensor``, ``ray_offset`` (rad). Per body (N,): ``body_first``, ``body_count``
-    (its sensors' slice), ``body_range`` (longest range).
+    (its sensors' slice), ``body_range`` (longest range), ``body_half_fov`` (widest half cone).
+    ``ring_key`` / ``ring_sensor`` (2S,): every body's mounting angles sorted in [0, 2π), listed
+    twice (the second time + 2π) and offset by ``4π·body``, so one ``searchsorted`` finds the
+    sensors of any body whose mounting angle lies in an angular window.
     """
 
     sensor_body: IntArray
@@ -60,6 +63,9 @@ class RingTable:
     body_first: IntArray
     body_count: IntArray
     body_range: FloatArray
+    body_half_fov: FloatArray
+    ring_key: FloatArray
+    ring_sensor: IntArray
 
     @classmethod
     def build(cls, layouts: Sequence[SensorSpec]) -> RingTable:
@@ -80,6 +86,15 @@ class RingTable:
                 tiled[key] = np.tile(ray_offsets(spec), spec.count)
             parts.append(tiled[key])
         first_ray = (np.cumsum(rays) - rays).astype(np.intp)
+        body_first = (np.cumsum(counts) - counts).astype(np.intp)
+        keys: list[FloatArray] = []
+        owners: list[IntArray] = []
+        for b, spec in enumerate(layouts):
+            wrapped = np.mod(np.asarray(spec.angles_rad, dtype=np.float64), 2.0 * np.pi)
+            order = np.argsort(wrapped, kind="stable")
+            doubled = np.concatenate([wrapped[order], wrapped[order] + 2.0 * np.pi])
+            keys.append(doubled + 4.0 * np.pi * b)
+            owners.append(np.tile(body_first[b] + order, 2).astype(np.intp))
         return cls(
             sensor_body=sensor_body,
             sensor_angle=angle,
@@ -89,11 +104,16 @@ class RingTable:
             sensor_first_ray=first_ray,
             ray_sensor=np.repeat(np.arange(len(rays), dtype=np.intp), rays),
             ray_offset=np.concatenate(parts or [np.zeros(0)]),
-            body_first=(np.cumsum(counts) - counts).astype(np.intp),
+            body_first=body_first,
             body_count=counts,
             body_range=np.array(
                 [spec.range_m if spec.count else 0.0 for spec in layouts], dtype=np.float64
             ).reshape(n),
+            body_half_fov=np.array(
+                [0.5 * spec.fov_rad for spec in layouts], dtype=np.float64
+            ).reshape(n),
+            ring_key=np.concatenate(keys or [np.zeros(0)]),
+            ring_sensor=np.concatenate(owners or [np.zeros(0, dtype=np.intp)]),
         )
 
 
@@ -142,37 +162,40 @@ def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
     return out
 
 
-def _to_sensors(table: RingTable, body: IntArray, item: IntArray) -> tuple[IntArray, IntArray]:
-    """Expand (body, item) pairs to (sensor, item) pairs over each body's sensors."""
-    k, sensor = expand(table.body_first[body], table.body_count[body])
-    return sensor, item[k]
+def _to_sensors(
+    table: RingTable, pose: FloatArray, body: IntArray, item: IntArray, discs: FloatArray
+) -> tuple[IntArray, IntArray]:
+    """(sensor, item) pairs: for each (body, item) pair, the body's sensors whose cone can meet
+    the item's bounding disc ``discs[item]`` (``[x, y, r]``).
+
+    A ray leaves the rim at ``c + r_b·u_i`` within ``F`` (half the fov, <= π/2) of the sensor
+    axis ``u_i``; every point it reaches is then seen from the body centre ``c`` within ``F`` of
+    ``u_i`` too (a sum of two vectors of a convex cone stays in it). The disc is seen from
+    ``c`` within ``asin(r/d)`` of its bearing, so only sensors mounted within ``F + asin(r/d)``
+    of that bearing can see it: one ``searchsorted`` window over the body's sorted angles.
+    """
+    d = discs[item]
+    vx = d[:, 0] - pose[body, 0]
+    vy = d[:, 1] - pose[body, 1]
+    dist = np.hypot(vx, vy)
+    half = np.arcsin(np.clip(d[:, 2] / np.maximum(dist, 1e-300), 0.0, 1.0))
+    fov = table.body_half_fov[body]
+    width = 2.0 * (fov + half) + 4.0 * _EPS
+    everything = (dist <= d[:, 2]) | (fov >= 0.5 * np.pi) | (width >= 2.0 * np.pi)
+    lo = np.mod(np.arctan2(vy, vx) - pose[body, 2] - fov - half - 2.0 * _EPS, 2.0 * np.pi)
+    base = 4.0 * np.pi * body
+    start = np.searchsorted(table.ring_key, base + lo, side="left")
+    stop = np.searchsorted(table.ring_key, base + lo + width, side="right")
+    start = np.where(everything, 2 * table.body_first[body], start)
+    count = np.where(everything, table.body_count[body], stop - start)
+    k, pos = expand(start, count)
+    return table.ring_sensor[pos], item[k]
 
 
 def _to_rays(table: RingTable, sensor: IntArray, item: IntArray) -> tuple[IntArray, IntArray]:
     """Expand (sensor, item) pairs to (ray, item) pairs over each sensor's rays."""
     k, ray = expand(table.sensor_first_ray[sensor], table.sensor_rays[sensor])
     return ray, item[k]
-
-
-def _cone_keep(
-    table: RingTable,
-    rim: FloatArray,
-    mount: FloatArray,
-    sensor: IntArray,
-    circles: FloatArray,
-) -> BoolArray:
-    """Whether each (sensor, circle) pair can hit: within range, and the circle meets the cone."""
-    vx = circles[:, 0] - rim[sensor, 0]
-    vy = circles[:, 1] - rim[sensor, 1]
-    d = np.hypot(vx, vy)
-    r = circles[:, 2]
-    near = d - r <= table.sensor_range[sensor] + _EPS
-    bearing = np.remainder(np.arctan2(vy, vx) - mount[sensor] + np.pi, 2.0 * np.pi) - np.pi
-    half = np.arcsin(np.clip(r / np.maximum(d, 1e-300), 0.0, 1.0))
-    out: BoolArray = near & (
-        (d <= r) | (np.abs(bearing) <= table.sensor_half_fov[sensor] + half + _EPS)
-    )
-    return out
 
 
 def cast_flat(
@@ -195,7 +218,8 @@ def cast_flat(
         return np.zeros(0)
     sb = table.sensor_body
     mount = pose[sb, 2] + table.sensor_angle
-    rim = pose[sb, :2] + radius_m[sb, None] * np.stack([np.cos(mount), np.sin(mount)], axis=1)
+    axis = np.stack([np.cos(mount), np.sin(mount)], axis=1)
+    rim = pose[sb, :2] + radius_m[sb, None] * axis
     heading = mount[table.ray_sensor] + table.ray_offset
     direction = np.stack([np.cos(heading), np.sin(heading)], axis=1)
     origin = rim[table.ray_sensor]
@@ -219,9 +243,8 @@ def cast_flat(
         keep = np.hypot(*(centre[b] - circles[c, :2]).T) - circles[c, 2] <= reach[b] + _EPS
         if own:
             keep &= b != c
-        s, c = _to_sensors(table, b[keep], c[keep])
-        keep = _cone_keep(table, rim, mount, s, circles[c])
-        ray, c = _to_rays(table, s[keep], c[keep])
+        s, c = _to_sensors(table, pose, b[keep], c[keep], circles)
+        ray, c = _to_rays(table, s, c)
         if len(ray):
             np.minimum.at(dist, ray, _ray_circle(origin[ray], direction[ray], circles[c]))
 
@@ -229,7 +252,7 @@ def cast_flat(
     segments = geometry.segments
     b, g = geometry.segment_grid.query(qlo, qhi)
     keep = _point_segment(centre[b], segments[g]) <= reach[b] + _EPS
-    s, g = _to_sensors(table, b[keep], g[keep])
+    s, g = _to_sensors(table, pose, b[keep], g[keep], geometry.segment_discs)
     keep = _point_segment(rim[s], segments[g]) <= table.sensor_range[s] + _EPS
     ray, g = _to_rays(table, s[keep], g[keep])
     if len(ray):
@@ -241,7 +264,8 @@ def cast_flat(
         centre - radius_m[:, None] - _EPS, centre + radius_m[:, None] + _EPS
     )
     if len(b):
-        s, pg = _to_sensors(table, b, pg)
+        k, s = expand(table.body_first[b], table.body_count[b])
+        pg = pg[k]
         k, e = expand(geometry.polygon_edge_starts[pg], geometry.polygon_edge_counts[pg])
         edges = geometry.polygon_edges[e]
         x, y = rim[s[k], 0], rim[s[k], 1]
