@@ -1,0 +1,71 @@
+"""Layer 4 over real processes: kill -9, restart, nothing committed lost or duplicated, the
+goal resumed from memory; retention; @log paging and parameters."""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+
+import pytest
+
+from agent_probe import States, ctl, fetch_log, get_replies, start_fleet
+from fleet_harness import Fleet
+from zenfleet_protocol import keys
+
+pytestmark = pytest.mark.integration
+
+
+def _contiguous(seqs: list[int]) -> bool:
+    return seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+
+
+def test_kill_9_loses_no_committed_record_and_the_goal_is_resumed(
+    fleet: Fleet, tmp_path: Path
+) -> None:
+    log_dir = tmp_path / "memory"
+    agent_args = ["--log-dir", str(log_dir), "--log-every", "1"]
+    probe = start_fleet(fleet, {"a1": agent_args})
+    states = States(probe, "a1")
+    states.wait(lambda s: s.status == "driving", "driving")
+    assert ctl(probe, "a1", "goto", {"x": 6.0, "y": 2.0}).ok
+    assert ctl(probe, "a1", "disable", {"layer": "oa"}).ok
+    states.wait(lambda s: s.goal == (6.0, 2.0) and not s.enables.oa, "new goal, oa off")
+    for crash in range(2):
+        # Let it write for a while (a record or three per tick), then kill it mid-run.
+        start_tick = fetch_log(probe, "a1")[-1].tick
+        states.fresh(lambda s, t0=start_tick: s.tick > t0 + 20, "more ticks")
+        before = fetch_log(probe, "a1")
+        agent = next(c for c in reversed(fleet.group.children) if c.name == "agent-a1")
+        agent.process.send_signal(signal.SIGKILL)
+        agent.process.wait()
+        fleet.start_agent("a1", *agent_args)
+        resumed = states.fresh(lambda s: s.status == "driving", f"driving after crash {crash}")
+        # Resumed from memory: no goto was sent to the new process.
+        assert resumed.goal == (6.0, 2.0) and not resumed.enables.oa
+        after = fetch_log(probe, "a1")
+        seqs = [r.seq for r in after]
+        assert seqs[0] == 0 and _contiguous(seqs), "seq has gaps or duplicates"
+        assert after[: len(before)] == before, "a committed record changed or vanished"
+        kinds = [r.kind for r in after[len(before) :]]
+        assert "resumed" in kinds
+        resumed_record = next(r for r in after[len(before) :] if r.kind == "resumed")
+        assert resumed_record.data["goal"] == [6.0, 2.0]
+    assert {"sensors", "state", "command", "status", "world"} <= {r.kind for r in after}
+
+
+def test_log_queries_page_and_bad_parameters_are_refused(fleet: Fleet, tmp_path: Path) -> None:
+    probe = start_fleet(fleet, {"a1": ["--log-every", "1", "--log-retain", "300"]})
+    states = States(probe, "a1")
+    states.wait(lambda s: s.tick > 400, "400 ticks")  # > 300 records: retention has pruned
+    records = fetch_log(probe, "a1", limit=70)
+    seqs = [r.seq for r in records]
+    assert _contiguous(seqs) and seqs[0] > 0, "retention keeps the newest, contiguous"
+    assert len(records) <= 300 + 200 * 3  # the bound, plus what arrives between two prunes
+    for selector, expected in [
+        ("since=x", "since='x'"),
+        ("limit=0", "limit=0"),
+        ("since=1;bogus=2", "unknown parameter 'bogus'"),
+    ]:
+        replies = get_replies(probe, f"{keys.agent_log('a1')}?{selector}")
+        assert len(replies) == 1 and replies[0].err, selector
+        assert replies[0].reply.error is not None and expected in replies[0].reply.error
