@@ -156,7 +156,9 @@ def run_agent(
             session.put(key, msgpack.packb(message.data, use_bin_type=True))
 
     def fetch_info() -> None:
-        for reply in session.get(keys.WORLD_INFO, timeout=timing.info_timeout_s):
+        # `?id=` lets the world admit an id it has no slot for (a dynamic joiner) at query time.
+        selector = f"{keys.WORLD_INFO}?id={agent_id}"
+        for reply in session.get(selector, timeout=timing.info_timeout_s):
             if reply.ok is None:
                 continue
             try:
