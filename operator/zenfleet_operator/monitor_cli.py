@@ -15,7 +15,7 @@ from pathlib import Path
 import zenoh
 
 from zenfleet_operator.monitor import Recorder, SinkError, SinkOptions
-from zenfleet_operator.monitor_service import MonitorOptions, run_monitor
+from zenfleet_operator.monitor_service import MonitorOptions, MonitorStats, run_monitor
 from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
 from zenfleet_protocol.process import (
     EXIT_OK,
@@ -23,6 +23,7 @@ from zenfleet_protocol.process import (
     RuntimeFailure,
     StopFlag,
     UsageError,
+    positive,
     run_cli,
 )
 
@@ -45,6 +46,15 @@ def _recording_id(text: str) -> str:
             f"expected 1 to 128 of A-Z a-z 0-9 - _ ., got {text[:40]!r}"
         )
     return text
+
+
+def summary(stats: MonitorStats) -> str:
+    """One line of counters: what was logged and what was rejected."""
+    return (
+        f"logged {stats.logged['world_state']} world ticks, "
+        f"{stats.logged['series_row']} controller rows, {stats.logged['event']} events; "
+        f"rejected {sum(stats.rejected.values())}"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,6 +88,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--rays", action="store_true", help="also draw every sensor ray")
     parser.add_argument(
         "--stats", type=Path, metavar="FILE.json", help="write counters and latencies on exit"
+    )
+    parser.add_argument(
+        "--status-every",
+        type=positive(float),
+        metavar="S",
+        help="print a one-line progress report every S seconds",
     )
     parser.add_argument(
         "--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR")
@@ -125,17 +141,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                     session,
                     recorder,
                     stop,
-                    MonitorOptions(rays=args.rays, stats=args.stats),
+                    MonitorOptions(
+                        rays=args.rays, stats=args.stats, status_every_s=args.status_every
+                    ),
                     on_ready=lambda: print(f"{PROG}: following the fleet", flush=True),
+                    on_status=lambda stats: print(f"{PROG}: {summary(stats)}", flush=True),
                 )
             finally:
                 recorder.close()
-            print(
-                f"{PROG}: {stop.reason or 'stopped'}; logged {stats.logged['world_state']} world "
-                f"ticks, {stats.logged['series_row']} controller rows, "
-                f"{stats.logged['event']} events; rejected {sum(stats.rejected.values())}",
-                flush=True,
-            )
+            print(f"{PROG}: {stop.reason or 'stopped'}; {summary(stats)}", flush=True)
 
         serve(options, follow)
         return EXIT_OK

@@ -46,11 +46,13 @@ Stamped = tuple[float, str, bytes]  # (monotonic arrival time, key, payload)
 @dataclass(frozen=True, slots=True)
 class MonitorOptions:
     """``rays``: also draw sensor rays (subscribes to every agent's sensors);
-    ``stats``: write counters and per-tick latencies as JSON there on exit."""
+    ``stats``: write counters and per-tick latencies as JSON there on exit;
+    ``status_every_s``: call ``on_status`` that often with the counters so far."""
 
     rays: bool = False
     stats: Path | None = None
     hold_s: float = 0.25
+    status_every_s: float | None = None
 
 
 @dataclass
@@ -157,6 +159,7 @@ def run_monitor(
     options: MonitorOptions,
     *,
     on_ready: Callable[[], None] | None = None,
+    on_status: Callable[[MonitorStats], None] | None = None,
     clock: Callable[[], float] = time.monotonic,
 ) -> MonitorStats:
     """Follow the fleet on ``session`` and log it to ``recorder`` until ``stop`` is set."""
@@ -171,6 +174,7 @@ def run_monitor(
     feeds.query_info()
     last_tick, last_t = 0, 0.0
     goals_logged = -1
+    next_status = clock() + (options.status_every_s or 0.0)
     if on_ready is not None:
         on_ready()
 
@@ -293,6 +297,9 @@ def run_monitor(
                 done = clock()
                 if len(stats.series_ticks) < MAX_LATENCY_RECORDS:
                     stats.series_ticks.extend((int(t), done) for t in rows.ticks)
+            if options.status_every_s is not None and on_status is not None and now >= next_status:
+                next_status = now + options.status_every_s
+                on_status(stats)
         rows = series.pop_ready(clock(), flush=True)
         if rows is not None:
             recorder.log_series(rows)
