@@ -5,8 +5,14 @@ import pytest
 from zenfleet import cli
 
 
-def test_only_working_verbs_are_registered() -> None:
-    assert set(cli.VERBS) == {"up", "router", "world", "agent", "scenarios"}
+def test_the_foundation_verbs_are_registered() -> None:
+    assert {"up", "router", "world", "agent", "scenarios"} <= set(cli.VERBS)
+
+
+@pytest.mark.parametrize("verb", sorted(cli.VERBS))
+def test_every_registered_verb_answers_help(verb: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main([verb, "--help"]) == 0
+    assert "usage:" in capsys.readouterr().out
 
 
 def test_no_verb_prints_usage_and_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
@@ -25,7 +31,7 @@ def test_help_is_ok(capsys: pytest.CaptureFixture[str]) -> None:
 def test_unknown_verb(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["teleport"]) == 2
     assert capsys.readouterr().err.strip() == (
-        "zenfleet: error: unknown verb 'teleport' (choose from up, router, world, agent, scenarios)"
+        f"zenfleet: error: unknown verb 'teleport' (choose from {', '.join(cli.VERBS)})"
     )
 
 
