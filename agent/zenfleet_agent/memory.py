@@ -103,14 +103,19 @@ class Memory:
             raise LogStoreError(
                 f"{self.path} is in use by another agent {agent_id!r} process"
             ) from None
+        conn: sqlite3.Connection | None = None
         try:
-            self._conn = _connect(self.path)
-            self._conn.execute(f"PRAGMA synchronous={sync.upper()}")
-            self._conn.executescript(_SCHEMA_SQL)
+            conn = self._conn = _connect(self.path)
+            conn.execute(f"PRAGMA synchronous={sync.upper()}")
+            conn.executescript(_SCHEMA_SQL)
             self._check_owner(agent_id)
             self.next_seq = self._load_next_seq()
-        except sqlite3.Error as exc:
+        except (sqlite3.Error, LogStoreError) as exc:
+            if conn is not None:
+                conn.close()
             self._lock.close()
+            if isinstance(exc, LogStoreError):
+                raise
             raise LogStoreError(f"cannot open {self.path}: {exc}") from None
 
     def _meta(self, key: str) -> bytes | None:
