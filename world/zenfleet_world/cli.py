@@ -1,43 +1,27 @@
-"""``zenfleet world --scenario NAME|FILE``: the world simulator process."""
+"""``zenfleet world --scenario NAME|FILE [--lockstep]``: the world simulator process."""
 
 from __future__ import annotations
 
 import argparse
 import logging
-import math
 from collections.abc import Sequence
 
-from zenfleet_protocol.bus import (
-    BusConfigError,
-    BusError,
-    BusOptions,
-    add_bus_arguments,
-    open_session,
-)
+import zenoh
+
+from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
 from zenfleet_protocol.process import (
     EXIT_OK,
     OneLineParser,
-    RuntimeFailure,
     StopFlag,
     UsageError,
+    positive,
     run_cli,
-    stop_on_signals,
 )
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.scenario import ScenarioError, load_scenario
-from zenfleet_world.service import RealtimeOptions, run_realtime
+from zenfleet_world.service import WorldOptions, run_world
 
 PROG = "zenfleet world"
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (value > 0.0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,17 +30,40 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario", default="default", metavar="NAME|FILE", help="built-in name or TOML file"
     )
     parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="start when every slot joined; step each tick once every live agent answered",
+    )
+    parser.add_argument(
         "--rate",
-        type=_positive,
+        type=positive(),
         metavar="HZ",
-        help="ticks per wall-clock second (default 1/dt: real time)",
+        help="ticks per wall-clock second (realtime default 1/dt; lockstep: an upper bound, "
+        "default none)",
     )
     parser.add_argument(
         "--command-timeout",
-        type=_positive,
+        type=positive(),
         default=0.5,
         metavar="S",
-        help="a wheel command older than S seconds counts as wheels 0 (default 0.5)",
+        help="realtime: a wheel command older than S seconds counts as wheels 0 (default 0.5)",
+    )
+    parser.add_argument(
+        "--step-timeout",
+        type=positive(),
+        default=5.0,
+        metavar="S",
+        help="lockstep: wait at most S seconds for a tick's wheels (default 5)",
+    )
+    parser.add_argument(
+        "--join-timeout",
+        type=positive(),
+        default=60.0,
+        metavar="S",
+        help="lockstep: fail if some slot has not joined after S seconds (default 60)",
+    )
+    parser.add_argument(
+        "--ticks", type=positive(int), metavar="N", help="stop after N ticks (default: never)"
     )
     parser.add_argument(
         "--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR")
@@ -75,24 +82,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UsageError(str(exc)) from None
         logging.basicConfig(level=args.log_level, format=f"%(asctime)s {PROG}: %(message)s")
         engine = WorldEngine(scenario)
-        options = RealtimeOptions(
-            rate_hz=args.rate or 1.0 / scenario.world.dt_s,
+        mode = "lockstep" if args.lockstep else "realtime"
+        rate = args.rate if args.rate or args.lockstep else 1.0 / scenario.world.dt_s
+        options = WorldOptions(
+            mode=mode,
+            rate_hz=rate,
             command_timeout_s=args.command_timeout,
+            step_timeout_s=args.step_timeout,
+            join_timeout_s=args.join_timeout,
+            max_ticks=int(args.ticks) if args.ticks else None,
         )
-        bus = BusOptions.from_args(args)
-        try:
-            with stop_on_signals(StopFlag()) as stop, open_session(bus) as session:
-                logging.getLogger("zenfleet.world").info(
-                    "scenario %r: %d slots, %.0f Hz",
-                    scenario.name,
-                    len(engine.agent_ids),
-                    options.rate_hz,
-                )
-                run_realtime(session, engine, stop, options)
-        except BusConfigError as exc:
-            raise UsageError(str(exc)) from None
-        except BusError as exc:
-            raise RuntimeFailure(str(exc)) from None
+
+        def run(session: zenoh.Session, stop: StopFlag) -> None:
+            logging.getLogger("zenfleet.world").info(
+                "scenario %r: %d slots, %s, %s",
+                scenario.name,
+                len(engine.agent_ids),
+                mode,
+                f"{rate:g} Hz" if rate else "as fast as the agents answer",
+            )
+            run_world(session, engine, stop, options)
+
+        serve(BusOptions.from_args(args), run)
         return EXIT_OK
 
     return run_cli(PROG, body)

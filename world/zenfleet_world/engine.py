@@ -94,6 +94,10 @@ class WorldEngine:
         """The spec of every body (a joiner's ``start`` is where it was placed)."""
         return tuple(self._specs)
 
+    def __contains__(self, agent_id: object) -> bool:
+        """Whether the world has a body for ``agent_id``."""
+        return agent_id in self._index
+
     def slot(self, agent_id: str) -> AgentSpec | None:
         """The spec of ``agent_id``'s body, or None."""
         i = self._index.get(agent_id)

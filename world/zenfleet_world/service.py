@@ -1,13 +1,26 @@
-"""The world's Zenoh adapter (realtime mode): the clock of the fleet.
+"""The world's Zenoh adapter: the clock of the fleet, in realtime or lockstep.
 
 Each tick k it (1) applies what arrived since the last tick — agents joining or leaving by
-liveliness, wheel commands, world/info queries — (2) publishes every live agent's sensor packet
-and ``zenfleet/world/state`` for tick k, and (3) integrates k → k+1 with the newest wheel
-command of each live agent. A command older than ``command_timeout_s`` counts as wheels 0
-(the world-side half of "a robot that loses its commands stops"), and a body whose agent is
-not alive does not move: it stays where it stopped, as an obstacle.
+liveliness, wheel commands, ``world/info`` queries and ``world/@ctl/<verb>`` commands — (2)
+publishes every live agent's sensor packet and ``zenfleet/world/state`` for tick k, and (3)
+integrates k → k+1 with each live agent's command.
 
-Callbacks only store samples in inboxes; all decoding and work happens in the loop.
+- **realtime**: ticks at a fixed rate; a command older than ``command_timeout_s`` counts as
+  wheels 0 (the world-side half of "a robot that loses its commands stops").
+- **lockstep**: starts at tick 0 once every scenario slot has joined (or fails after
+  ``join_timeout_s`` naming who is missing); then for each tick waits until every live agent
+  has answered with wheels *for that tick* (up to ``step_timeout_s``; a late agent drives 0
+  for that tick), and steps at once. Same scenario, seed and agents -> the in-process run,
+  bit for bit.
+
+Membership: a scenario slot is taken by the agent with its id; an id without a slot gets a new
+body at a free spot when its liveliness token appears or when it asks ``world/info?id=<ID>``
+(so its slot is in the info it receives). A body whose agent is not alive does not move: it
+stays where it stopped, as an obstacle, until an agent with that id rejoins and takes it over.
+
+Callbacks only store samples in inboxes; all decoding and work happens in the loop. Bad wheel
+samples go through :class:`~zenfleet_world.admission.WheelGate`: rejected, counted, logged
+once per sender; the body keeps its last valid command (then the watchdog).
 """
 
 from __future__ import annotations
@@ -17,6 +30,7 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import zenoh
 
@@ -24,30 +38,69 @@ from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import (
     BodyInfo,
+    CommandReply,
     Enables,
-    ProtocolError,
     SensorLayout,
     SensorPacket,
     SlotInfo,
-    WheelCommand,
     WorldInfo,
     WorldState,
 )
-from zenfleet_protocol.process import StopFlag
-from zenfleet_world.engine import WorldEngine
-from zenfleet_world.scenario import Scenario
+from zenfleet_protocol.process import RuntimeFailure, StopFlag
+from zenfleet_world.admission import Accepted, WheelGate
+from zenfleet_world.engine import NoFreeSpotError, WorldEngine
+from zenfleet_world.scenario import AgentSpec, Scenario
+
+__all__ = ["CTL_VERBS", "WorldOptions", "run_world", "world_info"]
 
 log = logging.getLogger("zenfleet.world")
 
+#: Verbs answered on ``zenfleet/world/@ctl/<verb>``.
+CTL_VERBS = ("pause", "resume", "reset", "status")
+#: ``id`` of the world's command replies.
+WORLD_ID = "world"
+
 
 @dataclass(frozen=True, slots=True)
-class RealtimeOptions:
-    rate_hz: float
+class WorldOptions:
+    """How the world runs.
+
+    ``rate_hz``: realtime tick rate (lockstep: an upper bound, ``None`` = as fast as the agents
+    answer); ``command_timeout_s``: realtime watchdog; ``step_timeout_s``: lockstep wait for the
+    wheels of one tick; ``join_timeout_s``: lockstep wait for every slot before tick 0;
+    ``max_ticks``: stop (exit 0) after integrating this many ticks, ``None`` = run until
+    stopped.
+    """
+
+    mode: str = "realtime"
+    rate_hz: float | None = 20.0
     command_timeout_s: float = 0.5
+    step_timeout_s: float = 5.0
+    join_timeout_s: float = 60.0
+    max_ticks: int | None = None
 
 
-def world_info(scenario: Scenario, *, mode: str) -> WorldInfo:
-    """The ``zenfleet/world/info`` message of ``scenario``."""
+def _slot(agent: AgentSpec) -> SlotInfo:
+    return SlotInfo(
+        start=agent.start,
+        goal=agent.goal,
+        enable=Enables(drive=agent.enable.drive, dtg=agent.enable.dtg, oa=agent.enable.oa),
+        body=BodyInfo(
+            radius=agent.body.radius_m,
+            wheel_base=agent.body.wheel_base_m,
+            max_wheel_speed=agent.body.max_wheel_speed_mps,
+        ),
+        sensors=SensorLayout(
+            angles=agent.sensors.angles_rad, range=agent.sensors.range_m, fov=agent.sensors.fov_rad
+        ),
+    )
+
+
+def world_info(
+    scenario: Scenario, *, mode: str, slots: tuple[AgentSpec, ...] | None = None
+) -> WorldInfo:
+    """The ``zenfleet/world/info`` message of ``scenario`` (``slots``: every body, scenario
+    slots and dynamic joiners; default the scenario's agents)."""
     body, sensors = scenario.body, scenario.sensors
     return WorldInfo(
         name=scenario.name,
@@ -55,188 +108,353 @@ def world_info(scenario: Scenario, *, mode: str) -> WorldInfo:
         dt=scenario.world.dt_s,
         mode=mode,
         obstacles=tuple(obstacle.to_dict() for obstacle in scenario.obstacles),
-        movers=(),
-        fields=(),
+        movers=tuple(mover.to_dict() for mover in scenario.movers),
+        fields=tuple(spec.name for spec in scenario.fields),
         defaults={
-            "body": {
-                "radius": body.radius_m,
-                "wheel_base": body.wheel_base_m,
-                "max_wheel_speed": body.max_wheel_speed_mps,
-            },
+            "body": body.to_dict(),
             "sensors": {
                 "angles": list(sensors.angles_rad),
                 "range": sensors.range_m,
                 "fov": sensors.fov_rad,
             },
+            "border": scenario.world.border,
         },
-        agents={
-            agent.id: SlotInfo(
-                start=agent.start,
-                goal=agent.goal,
-                enable=Enables(drive=agent.enable.drive, dtg=agent.enable.dtg, oa=agent.enable.oa),
-                body=BodyInfo(
-                    radius=agent.body.radius_m,
-                    wheel_base=agent.body.wheel_base_m,
-                    max_wheel_speed=agent.body.max_wheel_speed_mps,
-                ),
-                sensors=SensorLayout(
-                    angles=agent.sensors.angles_rad,
-                    range=agent.sensors.range_m,
-                    fov=agent.sensors.fov_rad,
-                ),
-            )
-            for agent in scenario.agents
-        },
+        agents={agent.id: _slot(agent) for agent in (scenario.agents if slots is None else slots)},
     )
-
-
-class _Rejections:
-    """Counts rejected input and logs it once per (what, sender)."""
-
-    def __init__(self) -> None:
-        self.counts: Counter[tuple[str, str]] = Counter()
-
-    def report(self, what: str, sender: str, reason: object) -> None:
-        self.counts[(what, sender)] += 1
-        if self.counts[(what, sender)] == 1:
-            log.warning("rejected %s from %s: %s (further ones are counted)", what, sender, reason)
 
 
 @dataclass(slots=True)
 class _Command:
     wheels: tuple[float, float]
+    tick: int
     received_s: float
 
 
-def run_realtime(
-    session: zenoh.Session,
-    engine: WorldEngine,
-    stop: StopFlag,
-    options: RealtimeOptions,
-    *,
-    clock: Callable[[], float] = time.monotonic,
-) -> None:
-    """Run the world in realtime on ``session`` until ``stop`` is set."""
-    info_payload = world_info(engine.scenario, mode="realtime").encode()
-    slots = set(engine.agent_ids)
-    wheel_inbox: Inbox[tuple[str, bytes]] = Inbox(max(1024, 8 * len(slots)))
-    alive_inbox: Inbox[tuple[str, zenoh.SampleKind]] = Inbox(max(1024, 4 * len(slots)))
-    rejected = _Rejections()
-    live: set[str] = set()
-    commands: dict[str, _Command] = {}
+class _World:
+    """One world service on one session; see the module docstring."""
 
-    info_queryable = session.declare_queryable(keys.WORLD_INFO)
-    wheels_sub = session.declare_subscriber(
-        keys.ALL_AGENT_WHEELS,
-        lambda s: wheel_inbox.put((str(s.key_expr), s.payload.to_bytes())),
-    )
-    alive_sub = session.liveliness().declare_subscriber(
-        keys.ALL_ALIVE_AGENTS,
-        lambda s: alive_inbox.put((str(s.key_expr), s.kind)),
-        history=True,
-    )
-    sensor_pubs = {
-        agent_id: session.declare_publisher(
-            keys.agent_sensors(agent_id), congestion_control=zenoh.CongestionControl.DROP
+    def __init__(
+        self,
+        session: zenoh.Session,
+        engine: WorldEngine,
+        stop: StopFlag,
+        options: WorldOptions,
+        clock: Callable[[], float],
+    ) -> None:
+        self.session = session
+        self.engine = engine
+        self.stop = stop
+        self.options = options
+        self.clock = clock
+        self.lockstep = options.mode == "lockstep"
+        n = max(1, len(engine.agent_ids))
+        self.wheel_inbox: Inbox[tuple[str, bytes]] = Inbox(max(4096, 16 * n))
+        self.alive_inbox: Inbox[tuple[str, zenoh.SampleKind]] = Inbox(max(1024, 4 * n))
+        self.gate = WheelGate()
+        self.other_rejections: Counter[str] = Counter()
+        self.live: set[str] = set()
+        self.commands: dict[str, _Command] = {}
+        self.paused = False
+        self.last_contacts: list[tuple[str, str]] = []
+        self.info_payload = b""
+        self._refresh_info()
+        self.info_queryable = session.declare_queryable(keys.WORLD_INFO)
+        self.ctl_queryable = session.declare_queryable(f"{keys.ROOT}/world/@ctl/*")
+        self.wheels_sub = session.declare_subscriber(
+            keys.ALL_AGENT_WHEELS,
+            lambda s: self.wheel_inbox.put((str(s.key_expr), s.payload.to_bytes())),
         )
-        for agent_id in engine.agent_ids
-    }
-    state_pub = session.declare_publisher(
-        keys.WORLD_STATE, congestion_control=zenoh.CongestionControl.DROP
-    )
-    token = session.liveliness().declare_token(keys.ALIVE_WORLD)
+        self.alive_sub = session.liveliness().declare_subscriber(
+            keys.ALL_ALIVE_AGENTS,
+            lambda s: self.alive_inbox.put((str(s.key_expr), s.kind)),
+            history=True,
+        )
+        self.sensor_pubs: dict[str, Any] = {}
+        self.state_pub = session.declare_publisher(
+            keys.WORLD_STATE, congestion_control=zenoh.CongestionControl.DROP
+        )
+        self.token = session.liveliness().declare_token(keys.ALIVE_WORLD)
 
-    def apply_membership() -> None:
-        for key, kind in alive_inbox.drain():
+    def close(self) -> None:
+        self.token.undeclare()
+        self.wheels_sub.undeclare()
+        self.alive_sub.undeclare()
+        self.info_queryable.undeclare()
+        self.ctl_queryable.undeclare()
+        for pub in (*self.sensor_pubs.values(), self.state_pub):
+            pub.undeclare()
+
+    # ---- membership -------------------------------------------------------------------------
+
+    def _refresh_info(self) -> None:
+        self.info_payload = world_info(
+            self.engine.scenario, mode=self.options.mode, slots=self.engine.slots
+        ).encode()
+
+    def _reject_other(self, what: str, sender: str, reason: object) -> None:
+        self.other_rejections[sender] += 1
+        if self.other_rejections[sender] == 1:
+            log.warning("rejected %s from %s: %s (further ones are counted)", what, sender, reason)
+
+    def _admit(self, agent_id: str) -> bool:
+        """Make sure ``agent_id`` has a body (a dynamic joiner gets one); False if impossible."""
+        if self.engine.slot(agent_id) is not None:
+            return True
+        try:
+            spec = self.engine.admit(agent_id)
+        except NoFreeSpotError as exc:
+            self._reject_other("agent", agent_id, exc)
+            return False
+        log.info("agent %s has no slot: placed at (%.2f, %.2f)", agent_id, *spec.start[:2])
+        self._refresh_info()
+        return True
+
+    def apply_membership(self) -> None:
+        for key, kind in self.alive_inbox.drain():
             try:
                 agent_id = keys.parse_alive_agent(key)
             except keys.InvalidIdError as exc:
-                rejected.report("liveliness token", key, exc)
-                continue
-            if agent_id not in slots:
-                rejected.report("agent", agent_id, "no slot in this scenario")
+                self._reject_other("liveliness token", key[:120], exc)
                 continue
             if kind == zenoh.SampleKind.PUT:
-                if agent_id not in live:
+                if agent_id not in self.live and self._admit(agent_id):
                     log.info("agent %s joined", agent_id)
-                live.add(agent_id)
-            else:
+                    self.live.add(agent_id)
+            elif agent_id in self.live:
                 log.info("agent %s left; its body stays as an obstacle", agent_id)
-                live.discard(agent_id)
-                commands.pop(agent_id, None)
+                self.live.discard(agent_id)
+                self.commands.pop(agent_id, None)
+                self.gate.forget(agent_id)
 
-    def apply_wheels(now_s: float) -> None:
-        for key, payload in wheel_inbox.drain():
-            try:
-                agent_id = keys.parse_agent_key(key).agent_id
-            except keys.InvalidIdError as exc:
-                rejected.report("wheel command", key, exc)
-                continue
-            if agent_id not in slots:
-                rejected.report("wheel command", agent_id, "no slot in this scenario")
-                continue
-            try:
-                command = WheelCommand.decode(payload)
-            except ProtocolError as exc:
-                rejected.report("wheel command", agent_id, exc)
-                continue
-            if command.tick > engine.tick:
-                rejected.report("wheel command", agent_id, f"tick {command.tick} is in the future")
-                continue
-            commands[agent_id] = _Command(command.wheels, now_s)
+    # ---- input ------------------------------------------------------------------------------
 
-    def answer_queries() -> None:
-        while (query := info_queryable.try_recv()) is not None:
-            query.reply(keys.WORLD_INFO, info_payload)
-
-    period_s = 1.0 / options.rate_hz
-    next_tick_s = clock()
-    last_contacts: list[tuple[str, str]] = []
-    try:
-        while not stop.is_set():
-            now = clock()
-            apply_membership()
-            apply_wheels(now)
-            answer_queries()
-            readings = engine.sense()
-            for agent_id in sorted(live):
-                reading = readings[agent_id]
-                packet = SensorPacket(
-                    tick=engine.tick,
-                    t=engine.t_s,
-                    pose=reading.pose,
-                    wheels=reading.wheels,
-                    ranges=reading.ranges,
-                    contact=reading.contact,
-                    fields={},
-                )
-                sensor_pubs[agent_id].put(packet.encode())
-            state_pub.put(
-                WorldState(
-                    tick=engine.tick,
-                    t=engine.t_s,
-                    agents=engine.poses(),
-                    movers=(),
-                    contacts=tuple(last_contacts),
-                ).encode()
+    def apply_wheels(self, now_s: float) -> None:
+        for key, payload in self.wheel_inbox.drain():
+            verdict = self.gate.check(
+                key, payload, tick=self.engine.tick, bodies=self.engine, exact_tick=self.lockstep
             )
-            wheels = {
-                agent_id: cmd.wheels
-                for agent_id, cmd in commands.items()
-                if agent_id in live and now - cmd.received_s <= options.command_timeout_s
-            }
-            last_contacts = engine.step(wheels, frozen=slots - live)
+            if isinstance(verdict, Accepted):
+                if verdict.agent_id in self.live:
+                    self.commands[verdict.agent_id] = _Command(
+                        verdict.command.wheels, verdict.command.tick, now_s
+                    )
+            elif verdict.first:
+                log.warning(
+                    "rejected wheel command from %s: %s (further ones are counted)",
+                    verdict.sender,
+                    verdict.reason,
+                )
+
+    def answer_info(self) -> None:
+        while (query := self.info_queryable.try_recv()) is not None:
+            wanted = query.parameters.get("id")
+            if wanted:
+                try:
+                    self._admit(keys.validate_agent_id(wanted))
+                except keys.InvalidIdError as exc:
+                    self._reject_other("world/info query", wanted[:80], exc)
+            query.reply(keys.WORLD_INFO, self.info_payload)
+
+    def answer_ctl(self) -> None:
+        while (query := self.ctl_queryable.try_recv()) is not None:
+            key = str(query.key_expr)
+            try:
+                verb = keys.parse_ctl_verb(key)
+            except keys.InvalidIdError as exc:
+                reply = CommandReply(ok=False, id=WORLD_ID, verb="?", error=str(exc))
+            else:
+                reply = self.command(verb)
+            query.reply(key, reply.encode())
+
+    def command(self, verb: str) -> CommandReply:
+        """Apply one ``@ctl`` verb; the reply carries the world's status."""
+        if verb == "pause":
+            self.paused = True
+        elif verb == "resume":
+            self.paused = False
+        elif verb == "reset":
+            self.engine.reset()
+            self.commands.clear()
+            self.gate.reset()
+            self.last_contacts = []
+            log.info("reset to tick 0")
+        elif verb != "status":
+            return CommandReply(
+                ok=False,
+                id=WORLD_ID,
+                verb=verb,
+                error=f"unknown verb {verb!r} (known: {', '.join(CTL_VERBS)})",
+            )
+        return CommandReply(ok=True, id=WORLD_ID, verb=verb, data=self.status())
+
+    def status(self) -> dict[str, Any]:
+        return {
+            "name": self.engine.scenario.name,
+            "mode": self.options.mode,
+            "tick": self.engine.tick,
+            "t": self.engine.t_s,
+            "paused": self.paused,
+            "live": sorted(self.live),
+            "bodies": list(self.engine.agent_ids),
+            "rejected": self.gate.total + sum(self.other_rejections.values()),
+        }
+
+    def poll(self) -> None:
+        self.apply_membership()
+        self.apply_wheels(self.clock())
+        self.answer_info()
+        self.answer_ctl()
+
+    # ---- output -----------------------------------------------------------------------------
+
+    def publish(self) -> None:
+        engine = self.engine
+        readings = engine.sense()
+        for agent_id in sorted(self.live):
+            reading = readings[agent_id]
+            pub = self.sensor_pubs.get(agent_id)
+            if pub is None:
+                pub = self.session.declare_publisher(
+                    keys.agent_sensors(agent_id), congestion_control=zenoh.CongestionControl.DROP
+                )
+                self.sensor_pubs[agent_id] = pub
+            packet = SensorPacket(
+                tick=engine.tick,
+                t=engine.t_s,
+                pose=reading.pose,
+                wheels=reading.wheels,
+                ranges=reading.ranges,
+                contact=reading.contact,
+                fields=reading.fields,
+            )
+            pub.put(packet.encode())
+        self.state_pub.put(
+            WorldState(
+                tick=engine.tick,
+                t=engine.t_s,
+                agents=engine.poses(),
+                movers=engine.movers(),
+                contacts=tuple(self.last_contacts),
+            ).encode()
+        )
+
+    def step(self, wheels: dict[str, tuple[float, float]]) -> None:
+        frozen = set(self.engine.agent_ids) - self.live
+        self.last_contacts = self.engine.step(wheels, frozen=frozen)
+
+    def done(self) -> bool:
+        limit = self.options.max_ticks
+        return self.stop.is_set() or (limit is not None and self.engine.tick >= limit)
+
+    # ---- realtime ---------------------------------------------------------------------------
+
+    def run_realtime(self) -> None:
+        period_s = 1.0 / (self.options.rate_hz or 20.0)
+        next_tick_s = self.clock()
+        while not self.done():
+            self.poll()
+            now = self.clock()
+            self.publish()
+            if not self.paused:
+                self.step(
+                    {
+                        agent_id: cmd.wheels
+                        for agent_id, cmd in self.commands.items()
+                        if agent_id in self.live
+                        and now - cmd.received_s <= self.options.command_timeout_s
+                    }
+                )
             next_tick_s += period_s
-            delay = next_tick_s - clock()
+            delay = next_tick_s - self.clock()
             if delay < -period_s:
                 # Too far behind (a stall): drop the backlog instead of racing to catch up.
-                next_tick_s = clock()
+                next_tick_s = self.clock()
             elif delay > 0:
-                stop.wait(delay)
+                self.stop.wait(delay)
+
+    # ---- lockstep ---------------------------------------------------------------------------
+
+    def wait_for_slots(self) -> None:
+        slots = {agent.id for agent in self.engine.scenario.agents}
+        deadline = self.clock() + self.options.join_timeout_s
+        while not self.stop.is_set():
+            self.poll()
+            missing = sorted(slots - self.live)
+            if not missing:
+                log.info("lockstep: all %d slots joined, starting at tick 0", len(slots))
+                return
+            if self.clock() >= deadline:
+                raise RuntimeFailure(
+                    f"lockstep: {len(missing)} of {len(slots)} agents did not join within "
+                    f"{self.options.join_timeout_s:g} s: {', '.join(missing)}"
+                )
+            self.alive_inbox.wait(0.05)
+
+    def run_lockstep(self) -> None:
+        self.wait_for_slots()
+        min_period = 1.0 / self.options.rate_hz if self.options.rate_hz else 0.0
+        late: Counter[str] = Counter()
+        while not self.done():
+            started = self.clock()
+            self.poll()
+            self.publish()
+            tick = self.engine.tick
+            deadline = started + self.options.step_timeout_s
+            while not self.stop.is_set():
+                self.poll()
+                if self.engine.tick != tick:  # a reset arrived: publish tick 0 afresh
+                    break
+                waiting = [
+                    agent_id
+                    for agent_id in self.live
+                    if (cmd := self.commands.get(agent_id)) is None or cmd.tick != tick
+                ]
+                if not waiting and not self.paused:
+                    break
+                if self.clock() >= deadline and not self.paused:
+                    for agent_id in waiting:
+                        late[agent_id] += 1
+                        if late[agent_id] == 1:
+                            log.warning(
+                                "lockstep: no wheels from %s for tick %d within %g s: wheels 0 "
+                                "(further ones are counted)",
+                                agent_id,
+                                tick,
+                                self.options.step_timeout_s,
+                            )
+                    break
+                self.wheel_inbox.wait(0.005)
+            if self.engine.tick != tick or self.stop.is_set():
+                continue
+            self.step(
+                {
+                    agent_id: cmd.wheels
+                    for agent_id, cmd in self.commands.items()
+                    if agent_id in self.live and cmd.tick == tick
+                }
+            )
+            delay = started + min_period - self.clock()
+            if delay > 0:
+                self.stop.wait(delay)
+
+
+def run_world(
+    session: zenoh.Session,
+    engine: WorldEngine,
+    stop: StopFlag,
+    options: WorldOptions,
+    *,
+    clock: Callable[[], float] = time.monotonic,
+) -> None:
+    """Run the world on ``session`` until ``stop`` is set (or ``options.max_ticks``).
+
+    Raises RuntimeFailure when a lockstep run's slots do not all join in time.
+    """
+    world = _World(session, engine, stop, options, clock)
+    try:
+        if world.lockstep:
+            world.run_lockstep()
+        else:
+            world.run_realtime()
     finally:
-        token.undeclare()
-        wheels_sub.undeclare()
-        alive_sub.undeclare()
-        info_queryable.undeclare()
-        for pub in (*sensor_pubs.values(), state_pub):
-            pub.undeclare()
+        world.close()
