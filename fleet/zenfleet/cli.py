@@ -38,6 +38,12 @@ def _up(argv: Sequence[str]) -> int:
     return main(argv)
 
 
+def _spawn(argv: Sequence[str]) -> int:
+    from zenfleet.spawn import main
+
+    return main(argv)
+
+
 def _operator(argv: Sequence[str]) -> int:
     from zenfleet_operator.operator_cli import main
 
@@ -62,6 +68,7 @@ VERBS: dict[str, tuple[Main, str]] = {
     "router": (_router, "run a Zenoh router (listens on tcp/127.0.0.1:7447 by default)"),
     "world": (_world, "run the world simulator of a scenario"),
     "agent": (_agent, "run one agent (robot) process"),
+    "spawn": (_spawn, "run N supervised agent processes on this machine (ids P1..PN)"),
     "operator": (_operator, "the operator console, or one-shot verbs: fleet, goto, collect, …"),
     "monitor": (_monitor, "stream the fleet into Rerun: --save FILE.rrd, --serve, --spawn"),
     "scenarios": (_scenarios, "list the built-in scenarios"),
