@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import socket
+import sys
 import time
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
@@ -44,6 +46,10 @@ from zenfleet_protocol.process import (
 from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
 
 PROG = "zenfleet up"
+RERUN_MODES = ("save", "serve", "spawn", "off")
+MONITOR_NAME = "up"
+# The Rerun viewer installed next to this Python (the rerun-sdk wheel ships it).
+_RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
 STARTUP_TIMEOUT_S = 30.0
 WORLD_SILENCE_TIMEOUT_S = 5.0
 
@@ -84,6 +90,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--namespace", metavar="NS", help="Zenoh namespace of this run")
     parser.add_argument("--zenoh-config", metavar="FILE", help="json5 config for the router")
     parser.add_argument("--no-progress", action="store_true", help="no live table, plain lines")
+    parser.add_argument(
+        "--rerun",
+        choices=RERUN_MODES,
+        default="save",
+        help="Rerun monitor: save OUT/fleet.rrd (default), serve a web viewer on 127.0.0.1, "
+        "spawn the native viewer, or off",
+    )
     return parser
 
 
@@ -220,6 +233,42 @@ def _check_children(group: ChildGroup) -> None:
         )
 
 
+def _start_monitor(
+    plan: Plan,
+    mode: str,
+    bus: list[str],
+    *,
+    group: ChildGroup,
+    watch: _Watch,
+    stop: StopFlag,
+    console: Console,
+) -> Path | None:
+    """Start ``zenfleet monitor`` before the world, so the recording has the run from tick 0.
+
+    Returns the recording file (``save``), else None; ``serve`` prints the viewer's URL.
+    """
+    if mode == "off":
+        return None
+    args = ["monitor", *bus, "--name", MONITOR_NAME]
+    recording = plan.out / "fleet.rrd"
+    if mode == "save":
+        args += ["--save", str(recording)]
+    else:
+        args += [f"--{mode}"]
+    monitor = group.start("monitor", args)
+    _wait_live(watch, {keys.alive_monitor(MONITOR_NAME)}, group, stop, "the Rerun monitor")
+    if mode == "save":
+        console.print(
+            f"{PROG}: recording the run to {recording} (open it with: {_RERUN} {recording})",
+            soft_wrap=True,  # a path to copy: never wrapped
+        )
+        return recording
+    for line in monitor.log_path.read_text(errors="replace").splitlines():
+        if "web viewer at" in line or "native viewer" in line:
+            console.print(line, soft_wrap=True)
+    return None
+
+
 def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
     group = ChildGroup(log_dir=plan.out / "logs")
     bus = ["--connect", plan.endpoint]
@@ -238,6 +287,7 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
     )
     outcome = "interrupted"
     failure: str | None = None
+    recording: Path | None = None
     with stop_on_signals(StopFlag()) as stop, group.running(), ExitStack() as stack:
         router = group.start("router", router_args)
         wait_for_port(
@@ -251,6 +301,9 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
             raise RuntimeFailure(str(exc)) from None
         watch = _Watch(session)
         stack.callback(watch.close)
+        recording = _start_monitor(
+            plan, args.rerun, bus, group=group, watch=watch, stop=stop, console=console
+        )
         world_args = ["world", "--scenario", scenario_ref, *bus]
         if args.rate:
             world_args += ["--rate", str(args.rate)]
@@ -282,6 +335,11 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
     (plan.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     console.print(_table(progress, plan))
     console.print(f"{PROG}: {outcome}; summary in {plan.out / 'summary.json'}")
+    if recording is not None:
+        console.print(
+            f"{PROG}: recording in {recording}; replay it with: {_RERUN} {recording}",
+            soft_wrap=True,
+        )
     if failure is not None:
         raise RuntimeFailure(failure)
     return EXIT_OK if summary["success"] else EXIT_FAILURE

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import shutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -16,6 +17,7 @@ import zenoh
 
 from zenfleet_operator.monitor import Recorder, SinkError, SinkOptions
 from zenfleet_operator.monitor_service import MonitorOptions, MonitorStats, run_monitor
+from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
 from zenfleet_protocol.process import (
     EXIT_OK,
@@ -57,6 +59,13 @@ def summary(stats: MonitorStats) -> str:
     )
 
 
+def _name(text: str) -> str:
+    try:
+        return keys.validate_agent_id(text)
+    except keys.InvalidIdError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog=PROG,
@@ -84,6 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=_recording_id,
         metavar="ID",
         help="log into this recording (share it to merge several processes into one)",
+    )
+    parser.add_argument(
+        "--name",
+        type=_name,
+        default="monitor",
+        help="liveliness name: zenfleet/alive/monitor/NAME while following (default monitor)",
     )
     parser.add_argument("--rays", action="store_true", help="also draw every sensor ray")
     parser.add_argument(
@@ -132,7 +147,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise RuntimeFailure(str(exc)) from None
             try:
                 if args.save is not None:
-                    print(f"{PROG}: recording to {args.save}; open it with: rerun {args.save}")
+                    viewer = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
+                    print(f"{PROG}: recording to {args.save}; open it with: {viewer} {args.save}")
+                if args.spawn:
+                    print(f"{PROG}: native viewer started, listening on port {args.spawn_port}")
                 if recorder.viewer_url is not None:
                     print(f"{PROG}: web viewer at {recorder.viewer_url}")
                     print(f"{PROG}: gRPC at {recorder.grpc_url}")
@@ -142,7 +160,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     recorder,
                     stop,
                     MonitorOptions(
-                        rays=args.rays, stats=args.stats, status_every_s=args.status_every
+                        rays=args.rays,
+                        stats=args.stats,
+                        status_every_s=args.status_every,
+                        name=args.name,
                     ),
                     on_ready=lambda: print(f"{PROG}: following the fleet", flush=True),
                     on_status=lambda stats: print(f"{PROG}: {summary(stats)}", flush=True),

@@ -47,12 +47,14 @@ Stamped = tuple[float, str, bytes]  # (monotonic arrival time, key, payload)
 class MonitorOptions:
     """``rays``: also draw sensor rays (subscribes to every agent's sensors);
     ``stats``: write counters and per-tick latencies as JSON there on exit;
-    ``status_every_s``: call ``on_status`` that often with the counters so far."""
+    ``status_every_s``: call ``on_status`` that often with the counters so far;
+    ``name``: of the liveliness token ``zenfleet/alive/monitor/<name>`` held while following."""
 
     rays: bool = False
     stats: Path | None = None
     hold_s: float = 0.25
     status_every_s: float | None = None
+    name: str = "monitor"
 
 
 @dataclass
@@ -175,6 +177,7 @@ def run_monitor(
     last_tick, last_t = 0, 0.0
     goals_logged = -1
     next_status = clock() + (options.status_every_s or 0.0)
+    token = session.liveliness().declare_token(keys.alive_monitor(options.name))
     if on_ready is not None:
         on_ready()
 
@@ -305,6 +308,7 @@ def run_monitor(
             recorder.log_series(rows)
             stats.logged["series_row"] += len(rows)
     finally:
+        token.undeclare()
         feeds.close()
         if options.stats is not None:
             options.stats.parent.mkdir(parents=True, exist_ok=True)

@@ -107,6 +107,11 @@ def alive_operator(name: str) -> str:
     return f"{ROOT}/alive/operator/{validate_agent_id(name)}"
 
 
+def alive_monitor(name: str) -> str:
+    """``zenfleet/alive/monitor/<name>``: a ``zenfleet monitor`` that is following the fleet."""
+    return f"{ROOT}/alive/monitor/{validate_agent_id(name)}"
+
+
 @dataclass(frozen=True, slots=True)
 class AgentKey:
     """A parsed ``zenfleet/agent/<id>/<topic>`` key."""

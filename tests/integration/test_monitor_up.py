@@ -1,0 +1,64 @@
+"""``zenfleet up`` runs the Rerun monitor and saves the run into its output folder by default."""
+
+from __future__ import annotations
+
+import uuid
+from pathlib import Path
+
+import pytest
+
+from fleet_harness import free_port, zenfleet
+from rrd_reading import read_rrd
+from zenfleet_world.scenario import load_scenario
+
+pytestmark = pytest.mark.integration
+
+
+def test_up_saves_a_recording_of_the_whole_run_and_says_how_to_open_it(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    result = zenfleet(
+        "up",
+        "--listen",
+        f"tcp/127.0.0.1:{free_port()}",
+        "--namespace",
+        f"test-{uuid.uuid4().hex[:12]}",
+        "--out",
+        str(out),
+        "--rate",
+        "60",
+        "--no-progress",
+        timeout_s=180,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    recording = out / "fleet.rrd"
+    assert "replay it with: " in result.stdout and f"rerun {recording}" in result.stdout
+    rec = read_rrd(recording)
+    ids = {a.id for a in load_scenario("default").agents}
+    assert set(rec.flat("/map/agents", "Points2D:labels")) == ids
+    ticks = rec.ticks("/map/agents")
+    assert ticks[0] == 0 and ticks == list(range(ticks[-1] + 1))  # from the first tick, once each
+    assert rec.is_static("/map/obstacles/discs")
+    for agent_id in ids:  # the monitor outlived the agents: it saw every arrival
+        assert any("→ arrived" in line for line in rec.flat(f"/events/{agent_id}", "TextLog:text"))
+    assert (out / "logs" / "monitor.log").is_file()
+
+
+def test_up_without_rerun_starts_no_monitor(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    result = zenfleet(
+        "up",
+        "--listen",
+        f"tcp/127.0.0.1:{free_port()}",
+        "--namespace",
+        f"test-{uuid.uuid4().hex[:12]}",
+        "--out",
+        str(out),
+        "--duration",
+        "1",
+        "--rerun",
+        "off",
+        "--no-progress",
+        timeout_s=120,
+    )
+    assert "duration of 1 s reached" in result.stdout, result.stdout + result.stderr
+    assert not (out / "fleet.rrd").exists() and not (out / "logs" / "monitor.log").exists()
