@@ -7,11 +7,12 @@ integrates k → k+1 with each live agent's command.
 
 - **realtime**: ticks at a fixed rate; a command older than ``command_timeout_s`` counts as
   wheels 0 (the world-side half of "a robot that loses its commands stops").
-- **lockstep**: starts at tick 0 once every scenario slot has joined (or fails after
-  ``join_timeout_s`` naming who is missing); then for each tick waits until every live agent
-  has answered with wheels *for that tick* (up to ``step_timeout_s``; a late agent drives 0
-  for that tick), and steps at once. Same scenario, seed and agents -> the in-process run,
-  bit for bit.
+- **lockstep**: starts at tick 0 once every scenario slot has joined — its liveliness token
+  is up and it asked ``world/info?id=<ID>`` (so it holds the info before its first packet) —
+  or fails after ``join_timeout_s`` naming who is missing; then for each tick waits until
+  every such agent has answered with wheels *for that tick* (up to ``step_timeout_s``; a late
+  agent drives 0 for that tick), and steps at once. Same scenario, seed and agents -> the
+  in-process run, bit for bit.
 
 Membership: a scenario slot is taken by the agent with its id; an id without a slot gets a new
 body at a free spot when its liveliness token appears or when it asks ``world/info?id=<ID>``
@@ -153,6 +154,9 @@ class _World:
         self.gate = WheelGate()
         self.other_rejections: Counter[str] = Counter()
         self.live: set[str] = set()
+        # Agents that asked world/info?id=<ID>: they hold the info, so a sensor packet sent
+        # now is not dropped for want of it. Lockstep starts with, and waits for, these only.
+        self.ready: set[str] = set()
         self.commands: dict[str, _Command] = {}
         self.paused = False
         self.last_contacts: list[tuple[str, str]] = []
@@ -223,6 +227,7 @@ class _World:
             elif agent_id in self.live:
                 log.info("agent %s left; its body stays as an obstacle", agent_id)
                 self.live.discard(agent_id)
+                self.ready.discard(agent_id)
                 self.commands.pop(agent_id, None)
                 self.gate.forget(agent_id)
 
@@ -250,7 +255,9 @@ class _World:
             wanted = query.parameters.get("id")
             if wanted:
                 try:
-                    self._admit(keys.validate_agent_id(wanted))
+                    agent_id = keys.validate_agent_id(wanted)
+                    if self._admit(agent_id):
+                        self.ready.add(agent_id)
                 except keys.InvalidIdError as exc:
                     self._reject_other("world/info query", wanted[:80], exc)
             query.reply(keys.WORLD_INFO, self.info_payload)
@@ -295,6 +302,7 @@ class _World:
             "t": self.engine.t_s,
             "paused": self.paused,
             "live": sorted(self.live),
+            "ready": sorted(self.ready),
             "bodies": list(self.engine.agent_ids),
             "rejected": self.gate.total + sum(self.other_rejections.values()),
         }
@@ -379,7 +387,7 @@ class _World:
         deadline = self.clock() + self.options.join_timeout_s
         while not self.stop.is_set():
             self.poll()
-            missing = sorted(slots - self.live)
+            missing = sorted(slots - (self.live & self.ready))
             if not missing:
                 log.info("lockstep: all %d slots joined, starting at tick 0", len(slots))
                 return
@@ -406,7 +414,7 @@ class _World:
                     break
                 waiting = [
                     agent_id
-                    for agent_id in self.live
+                    for agent_id in self.live & self.ready
                     if (cmd := self.commands.get(agent_id)) is None or cmd.tick != tick
                 ]
                 if not waiting and not self.paused:

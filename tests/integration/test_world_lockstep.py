@@ -1,0 +1,108 @@
+"""Lockstep over real processes reproduces the in-process run bit for bit; a lockstep world
+whose slots do not all join fails naming who is missing."""
+
+from __future__ import annotations
+
+import pytest
+import zenoh
+
+from fleet_harness import Fleet, wait_until, zenfleet
+from zenfleet_agent.controllers import DEFAULT_CONTROLLER, make_controller
+from zenfleet_agent.runtime import AgentRuntime
+from zenfleet_protocol import keys
+from zenfleet_protocol.messages import SensorPacket, WheelCommand, WorldInfo, WorldState
+from zenfleet_world.engine import WorldEngine
+from zenfleet_world.scenario import load_scenario
+from zenfleet_world.service import world_info
+
+pytestmark = pytest.mark.integration
+
+TICKS = 150
+
+
+def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
+    """The reference run: engine and agent runtimes through the same codecs, no Zenoh."""
+    scenario = load_scenario(scenario_name)
+    engine = WorldEngine(scenario)
+    info = WorldInfo.decode(world_info(scenario, mode="lockstep").encode())
+    runtimes = {}
+    for agent_id in engine.agent_ids:
+        runtime = AgentRuntime(
+            agent_id=agent_id,
+            controller_name=DEFAULT_CONTROLLER,
+            make_controller=lambda p: make_controller(DEFAULT_CONTROLLER, p),
+        )
+        runtime.on_world_info(info)
+        runtimes[agent_id] = runtime
+    states: dict[int, WorldState] = {}
+    contacts: tuple[tuple[str, str], ...] = ()
+    for _ in range(ticks + 1):
+        states[engine.tick] = WorldState(
+            tick=engine.tick,
+            t=engine.t_s,
+            agents=engine.poses(),
+            movers=engine.movers(),
+            contacts=contacts,
+        )
+        readings = engine.sense()
+        wheels = {}
+        for agent_id, reading in readings.items():
+            packet = SensorPacket(
+                tick=engine.tick,
+                t=engine.t_s,
+                pose=reading.pose,
+                wheels=reading.wheels,
+                ranges=reading.ranges,
+                contact=reading.contact,
+                fields=reading.fields,
+            )
+            out = runtimes[agent_id].on_sensors(SensorPacket.decode(packet.encode()), packet.t)
+            assert out.wheels is not None
+            wheels[agent_id] = WheelCommand.decode(out.wheels.encode()).wheels
+        contacts = tuple(engine.step(wheels))
+    return states
+
+
+@pytest.mark.parametrize("scenario", ["default", "paper-moving"])
+def test_lockstep_over_zenoh_equals_the_in_process_run(fleet: Fleet, scenario: str) -> None:
+    ids = [a.id for a in load_scenario(scenario).agents]
+    fleet.start_router()
+    probe = fleet.open_probe()
+    world_states = probe.watch(keys.WORLD_STATE)
+    world = fleet.start_world(scenario, "--lockstep", "--ticks", str(TICKS))
+    for agent_id in ids:
+        fleet.start_agent(agent_id)
+    got: dict[int, WorldState] = {}
+
+    def fold(samples: list[zenoh.Sample]) -> bool:
+        for sample in samples:
+            state = WorldState.decode(sample.payload.to_bytes())
+            got.setdefault(state.tick, state)
+        assert world.exited() in (None, 0), world.last_line()
+        return TICKS - 1 in got
+
+    wait_until(world_states, fold, timeout_s=150, what=f"{TICKS} lockstep ticks")
+    want = in_process(scenario, TICKS)
+    assert sorted(got) == list(range(len(got)))  # every tick, once, from 0
+    moved = False
+    for tick, state in sorted(got.items()):
+        reference = want[tick]
+        assert state.agents == reference.agents, f"tick {tick}"  # exact floats
+        assert state.movers == reference.movers, f"tick {tick}"
+        assert state.contacts == reference.contacts, f"tick {tick}"
+        moved |= state.agents != want[0].agents
+    assert moved
+
+
+def test_lockstep_fails_naming_the_slots_that_did_not_join(fleet: Fleet) -> None:
+    fleet.start_router()
+    probe = fleet.open_probe()
+    agents_alive = probe.watch_liveliness(keys.ALL_ALIVE_AGENTS)
+    fleet.start_agent("a2")
+    wait_until(agents_alive, lambda s: len(s) > 0, timeout_s=30, what="a2's liveliness")
+    result = zenfleet("world", "--lockstep", "--join-timeout", "2", *fleet.bus, timeout_s=60)
+    assert result.returncode == 1
+    last = result.stderr.strip().splitlines()[-1]
+    assert last == (
+        "zenfleet world: error: lockstep: 2 of 3 agents did not join within 2 s: a1, a3"
+    )
