@@ -93,6 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"keep at most N records, dropping the oldest (default {DEFAULT_RETAIN})",
     )
     parser.add_argument(
+        "--log-sync",
+        default="normal",
+        choices=("normal", "full"),
+        help="SQLite synchronous mode: normal survives a crash of the process (kill -9), full "
+        "also an OS crash or power loss, at one fsync per commit (default normal)",
+    )
+    parser.add_argument(
         "--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR")
     )
     add_bus_arguments(parser)
@@ -133,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with tempfile.TemporaryDirectory(prefix=f"zenfleet-{agent_id}-") as scratch:
             log_dir = args.log_dir if args.log_dir is not None else Path(scratch)
             try:
-                memory = Memory(log_dir, agent_id, retain=args.log_retain)
+                memory = Memory(log_dir, agent_id, retain=args.log_retain, sync=args.log_sync)
             except LogStoreError as exc:
                 raise RuntimeFailure(str(exc)) from None
             try:
