@@ -41,7 +41,7 @@ PROG: Final = "zenfleet operator"
 DEFAULT_STORE: Final = Path("fleet-logs.sqlite")
 DEFAULT_WAIT_S: Final = 300.0
 #: The agent verbs registered as one-shot verbs (each really answered by the agents).
-ONE_SHOT_AGENT_VERBS: Final = ("stop", "start", "enable", "disable", "set", "gripper")
+ONE_SHOT_AGENT_VERBS: Final = ("stop", "start", "enable", "disable", "set", "gripper", "layer")
 
 _COMMON_DEFAULTS: Final[dict[str, Any]] = {
     "connect": None,

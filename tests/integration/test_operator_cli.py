@@ -135,6 +135,11 @@ def test_agent_verbs_are_acknowledged_per_agent(fleet: Fleet) -> None:
         assert refused.stdout.startswith("a1: error: ") and "warp" in refused.stdout
 
         assert operator(fleet, "gripper", "a1", "close").returncode == 0
+        via_layer = operator(fleet, "layer", "a1", "gripper", "open", "--json")
+        assert via_layer.returncode == 0, via_layer.stdout + via_layer.stderr
+        assert _json(via_layer)["acks"][0]["layer"] == "gripper"  # type: ignore[index]
+        unknown_layer = operator(fleet, "layer", "a1", "patrol", "go")
+        assert unknown_layer.returncode == 1 and "patrol" in unknown_layer.stdout
         mixed = operator(fleet, "gripper", "all", "open", "--json")
         assert mixed.returncode == 1  # a2 has no gripper layer
         acks = {a["id"]: a for a in _json(mixed)["acks"]}  # type: ignore[index]
