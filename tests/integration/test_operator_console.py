@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import random
 import time
 from collections.abc import Callable
 
@@ -12,7 +13,8 @@ from textual.widgets import DataTable, Static
 
 from fleet_harness import Fleet
 from operator_harness import client_of, start_fleet
-from zenfleet_operator.console import OperatorConsole
+from zenfleet_operator.console import CommandLine, OperatorConsole
+from zenfleet_operator.grammar import AGENT_VERBS
 
 pytestmark = pytest.mark.integration
 
@@ -97,3 +99,65 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                 assert app.is_running
 
         asyncio.run(drive())
+
+
+def _garbage_lines(rng: random.Random, count: int) -> list[str]:
+    """Command lines a careless operator could type: real verbs with broken arguments."""
+    verbs = [*AGENT_VERBS, "logs", "fleet", "help", "clear", "world", "goto", "x", "", "'"]
+    words = [
+        "a1",
+        "all",
+        "a*",
+        "zz",
+        "a/b",
+        "[",
+        "*",
+        "nan",
+        "inf",
+        "-1e999",
+        "1e308",
+        "3",
+        "-2.5",
+        "oa",
+        "drive",
+        "wings",
+        "open",
+        "close",
+        "{",
+        '{"a": 1}',
+        "[1]",
+        "'unbalanced",
+        '"',
+        "é∂",
+        "x" * 300,
+        "0x10",
+        "true",
+        "--json",
+        "-h",
+    ]
+    lines = []
+    for _ in range(count):
+        n = rng.randrange(0, 6)
+        lines.append(" ".join([rng.choice(verbs), *(rng.choice(words) for _ in range(n))]))
+    return lines
+
+
+def test_random_command_lines_never_crash_the_console(fleet: Fleet) -> None:
+    start_fleet(fleet, ("a1",))
+    lines = _garbage_lines(random.Random(20261214), 60)
+    with client_of(fleet) as client:
+        app = OperatorConsole(client, ack_timeout_s=0.5)
+
+        async def drive() -> None:
+            async with app.run_test(size=(120, 40)) as pilot:
+                command = app.query_one(CommandLine)
+                for line in lines:
+                    command.value = line
+                    await pilot.press("enter")
+                await app.workers.wait_for_complete()
+                await pilot.pause(0.2)
+                assert app.is_running
+                assert app.last_error is not None  # the garbage was refused, inline
+
+        asyncio.run(drive())
+    assert app.return_code in (None, 0)
