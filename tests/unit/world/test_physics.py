@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from zenfleet_world.geometry import Geometry, build_geometry, point_segment_distances
 from zenfleet_world.physics import clamp_wheels, integrate_unicycle, step_bodies
@@ -212,3 +214,36 @@ def test_random_crowd_never_overlaps_and_is_deterministic() -> None:
     assert pose_a.tobytes() == pose_b.tobytes()
     assert contacts_a == contacts_b
     assert any(any(isinstance(o, int) for _, o in c) for c in contacts_a)  # pairs did happen
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    heading=st.floats(-math.pi, math.pi),
+    radius=st.floats(0.02, 0.5),
+    max_speed=st.floats(0.05, 50.0),
+    turn=st.floats(0.9, 1.0),
+    dt=st.floats(0.01, 20.0),
+    tilt=st.floats(-1.2, 1.2),
+)
+def test_no_tunnelling_at_max_speed_through_the_thinnest_wall(  # noqa: PLR0917
+    heading: float, radius: float, max_speed: float, turn: float, dt: float, tilt: float
+) -> None:
+    """A zero-thickness wall (a segment) through the middle of the arena, at any angle: a body
+    at full wheel speed on a straight line or a wide arc never ends up on the other side."""
+    cx, cy = 5.0, 3.0
+    dx, dy = math.sin(tilt), math.cos(tilt)
+    # Longer than the arena: nothing can drive round its ends.
+    wall = f"start = [{cx - 20 * dx}, {cy - 20 * dy}]\nend = [{cx + 20 * dx}, {cy + 20 * dy}]"
+    geometry = arena(f'[[obstacles]]\ntype = "segment"\n{wall}\n')
+    side0 = None
+    pose = one(cx - (radius + 0.5) * dy, cy + (radius + 0.5) * dx, heading)
+    wheels = np.array([[max_speed, max_speed * turn]])
+    limit = np.array([max_speed])
+    for _ in range(5):
+        result = step_bodies(geometry, pose, clamp_wheels(wheels, limit), np.array([radius]), L, dt)
+        pose = result.pose
+        x, y = pose[0, 0] - cx, pose[0, 1] - cy
+        side = x * dy - y * dx  # signed distance to the wall's line
+        if side0 is None:
+            side0 = math.copysign(1.0, side)
+        assert side * side0 >= radius - 1e-9  # never across, never closer than the radius
