@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Final
 
-from zenfleet_protocol.messages import LAYERS, Enables
+from zenfleet_protocol.messages import LAYERS, Command, Enables
 
 
 class CommandError(Exception):
@@ -78,6 +78,31 @@ class Control:
             )
         changes: dict[str, Any] = {setting.attr: setting.kind(value)}
         return dataclasses.replace(self, **changes)
+
+    def apply(self, command: Command) -> tuple[Control, dict[str, Any]]:
+        """The control after ``command`` (goto, stop, start, enable, disable or set) and the
+        reply data; CommandError for any other verb or a refused setting."""
+        args = command.args
+        match command.verb:
+            case "goto":
+                control = dataclasses.replace(
+                    self,
+                    goal=(args["x"], args["y"]),
+                    goal_tolerance_m=args.get("tolerance", self.goal_tolerance_m),
+                )
+                # goto does not undo a stop: a stopped robot moves again only on `start`.
+                return control, {"goal": [args["x"], args["y"]], "running": control.running}
+            case "stop" | "start":
+                control = dataclasses.replace(self, running=command.verb == "start")
+                return control, {"running": control.running}
+            case "enable" | "disable":
+                enables = self.enables.with_layer(args["layer"], command.verb == "enable")
+                return dataclasses.replace(self, enables=enables), {"enables": enables.to_dict()}
+            case "set":
+                control = self.set(args["name"], args["value"])
+                value = getattr(control, SETTINGS[args["name"]].attr)
+                return control, {"name": args["name"], "value": value}
+        raise CommandError(f"verb {command.verb!r} does not change the control")
 
     def settings(self) -> dict[str, float | int]:
         return {name: getattr(self, s.attr) for name, s in SETTINGS.items()}

@@ -26,18 +26,16 @@ from typing import Any
 
 import numpy as np
 
-from zenfleet_agent.commands import SETTINGS, CommandError, Control
+from zenfleet_agent.commands import CommandError, Control
 from zenfleet_agent.controller import Controller, ControlOutput, Observation, Platform
+from zenfleet_agent.layer_stack import LayerStack
 from zenfleet_agent.layers import (
     NO_REQUEST,
     LayerCommandError,
-    LayerContext,
     LayerInput,
     MotionRequest,
     Outgoing,
-    PeerState,
     UserLayer,
-    combine,
 )
 from zenfleet_protocol.messages import (
     AgentEvent,
@@ -51,7 +49,6 @@ from zenfleet_protocol.messages import (
     SlotInfo,
     WheelCommand,
     WorldInfo,
-    check_data,
     decode_command,
 )
 
@@ -116,20 +113,12 @@ class AgentRuntime:
     _records: list[LogRecord] = field(default_factory=list)
     _events: list[AgentEvent] = field(default_factory=list)
     _outgoing: list[Outgoing] = field(default_factory=list)
-    _peers: dict[str, tuple[AgentState, float]] = field(default_factory=dict)
-    _contexts: dict[str, LayerContext] = field(default_factory=dict)
-    _failing: set[str] = field(default_factory=set)
+    _stack: LayerStack = field(init=False)
 
     def __post_init__(self) -> None:
-        names = [layer.name for layer in self.layers]
-        if len(set(names)) != len(names):
-            raise ValueError(f"duplicate layer names in {names}")
-        for layer in self.layers:
-            self._contexts[layer.name] = LayerContext(
-                layer.name,
-                log=self._log_record,
-                send=self._outgoing.append,
-            )
+        self._stack = LayerStack(
+            self.layers, log=self._log_record, send=self._outgoing.append, error=self._layer_error
+        )
         self._goal = self.control.goal
 
     @property
@@ -155,11 +144,7 @@ class AgentRuntime:
 
     def watched_agents(self) -> frozenset[str]:
         """Agents whose state the layers need (the service subscribes to them)."""
-        watched: set[str] = set()
-        for layer in self.layers:
-            watched |= layer.watched_agents()
-        watched.discard(self.agent_id)
-        return frozenset(watched)
+        return self._stack.watched_agents() - {self.agent_id}
 
     def on_world_info(self, info: WorldInfo) -> None:
         """Take this agent's slot from the world's info; raise SlotError if there is none."""
@@ -199,16 +184,12 @@ class AgentRuntime:
 
     def on_peer_state(self, state: AgentState, now_s: float) -> None:
         """The newest broadcast state of a watched agent."""
-        self._peers[state.id] = (state, now_s)
+        self._stack.on_peer_state(state, now_s)
 
     def on_message(self, subject: str, data: dict[str, Any]) -> None:
         """An agent-to-agent message on ``msg/<subject>``: logged, then handed to every layer."""
         self._record("msg", {"subject": subject, "data": data})
-        for layer in self.layers:
-            try:
-                layer.on_message(subject, data, self._contexts[layer.name])
-            except Exception as exc:  # a user layer's bug must not stop the agent
-                self._event("layer_error", {"layer": layer.name, "error": _line(exc)})
+        self._stack.on_message(subject, data)
 
     def on_command(self, verb: str, payload: bytes) -> CommandReply:
         """Validate and apply one ``@ctl/<verb>`` command; the reply is the ack.
@@ -228,57 +209,21 @@ class AgentRuntime:
         return CommandReply(ok=True, id=self.agent_id, verb=verb, data={**data, "seq": seq})
 
     def _apply(self, command: Command) -> dict[str, Any]:
-        args, control = command.args, self.control
-        match command.verb:
-            case "goto":
-                control = dataclasses.replace(
-                    control,
-                    goal=(args["x"], args["y"]),
-                    goal_tolerance_m=args.get("tolerance", control.goal_tolerance_m),
-                )
-                self._set_control(control)
-                self._goal = control.goal
-                return {"goal": [args["x"], args["y"]], "running": control.running}
-            case "stop" | "start":
-                self._set_control(dataclasses.replace(control, running=command.verb == "start"))
-                return {"running": self.control.running}
-            case "enable" | "disable":
-                enables = control.enables.with_layer(args["layer"], command.verb == "enable")
-                self._set_control(dataclasses.replace(control, enables=enables))
-                return {"enables": enables.to_dict()}
-            case "set":
-                self._set_control(control.set(args["name"], args["value"]))
-                return {
-                    "name": args["name"],
-                    "value": getattr(self.control, SETTINGS[args["name"]].attr),
-                }
-            case "gripper":
-                return self._layer_command("gripper", args["action"], {})
-            case "layer":
-                return self._layer_command(args["name"], args["verb"], args.get("args", {}))
-        raise CommandError(f"verb {command.verb!r} is not handled")  # pragma: no cover
-
-    def _layer_command(self, name: str, verb: str, args: dict[str, Any]) -> dict[str, Any]:
-        layer = next((layer for layer in self.layers if layer.name == name), None)
-        if layer is None:
-            loaded = ", ".join(layer.name for layer in self.layers) or "none"
-            raise CommandError(
-                f"no layer {name!r:.60} is loaded (loaded: {loaded}; start the agent with "
-                f"--layer {name:.60})"
-            )
-        try:
-            result = layer.command(verb, args, self._contexts[name])
-            checked = check_data(result, f"layer {name} reply")
-        except LayerCommandError:
-            raise
-        except Exception as exc:  # a user layer's bug is the command's failure, not the agent's
-            raise CommandError(f"layer {name!r} failed: {_line(exc)}") from None
-        return {"layer": name, "result": checked}
+        args = command.args
+        if command.verb == "gripper":
+            return self._stack.command("gripper", args["action"], {})
+        if command.verb == "layer":
+            return self._stack.command(args["name"], args["verb"], args.get("args", {}))
+        control, data = self.control.apply(command)
+        self._set_control(control)
+        if command.verb == "goto":
+            self._goal = control.goal
+        return data
 
     def configure_layer(self, name: str, args: dict[str, Any]) -> None:
         """Send ``configure`` with the ``--layer SPEC=JSON`` arguments; CommandError or
         LayerCommandError on refusal."""
-        self._layer_command(name, "configure", args)
+        self._stack.command(name, "configure", args)
 
     def on_sensors(self, packet: SensorPacket, now_s: float) -> Outputs:
         """Run one control step for ``packet``; answer with wheels for the same tick."""
@@ -330,7 +275,7 @@ class AgentRuntime:
     def _step_layers(
         self, packet: SensorPacket, ranges: Any, platform: Platform, now_s: float
     ) -> MotionRequest:
-        if not self.layers:
+        if not self._stack:
             return NO_REQUEST
         control = self.control
         base = LayerInput(
@@ -347,24 +292,8 @@ class AgentRuntime:
             running=control.running,
             previous=self._last,
             platform=platform,
-            peers={k: PeerState(s, now_s - at) for k, (s, at) in self._peers.items()},
         )
-        request = NO_REQUEST
-        for layer in self.layers:
-            try:
-                asked = layer.step(
-                    dataclasses.replace(base, below=request), self._contexts[layer.name]
-                )
-                if not isinstance(asked, MotionRequest):
-                    raise TypeError(f"step returned {type(asked).__name__}, not MotionRequest")
-                self._failing.discard(layer.name)
-            except Exception as exc:  # safety first: a failing layer holds the agent still
-                if layer.name not in self._failing:
-                    self._failing.add(layer.name)
-                    self._event("layer_error", {"layer": layer.name, "error": _line(exc)})
-                asked = MotionRequest(hold=True, reason=f"layer {layer.name} failed")
-            request = combine(request, asked)
-        return request
+        return self._stack.step(base, now_s)
 
     def _log_sample(self, packet: SensorPacket, state: AgentState) -> None:
         self._record(
@@ -440,14 +369,8 @@ class AgentRuntime:
         self._events.append(AgentEvent(seq=seq, tick=self._tick, t=self._t_s, kind=kind, data=data))
         return seq
 
-    def _layer_status(self) -> dict[str, Any]:
-        status: dict[str, Any] = {}
-        for layer in self.layers:
-            try:
-                status[layer.name] = check_data(layer.status(), f"layer {layer.name} status")
-            except Exception as exc:
-                status[layer.name] = {"error": _line(exc)}
-        return status
+    def _layer_error(self, layer: str, error: str) -> None:
+        self._event("layer_error", {"layer": layer, "error": error})
 
     def _state(self) -> AgentState:
         output = self._last
@@ -462,13 +385,8 @@ class AgentRuntime:
             arb=output.arb if output is not None else Arbitration(),
             wheels_ref=output.wheels_ref_mps if output is not None else (0.0, 0.0),
             controller=self.controller_name,
-            layers=self._layer_status(),
+            layers=self._stack.status(),
         )
-
-
-def _line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0] if text else ''}"[:300]
 
 
 def _platform(slot: SlotInfo, *, dt_s: float) -> Platform:
