@@ -403,15 +403,18 @@ class FleetClient:
                     acks[ack.id] = ack
         return acks
 
-    def _ack(self, reply: zenoh.Reply, verb: str) -> Ack | None:
+    def _ack(self, reply: zenoh.Reply, verb: str, *, default_id: str | None = None) -> Ack | None:
+        """The ack in ``reply``: the replier is named by the reply's key (an agent's
+        ``@ctl`` key), else ``default_id``, else the reply's own ``id``; None if unreadable
+        and anonymous."""
         sample = reply.ok
         if sample is not None:
             payload = sample.payload.to_bytes()
-            key_id = _agent_of_ctl_key(str(sample.key_expr))
+            key_id = _agent_of_ctl_key(str(sample.key_expr)) or default_id
         else:
             assert reply.err is not None
             payload = reply.err.payload.to_bytes()
-            key_id = None
+            key_id = default_id
         try:
             decoded = CommandReply.decode(payload)
         except ProtocolError as exc:
@@ -422,6 +425,20 @@ class FleetClient:
         ok = decoded.ok and sample is not None
         error = decoded.error if decoded.error is not None or ok else "error reply"
         return Ack(key_id or decoded.id, verb, ok=ok, error=error, data=decoded.data)
+
+    def world(self, verb: str, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> Ack:
+        """Send ``verb`` (pause, resume, reset, status) to the world's ``@ctl``; its ack carries
+        the world's status (name, mode, tick, t, paused, live, …) as ``data``. Raises
+        :class:`ClientError` when no world answers within ``timeout_s``."""
+        keys.validate_verb(verb)
+        replies = self.session.get(
+            keys.world_ctl(verb), consolidation=zenoh.ConsolidationMode.NONE, timeout=timeout_s
+        )
+        for reply in replies:
+            ack = self._ack(reply, verb, default_id="world")
+            if ack is not None:
+                return ack
+        raise ClientError(f"world {verb}: the world did not answer ({NO_REPLY})")
 
     # -- logs -------------------------------------------------------------------------------
 

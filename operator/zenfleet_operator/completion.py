@@ -14,14 +14,13 @@ CONSOLE_VERBS: Final = {
     "help": "help",
     "fleet": "fleet",
     "logs": "logs ID [SINCE]",
+    "world": "world pause|resume|reset|status",
     "clear": "clear",
     "quit": "quit",
 }
 
 
-def candidates(
-    line: str, agent_ids: Iterable[str], *, verbs: Sequence[str], world: bool
-) -> list[str]:
+def candidates(line: str, agent_ids: Iterable[str], *, verbs: Sequence[str]) -> list[str]:
     """Words that can complete the last (partial) word of ``line``, sorted."""
     words = line.split(" ")
     position, partial = len(words) - 1, words[-1]
@@ -31,7 +30,7 @@ def candidates(
         options = verbs
     else:
         verb = words[0]
-        if verb == "world" and world:
+        if verb == "world":
             options = WORLD_VERBS if position == 1 else ()
         elif verb == "logs":
             options = ids if position == 1 else ()
@@ -48,10 +47,10 @@ def candidates(
     return sorted(o for o in options if o.startswith(partial))
 
 
-def complete(line: str, agent_ids: Iterable[str], *, verbs: Sequence[str], world: bool) -> str:
+def complete(line: str, agent_ids: Iterable[str], *, verbs: Sequence[str]) -> str:
     """``line`` with its last word extended to the longest prefix common to every candidate
     (a unique candidate is completed and followed by a blank)."""
-    found = candidates(line, agent_ids, verbs=verbs, world=world)
+    found = candidates(line, agent_ids, verbs=verbs)
     if not found:
         return line
     head, _, partial = line.rpartition(" ")

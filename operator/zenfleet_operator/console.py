@@ -19,8 +19,8 @@ from textual.containers import Vertical
 from textual.suggester import Suggester
 from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
 
-from zenfleet_operator.client import ClientError, CommandResult, EventUpdate, FleetClient
-from zenfleet_operator.completion import CONSOLE_VERBS, complete
+from zenfleet_operator.client import Ack, ClientError, CommandResult, EventUpdate, FleetClient
+from zenfleet_operator.completion import CONSOLE_VERBS, WORLD_VERBS, complete
 from zenfleet_operator.grammar import AGENT_VERBS, AgentRequest, GrammarError, parse_agent_command
 from zenfleet_operator.render import FLEET_COLUMNS, ack_line, event_line, fleet_row, log_line
 from zenfleet_protocol.messages import LogRecord
@@ -29,10 +29,9 @@ POLL_S: Final = 0.2
 LOG_LINES_SHOWN: Final = 50
 
 
-def console_verbs(*, world: bool) -> tuple[str, ...]:
-    """Every verb the console understands (``world`` only when the world has commands)."""
-    extra = ("world",) if world else ()
-    return tuple(sorted((*AGENT_VERBS, *CONSOLE_VERBS, *extra)))
+def console_verbs() -> tuple[str, ...]:
+    """Every verb the console understands."""
+    return tuple(sorted({*AGENT_VERBS, *CONSOLE_VERBS}))
 
 
 class _Completer(Suggester):
@@ -98,14 +97,12 @@ class OperatorConsole(App[None]):
         *,
         ack_timeout_s: float = 2.0,
         poll_s: float = POLL_S,
-        world_commands: bool = False,
     ) -> None:
         super().__init__()
         self.client = client
         self.ack_timeout_s = ack_timeout_s
         self.poll_s = poll_s
-        self.world_commands = world_commands
-        self.verbs = console_verbs(world=world_commands)
+        self.verbs = console_verbs()
         #: Every line shown in the events pane (the pane itself only renders).
         self.lines: list[str] = []
         self.last_error: str | None = None
@@ -164,7 +161,7 @@ class OperatorConsole(App[None]):
         self.query_one("#message", Static).update(Text(message))
 
     def complete(self, line: str) -> str:
-        return complete(line, self.client.view.live_ids(), verbs=self.verbs, world=False)
+        return complete(line, self.client.view.live_ids(), verbs=self.verbs)
 
     # -- commands -----------------------------------------------------------------------------
 
@@ -195,6 +192,11 @@ class OperatorConsole(App[None]):
             self._fleet()
         elif verb == "logs":
             self._logs(rest)
+        elif verb == "world":
+            if len(rest) != 1 or rest[0] not in WORLD_VERBS:
+                self.show_error(f"usage: world {'|'.join(WORLD_VERBS)}")
+                return
+            self.run_worker(lambda: self._world(rest[0]), thread=True, group="commands")
         elif verb in AGENT_VERBS:
             try:
                 request = parse_agent_command(verb, rest)
@@ -232,6 +234,23 @@ class OperatorConsole(App[None]):
             self.call_from_thread(self.show_error, f"{request.command.verb} failed: {exc}")
         else:
             self.call_from_thread(self._show_result, result)
+
+    def _world(self, verb: str) -> None:
+        try:
+            ack = self.client.world(verb, timeout_s=self.ack_timeout_s)
+        except (ClientError, ValueError) as exc:
+            self.call_from_thread(self.show_error, str(exc))
+        except Exception as exc:
+            self.call_from_thread(self.show_error, f"world {verb} failed: {exc}")
+        else:
+            self.call_from_thread(self._show_world, ack)
+
+    def _show_world(self, ack: Ack) -> None:
+        self.say(ack_line(ack), style="green" if ack.ok else "red")
+        if ack.ok:
+            self.show_info(f"world {ack.verb}: ok")
+        else:
+            self.show_error(f"world {ack.verb}: {ack.error}")
 
     def _show_result(self, result: CommandResult) -> None:
         for ack in result.acks:

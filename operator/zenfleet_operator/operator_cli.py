@@ -18,6 +18,7 @@ from typing import Any, Final
 
 from zenfleet_operator.client import DEFAULT_TIMEOUT_S, ClientError, CommandResult, FleetClient
 from zenfleet_operator.collect import DEFAULT_CHUNK, collect
+from zenfleet_operator.completion import WORLD_VERBS
 from zenfleet_operator.fleetview import AgentView
 from zenfleet_operator.grammar import AGENT_VERBS, GrammarError, parse_agent_command
 from zenfleet_operator.render import ack_line, fleet_table, log_line
@@ -96,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
         spec = AGENT_VERBS[verb]
         p = sub(verb, spec.usage)
         p.add_argument("words", nargs="+", metavar=spec.usage.partition(" ")[2])
+    world = sub("world", "command the world simulator: pause, resume, reset, status")
+    world.add_argument("world_verb", choices=WORLD_VERBS, metavar="pause|resume|reset|status")
     logs = sub("logs", "print an agent's Layer-4 log records")
     logs.add_argument("agent", metavar="ID")
     logs.add_argument("--since", type=_seq, default=0, metavar="SEQ", help="first seq (default 0)")
@@ -228,6 +231,15 @@ class _WaitProgress:
             self._live.stop()
 
 
+def _world(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+    ack = client.world(args.world_verb, timeout_s=args.ack_timeout)
+    if args.json:
+        _print_json(ack.to_json())
+    else:
+        print(ack_line(ack), flush=True)
+    return EXIT_OK if ack.ok else EXIT_FAILURE
+
+
 def _logs(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
     agent_id = _agent_id(args.agent)
     since = args.since
@@ -301,6 +313,7 @@ _VERBS: Final[dict[str, Verb]] = {
     "fleet": _fleet,
     "goto": _agent_verb,
     **dict.fromkeys(ONE_SHOT_AGENT_VERBS, _agent_verb),
+    "world": _world,
     "logs": _logs,
     "collect": _collect,
 }

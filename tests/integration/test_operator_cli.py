@@ -104,6 +104,30 @@ def test_no_router_and_no_agents(fleet: Fleet) -> None:
         _one_line_error(proc, "no agents reachable")
     empty = operator(fleet, "fleet", "--json")
     assert empty.returncode == 1 and json.loads(empty.stdout) == []
+    no_world = operator(fleet, "world", "status", "--ack-timeout", "1")
+    assert no_world.returncode == 1
+    _one_line_error(no_world, "the world did not answer")
+
+
+def test_world_verbs(fleet: Fleet) -> None:
+    start_fleet(fleet, ("a1",))
+    paused = operator(fleet, "world", "pause", "--json")
+    assert paused.returncode == 0, paused.stdout + paused.stderr
+    reply = _json(paused)
+    assert isinstance(reply, dict)
+    assert reply["ok"] is True and reply["id"] == "world" and reply["paused"] is True
+    status = _json(operator(fleet, "world", "status", "--json"))
+    assert status["paused"] is True and "a1" in status["live"]  # type: ignore[index]
+    tick = status["tick"]  # type: ignore[index]
+    again = _json(operator(fleet, "world", "status", "--json"))
+    assert again["tick"] == tick  # type: ignore[index]  # paused: the clock stands
+    resumed = operator(fleet, "world", "resume")
+    assert resumed.returncode == 0 and resumed.stdout.startswith("world: ok")
+    reset = _json(operator(fleet, "world", "reset", "--json"))
+    assert reset["ok"] is True and reset["tick"] <= tick  # type: ignore[index, operator]
+    bad = operator(fleet, "world", "explode")
+    assert bad.returncode == 2
+    _one_line_error(bad, "invalid choice")
 
 
 def test_agent_verbs_are_acknowledged_per_agent(fleet: Fleet) -> None:

@@ -93,6 +93,28 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                     "the unknown-agent error",
                     30,
                 )
+                await _type(pilot, "world pause")
+                await _until(
+                    pilot,
+                    lambda: any(line.startswith("world: ok") for line in app.lines),
+                    "the world's ack",
+                    30,
+                )
+                await _type(pilot, "world resume")
+                await _type(pilot, "world explode")
+                await _until(
+                    pilot,
+                    lambda: (app.last_error or "").startswith("usage: world"),
+                    "the world usage error",
+                    10,
+                )
+                await _type(pilot, "stop zz9")
+                await _until(
+                    pilot,
+                    lambda: "unknown agent 'zz9'" in (app.last_error or ""),
+                    "the unknown-agent error again",
+                    30,
+                )
                 # history: up brings back the last line
                 await pilot.press("up")
                 assert app.query_one("#command").value == "stop zz9"  # type: ignore[attr-defined]
