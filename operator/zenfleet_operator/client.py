@@ -503,10 +503,11 @@ class FleetClient:
         goal: tuple[float, float] | None = None,
         timeout_s: float,
         on_progress: Callable[[list[AgentView]], None] | None = None,
+        stop: Callable[[], bool] | None = None,
     ) -> Arrival:
         """Wait until each agent reports ``arrived`` (at ``goal`` when given) in a state heard
-        after this call began, at most ``timeout_s``; ``on_progress`` sees the agents' views
-        after every batch of updates."""
+        after this call began, at most ``timeout_s`` or until ``stop()`` is true;
+        ``on_progress`` sees the agents' views after every batch of updates."""
         wanted = tuple(sorted(set(agent_ids)))
         start = self._clock()
         deadline = start + timeout_s
@@ -530,7 +531,8 @@ class FleetClient:
             if on_progress is not None:
                 on_progress([self.view.agents.get(a) or AgentView(a, False) for a in wanted])
             done = tuple(a for a in wanted if arrived(a))
-            if len(done) == len(wanted) or self._clock() >= deadline:
+            given_up = self._clock() >= deadline or (stop is not None and stop())
+            if len(done) == len(wanted) or given_up:
                 return Arrival(done, tuple(a for a in wanted if a not in done))
             self.wait(max(0.0, min(0.1, deadline - self._clock())))
 

@@ -72,8 +72,10 @@ def collect_agent(
     chunk: int = DEFAULT_CHUNK,
     timeout_s: float = 5.0,
     on_page: Callable[[str, int], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> AgentCollection:
-    """Collect one agent's new records into ``store`` (see the module docstring)."""
+    """Collect one agent's new records into ``store`` (see the module docstring); ``stop()``
+    true ends the collection between two pages (reported as stopped early)."""
     since = store.next_seq(agent_id)
     fresh_store = store.last_seq(agent_id) is None
     fetched = 0
@@ -92,6 +94,9 @@ def collect_agent(
                 fetched += store.add(agent_id, page.records)
             if on_page is not None:
                 on_page(agent_id, fetched)
+            if stop is not None and stop():
+                error = "interrupted"
+                break
     except ClientError as exc:
         error = str(exc)
     return AgentCollection(
@@ -114,9 +119,12 @@ def collect(
     chunk: int = DEFAULT_CHUNK,
     timeout_s: float = 5.0,
     on_page: Callable[[str, int], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> list[AgentCollection]:
     """Collect each of ``agent_ids`` in turn (sorted); one summary per agent."""
     return [
-        collect_agent(client, store, a, chunk=chunk, timeout_s=timeout_s, on_page=on_page)
+        collect_agent(
+            client, store, a, chunk=chunk, timeout_s=timeout_s, on_page=on_page, stop=stop
+        )
         for a in sorted(set(agent_ids))
     ]

@@ -169,7 +169,7 @@ def _report(result: CommandResult, args: argparse.Namespace, extra: dict[str, An
             print(ack_line(ack), flush=True)
 
 
-def _agent_verb(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+def _agent_verb(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
     try:
         request = parse_agent_command(args.verb, args.words)
     except GrammarError as exc:
@@ -184,7 +184,11 @@ def _agent_verb(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) 
         progress = _WaitProgress()
         try:
             arrival = client.wait_arrival(
-                result.acked_ids(), goal=goal, timeout_s=args.timeout, on_progress=progress.show
+                result.acked_ids(),
+                goal=goal,
+                timeout_s=args.timeout,
+                on_progress=progress.show,
+                stop=stop.is_set,
             )
         finally:
             progress.close()
@@ -193,7 +197,8 @@ def _agent_verb(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) 
         _report(result, args, extra)
         if not args.json:
             for agent_id in arrival.pending:
-                print(f"{agent_id}: not arrived within {args.timeout:g} s", flush=True)
+                why = stop.reason if stop.is_set() else f"within {args.timeout:g} s"
+                print(f"{agent_id}: not arrived ({why})", flush=True)
             if arrival.arrived:
                 print(f"arrived: {', '.join(arrival.arrived)}", flush=True)
     else:
@@ -262,7 +267,7 @@ def _agent_id(text: str) -> str:
         raise UsageError(str(exc)) from None
 
 
-def _collect(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+def _collect(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
     try:
         targets = [parse_target(t) for t in args.targets]
     except TargetError as exc:
@@ -281,7 +286,7 @@ def _collect(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> 
             ids.update(matched)
     try:
         with LogStore(args.out) as store:
-            results = collect(client, store, ids, chunk=args.chunk)
+            results = collect(client, store, ids, chunk=args.chunk, stop=stop.is_set)
             exported = None
             if args.export:
                 path = args.export_file or args.out.with_suffix(f".{args.export}")

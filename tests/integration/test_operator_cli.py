@@ -204,7 +204,27 @@ def test_goto_waits_for_arrival_and_times_out(fleet: Fleet) -> None:
     assert "a1" in proc.stderr  # the progress lines (plain, not a terminal)
     late = operator(fleet, "goto", "a2", "8.0", "5.0", "--wait", "--timeout", "0.5")
     assert late.returncode == 1
-    assert "a2: not arrived within 0.5 s" in late.stdout
+    assert "a2: not arrived (within 0.5 s)" in late.stdout
+
+    # Ctrl-C ends the wait at once, with exit 1 and the reason
+    args = ["goto", "a2", "8.0", "5.0", "--wait", "--timeout", "300", *fleet.bus]
+    with subprocess.Popen(
+        [sys.executable, "-m", "zenfleet", "operator", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    ) as waiting:
+        try:
+            assert waiting.stderr is not None
+            assert waiting.stderr.readline().startswith("a2 ")  # the first progress line
+            waiting.send_signal(signal.SIGINT)
+            out, _ = waiting.communicate(timeout=30)
+            assert waiting.returncode == 1
+            assert "a2: not arrived (received SIGINT)" in out
+        finally:
+            if waiting.poll() is None:
+                waiting.kill()
 
 
 def test_logs_prints_and_tails_records(fleet: Fleet) -> None:
