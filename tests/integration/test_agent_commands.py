@@ -11,7 +11,7 @@ import zenoh
 from agent_probe import States, ctl, fetch_log, get_replies, start_fleet
 from fleet_harness import Fleet, wait_until
 from zenfleet_protocol import keys
-from zenfleet_protocol.messages import AgentEvent, Command
+from zenfleet_protocol.messages import AgentEvent, AgentState, Command
 
 pytestmark = pytest.mark.integration
 
@@ -60,8 +60,19 @@ def test_every_verb_is_applied_and_acknowledged(fleet: Fleet) -> None:
     reply = ctl(probe, "a1", "gripper", {"action": "close"})
     assert reply.ok and reply.data["result"] == {"gripper": "closing"}
     held = a1.fresh(lambda s: s.layers.get("gripper") == {"state": "closing"}, "gripper closing")
-    assert held.wheels_ref == (0.0, 0.0)
-    a1.wait(lambda s: s.layers["gripper"] == {"state": "closed"}, "gripper closed")
+    closing: list[AgentState] = []
+
+    def closed(state: AgentState) -> bool:
+        if state.layers["gripper"] == {"state": "closing"}:
+            closing.append(state)
+        return state.layers["gripper"] == {"state": "closed"}
+
+    a1.wait(closed, "gripper closed")
+    # Every control step while closing held the wheels at 0 (a heartbeat right after the
+    # command may still show the wheels of the step before it).
+    stepped = [s for s in closing if s.tick > held.tick]
+    assert stepped and all(s.wheels_ref == (0.0, 0.0) for s in stepped)
+    assert all(s.status == "stopped" for s in stepped)
     assert ctl(probe, "a1", "gripper", {"action": "open"}).data["result"] == {"gripper": "opening"}
 
     # layer: patrol feeds the goal
