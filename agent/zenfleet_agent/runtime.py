@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -231,6 +232,7 @@ class AgentRuntime:
         if slot is None:
             raise SlotError("sensor packet before world info")
         ranges = np.asarray(packet.ranges, dtype=np.float64)
+        ranges.setflags(write=False)  # layers and controller share it; neither may change it
         if ranges.shape != slot.platform.sensor_angles_rad.shape:
             raise SlotError(
                 f"sensor packet has {ranges.size} ranges, slot has "
@@ -285,7 +287,7 @@ class AgentRuntime:
             wheels_mps=packet.wheels,
             ranges_m=ranges,
             contact=packet.contact,
-            fields=packet.fields,
+            fields=MappingProxyType(packet.fields),
             goal=control.goal,
             goal_tolerance_m=control.goal_tolerance_m,
             enables=control.enables,

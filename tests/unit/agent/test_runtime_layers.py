@@ -335,3 +335,19 @@ def test_no_payload_crashes_the_runtime(verb: str, payload: bytes) -> None:
     out = runtime.on_sensors(_packet(1), now_s=0.0)
     AgentState.decode(out.state.encode())
     runtime.on_idle(5.0)
+
+
+class Vandal(UserLayer):
+    name: ClassVar[str] = "vandal"
+
+    def step(self, inp: LayerInput, ctx: LayerContext) -> MotionRequest:
+        inp.ranges_m[0] = 0.0  # must fail: a layer changes motion only through its request
+        return MotionRequest()
+
+
+def test_a_layer_cannot_change_what_the_controller_sees() -> None:
+    runtime, made = _runtime(Vandal())
+    out = runtime.on_sensors(_packet(1), now_s=0.0)
+    assert made[0].seen[-1].ranges_m[0] == 2.0
+    assert out.wheels is not None and out.wheels.wheels == (0.0, 0.0)  # held: the layer failed
+    assert any(e.kind == "layer_error" and "read-only" in e.data["error"] for e in out.events)
