@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +46,21 @@ class Recording:
     def flat(self, entity: str, component: str) -> list[Any]:
         """Every instance of ``component`` over all rows (rows are lists)."""
         return [v for row in self.column(entity, component) if row for v in row]
+
+
+def assert_complete(path: Path) -> None:
+    """The file was closed properly: ``rerun rrd verify`` passes and it has its footer (the
+    manifest that ``RrdReader.store()`` needs; a file cut off mid-run has none)."""
+    rerun = Path(sys.executable).with_name("rerun")
+    result = subprocess.run(
+        [str(rerun), "rrd", "verify", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert len(RrdReader(path).store()) > 0
 
 
 def read_rrd(path: Path) -> Recording:

@@ -18,7 +18,13 @@ import zenoh
 from zenfleet_operator.monitor import Recorder, SinkError, SinkOptions
 from zenfleet_operator.monitor_service import MonitorOptions, MonitorStats, run_monitor
 from zenfleet_protocol import keys
-from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
+from zenfleet_protocol.bus import (
+    BusConfigError,
+    BusOptions,
+    add_bus_arguments,
+    make_config,
+    serve,
+)
 from zenfleet_protocol.process import (
     EXIT_OK,
     OneLineParser,
@@ -139,40 +145,45 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.serve and args.grpc_port == args.web_port:
             raise UsageError("--grpc-port and --web-port must differ")
         options = BusOptions.from_args(args)
+        try:
+            make_config(options)  # a bad endpoint or config file is reported before any sink
+        except BusConfigError as exc:
+            raise UsageError(str(exc)) from None
+        try:
+            recorder = Recorder(sinks)
+        except SinkError as exc:
+            raise RuntimeFailure(str(exc)) from None
 
         def follow(session: zenoh.Session, stop: StopFlag) -> None:
-            try:
-                recorder = Recorder(sinks)
-            except SinkError as exc:
-                raise RuntimeFailure(str(exc)) from None
-            try:
-                if args.save is not None:
-                    viewer = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
-                    print(f"{PROG}: recording to {args.save}; open it with: {viewer} {args.save}")
-                if args.spawn:
-                    print(f"{PROG}: native viewer started, listening on port {args.spawn_port}")
-                if recorder.viewer_url is not None:
-                    print(f"{PROG}: web viewer at {recorder.viewer_url}")
-                    print(f"{PROG}: gRPC at {recorder.grpc_url}")
-                print(f"{PROG}: recording id {recorder.recording_id}", flush=True)
-                stats = run_monitor(
-                    session,
-                    recorder,
-                    stop,
-                    MonitorOptions(
-                        rays=args.rays,
-                        stats=args.stats,
-                        status_every_s=args.status_every,
-                        name=args.name,
-                    ),
-                    on_ready=lambda: print(f"{PROG}: following the fleet", flush=True),
-                    on_status=lambda stats: print(f"{PROG}: {summary(stats)}", flush=True),
-                )
-            finally:
-                recorder.close()
+            if args.save is not None:
+                viewer = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
+                print(f"{PROG}: recording to {args.save}; open it with: {viewer} {args.save}")
+            if args.spawn:
+                print(f"{PROG}: native viewer started, listening on port {args.spawn_port}")
+            if recorder.viewer_url is not None:
+                print(f"{PROG}: web viewer at {recorder.viewer_url}")
+                print(f"{PROG}: gRPC at {recorder.grpc_url}")
+            print(f"{PROG}: recording id {recorder.recording_id}", flush=True)
+            stats = run_monitor(
+                session,
+                recorder,
+                stop,
+                MonitorOptions(
+                    rays=args.rays,
+                    stats=args.stats,
+                    status_every_s=args.status_every,
+                    name=args.name,
+                ),
+                on_ready=lambda: print(f"{PROG}: following the fleet", flush=True),
+                on_status=lambda stats: print(f"{PROG}: {summary(stats)}", flush=True),
+            )
+            recorder.close()  # before the line below: the file is complete once it is printed
             print(f"{PROG}: {stop.reason or 'stopped'}; {summary(stats)}", flush=True)
 
-        serve(options, follow)
+        try:
+            serve(options, follow)
+        finally:
+            recorder.close()
         return EXIT_OK
 
     return run_cli(PROG, body)

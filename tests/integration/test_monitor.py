@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from fleet_harness import Fleet
 from monitor_harness import READY, start_monitor, stop_child, wait_line, world_ticks
-from rrd_reading import Recording, read_rrd
+from rrd_reading import Recording, assert_complete, read_rrd
 from zenfleet_protocol import keys
 from zenfleet_protocol.messages import WorldState
 from zenfleet_world.scenario import load_scenario
@@ -70,6 +70,7 @@ def test_monitor_started_before_the_fleet_records_the_whole_run(fleet: Fleet) ->
     assert stop_child(monitor) == 0
     assert "received SIGTERM" in monitor.last_line()
 
+    assert_complete(rrd)  # SIGTERM closed the recording: footer written
     rec = read_rrd(rrd)
     assert rec.application_id == "zenfleet"
     assert_scene_is_static(rec)
@@ -113,6 +114,8 @@ def test_monitor_started_after_the_fleet_and_restarted_mid_run(fleet: Fleet) -> 
         wait_line(monitor, READY)
         ticks(40)
         assert stop_child(monitor) == 0
+    for f in files:
+        assert_complete(f)
     first, second = (read_rrd(f) for f in files)
     last_of_first = -1
     for rec in (first, second):
