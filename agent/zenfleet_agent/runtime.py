@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 from zenfleet_agent.commands import CommandError, Control
-from zenfleet_agent.controller import Controller, ControlOutput, Observation, Platform
-from zenfleet_agent.layer_stack import LayerStack
+from zenfleet_agent.controller import Controller, ControlOutput, Observation, Platform, stopped
+from zenfleet_agent.layer_stack import LayerStack, one_line
 from zenfleet_agent.layers import (
     NO_REQUEST,
     LayerCommandError,
@@ -114,6 +114,7 @@ class AgentRuntime:
     _records: list[LogRecord] = field(default_factory=list)
     _events: list[AgentEvent] = field(default_factory=list)
     _outgoing: list[Outgoing] = field(default_factory=list)
+    _controller_failed: bool = False
     _stack: LayerStack = field(init=False)
 
     def __post_init__(self) -> None:
@@ -254,7 +255,14 @@ class AgentRuntime:
             goal_tolerance_m=control.goal_tolerance_m,
             enables=dataclasses.replace(control.enables, drive=drive),
         )
-        slot.controller_state, output = slot.controller.step(slot.controller_state, obs)
+        try:
+            slot.controller_state, output = slot.controller.step(slot.controller_state, obs)
+            self._controller_failed = False
+        except Exception as exc:  # safety first: a controller bug stops the wheels, not the agent
+            if not self._controller_failed:
+                self._event("controller_error", {"error": one_line(exc)})
+            self._controller_failed = True
+            output, drive = stopped("stopped"), False
         status = output.status
         if not drive:
             output = dataclasses.replace(output, wheels_ref_mps=(0.0, 0.0))

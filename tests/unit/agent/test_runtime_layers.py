@@ -351,3 +351,18 @@ def test_a_layer_cannot_change_what_the_controller_sees() -> None:
     assert made[0].seen[-1].ranges_m[0] == 2.0
     assert out.wheels is not None and out.wheels.wheels == (0.0, 0.0)  # held: the layer failed
     assert any(e.kind == "layer_error" and "read-only" in e.data["error"] for e in out.events)
+
+
+def test_a_failing_controller_stops_the_wheels_and_is_reported_once() -> None:
+    runtime, made = _runtime()
+
+    def boom(state: None, obs: Observation) -> tuple[None, ControlOutput]:
+        raise ZeroDivisionError("bad math")
+
+    made[0].step = boom  # type: ignore[method-assign]
+    for tick in (1, 2, 3):
+        out = runtime.on_sensors(_packet(tick), now_s=tick * 0.05)
+        assert out.wheels is not None and out.wheels.wheels == (0.0, 0.0)
+        assert out.state.status == "stopped"
+        errors = [e for e in out.events if e.kind == "controller_error"]
+        assert len(errors) == (1 if tick == 1 else 0)
