@@ -23,7 +23,7 @@ from zenfleet_operator.fleetview import AgentView
 from zenfleet_operator.grammar import AGENT_VERBS, GrammarError, parse_agent_command
 from zenfleet_operator.render import ack_line, fleet_table, log_line
 from zenfleet_operator.store import EXPORT_FORMATS, LogStore, StoreError
-from zenfleet_operator.targets import TargetError, parse_target
+from zenfleet_operator.targets import Target, TargetError, parse_target
 from zenfleet_protocol.bus import BusConfigError, BusError, BusOptions, add_bus_arguments
 from zenfleet_protocol.keys import InvalidIdError, validate_agent_id
 from zenfleet_protocol.process import (
@@ -272,27 +272,20 @@ def _collect(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> i
         targets = [parse_target(t) for t in args.targets]
     except TargetError as exc:
         raise UsageError(str(exc)) from None
-    live = client.alive_ids(timeout_s=args.ack_timeout)
-    if not targets:
-        ids: set[str] = set(live)
-        if not ids:
-            raise RuntimeFailure("no agents reachable (no agent liveliness token seen)")
-    else:
-        ids = set()
-        for target in targets:
-            matched = target.select(live) if target.kind != "id" else (target.text,)
-            if not matched:
-                raise RuntimeFailure(f"no live agent matches {target}")
-            ids.update(matched)
     try:
-        with LogStore(args.out) as store:
-            results = collect(client, store, ids, chunk=args.chunk, stop=stop.is_set)
-            exported = None
-            if args.export:
-                path = args.export_file or args.out.with_suffix(f".{args.export}")
-                exported = (str(path), store.export(path, args.export))
+        store = LogStore(args.out)  # a bad --out is bad input, found before any query
     except StoreError as exc:
-        raise RuntimeFailure(str(exc)) from None
+        raise UsageError(str(exc)) from None
+    with store:
+        ids = _collect_ids(client, targets, timeout_s=args.ack_timeout)
+        results = collect(client, store, ids, chunk=args.chunk, stop=stop.is_set)
+        exported = None
+        if args.export:
+            path = args.export_file or args.out.with_suffix(f".{args.export}")
+            try:
+                exported = (str(path), store.export(path, args.export))
+            except StoreError as exc:
+                raise RuntimeFailure(str(exc)) from None
     if args.json:
         out: dict[str, Any] = {"store": str(args.out), "agents": [r.to_json() for r in results]}
         if exported is not None:
@@ -304,6 +297,23 @@ def _collect(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> i
         if exported is not None:
             print(f"exported {exported[1]} records to {exported[0]}", flush=True)
     return EXIT_OK if all(r.ok for r in results) else EXIT_FAILURE
+
+
+def _collect_ids(client: FleetClient, targets: list[Target], *, timeout_s: float) -> set[str]:
+    """Every live agent when no target is given; else each id, and the live ids each glob
+    matches (an id that is not live is still asked: its summary says why it failed)."""
+    live = client.alive_ids(timeout_s=timeout_s)
+    if not targets:
+        if not live:
+            raise RuntimeFailure("no agents reachable (no agent liveliness token seen)")
+        return set(live)
+    ids: set[str] = set()
+    for target in targets:
+        matched = target.select(live) if target.kind != "id" else (target.text,)
+        if not matched:
+            raise RuntimeFailure(f"no live agent matches {target}")
+        ids.update(matched)
+    return ids
 
 
 def _console(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:

@@ -66,6 +66,8 @@ def test_fleet_lists_live_agents_and_bad_input_exits_with_one_line(fleet: Fleet)
     human = operator(fleet, "fleet")
     assert human.returncode == 0 and "a1" in human.stdout and "a2" in human.stdout
 
+    junk = fleet.tmp / "junk.db"
+    junk.write_bytes(b"not a database" * 100)
     cases = [
         (("goto", "a1", "1", "abc"), 2, "bad number 'abc' for Y"),
         (("goto", "a1", "1"), 2, "expected goto TARGET X Y"),
@@ -76,6 +78,10 @@ def test_fleet_lists_live_agents_and_bad_input_exits_with_one_line(fleet: Fleet)
         (("logs", "a1", "--since", "-3"), 2, "--since"),
         (("fleet", "--ack-timeout", "0"), 2, "positive"),
         (("teleport",), 2, "invalid choice"),
+        (("collect", "--out", str(junk)), 2, "not a usable SQLite store"),
+        (("collect", "--out", str(fleet.tmp / "no" / "x.db")), 2, "no such folder"),
+        (("collect", "a/b"), 2, "invalid target"),
+        (("collect", "--export", "xml"), 2, "invalid choice"),
     ]
     for args, code, needle in cases:
         proc = operator(fleet, *args)

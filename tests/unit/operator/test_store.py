@@ -3,6 +3,7 @@ from __future__ import annotations
 import csv
 import json
 import sqlite3
+import sys
 from pathlib import Path
 
 import pytest
@@ -103,3 +104,13 @@ def test_any_order_of_batches_stores_each_seq_once(batches: list[list[int]]) -> 
         expected = sorted({s for batch in batches for s in batch})
         assert [r.seq for r in store.records("a1")] == expected
         assert store.next_seq("a1") == (expected[-1] + 1 if expected else 0)
+
+
+def test_parquet_without_pyarrow_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow now raises ImportError
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    with LogStore(tmp_path / "s.sqlite") as store:
+        store.add("a1", [rec(0)])
+        with pytest.raises(StoreError, match=r"needs pyarrow.*--export csv\|jsonl"):
+            store.export(tmp_path / "r.parquet", "parquet")
+        assert store.export(tmp_path / "r.csv", "csv") == 1
