@@ -212,7 +212,9 @@ class WorldEngine:
     def sense(self) -> dict[str, BodyReading]:
         """Readings of every body for the current tick (computed once per tick, then cached)."""
         if self._readings is None:
-            ranges = np.split(self.ranges_flat(), self._bounds)
+            flat = self.ranges_flat().tolist()
+            ends = np.cumsum(self._rings.body_count).tolist()
+            starts = [0, *ends[:-1]]
             values = [
                 (spec.name, sample_field(spec, self._pose[:, :2]).tolist())
                 for spec in self.scenario.fields
@@ -224,7 +226,7 @@ class WorldEngine:
                 agent_id: BodyReading(
                     pose=(poses[i][0], poses[i][1], poses[i][2]),
                     wheels=(wheels[i][0], wheels[i][1]),
-                    ranges=tuple(ranges[i].tolist()),
+                    ranges=tuple(flat[starts[i] : ends[i]]),
                     contact=contact[i],
                     fields={name: vals[i] for name, vals in values},
                 )

@@ -30,8 +30,10 @@ __all__ = [
 
 #: |ω·dt| below which the straight-line limit of the arc is used.
 _STRAIGHT_EPS: Final = 1e-9
-#: Bisection halvings when locating a contact inside a substep (substep <= r/2 -> < 0.1 mm).
-_BISECTION_STEPS: Final = 12
+#: Contact search inside a substep: rounds of evenly spaced samples, each round narrowing the
+#: bracket to 1/(samples + 1): 3 rounds of 16 -> 1/4913 of a substep (<= r/2: < 0.05 mm).
+_SEARCH_ROUNDS: Final = 3
+_SEARCH_SAMPLES: Final = 16
 #: Largest fraction of its radius a body may move in one substep.
 _SUBSTEP_FRACTION: Final = 0.5
 
@@ -162,6 +164,27 @@ class _StaticPairs:
         g_s = _point_segment(xy[self.sb], self.segments[self.sg]) - radius[self.sb]
         return np.concatenate([g_c, g_s])
 
+    def gaps_k(self, xy_k: FloatArray, radius: FloatArray) -> FloatArray:
+        """Gaps (P, K) of every pair with body b at the K positions ``xy_k[b]`` (N, K, 2)."""
+        d = self.discs[self.cc]
+        pc = xy_k[self.cb]
+        g_c = (
+            np.hypot(pc[..., 0] - d[:, None, 0], pc[..., 1] - d[:, None, 1])
+            - (radius[self.cb] + d[:, 2])[:, None]
+        )
+        seg = self.segments[self.sg][:, None, :]
+        ps = xy_k[self.sb]
+        dx = seg[..., 2] - seg[..., 0]
+        dy = seg[..., 3] - seg[..., 1]
+        rx = ps[..., 0] - seg[..., 0]
+        ry = ps[..., 1] - seg[..., 1]
+        length2 = dx * dx + dy * dy
+        u = np.minimum(
+            np.maximum((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0), 1.0
+        )
+        g_s = np.hypot(rx - u * dx, ry - u * dy) - radius[self.sb][:, None]
+        return np.concatenate([g_c, g_s], axis=0)
+
     def blocked_bodies(self, n: int, bad: BoolArray) -> BoolArray:
         out = np.zeros(n, dtype=np.bool_)
         out[self.body[bad]] = True
@@ -175,7 +198,9 @@ def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
     rx = points[:, 0] - segments[:, 0]
     ry = points[:, 1] - segments[:, 1]
     length2 = dx * dx + dy * dy
-    u = np.clip((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
+    u = np.minimum(
+        np.maximum((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0), 1.0
+    )
     out: FloatArray = np.hypot(rx - u * dx, ry - u * dy)
     return out
 
@@ -320,13 +345,28 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
             hgap0 = gap0[rows]
             lo_t = np.full(n, t0)
             hi_t = np.full(n, t1)
-            for _ in range(_BISECTION_STEPS):
-                mid = 0.5 * (lo_t[hidx] + hi_t[hidx])
-                xy = cur[:, :2].copy()
-                xy[hidx] = at(hidx, mid)[:, :2]
-                bad = hpairs.blocked_bodies(n, _blocked(hpairs.gaps(xy, radius), hgap0))[hidx]
-                hi_t[hidx] = np.where(bad, mid, hi_t[hidx])
-                lo_t[hidx] = np.where(bad, lo_t[hidx], mid)
+            frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
+            rep = np.repeat(hidx, _SEARCH_SAMPLES)
+            for _ in range(_SEARCH_ROUNDS):
+                # K sample times per hit body in one vectorized evaluation; the first blocked
+                # sample brackets the contact (the same monotone assumption as bisection).
+                lo_h, hi_h = lo_t[hidx], hi_t[hidx]
+                times = lo_h[:, None] + (hi_h - lo_h)[:, None] * frac[None, :]
+                xy_k = np.repeat(cur[:, None, :2], _SEARCH_SAMPLES, axis=1)
+                xy_k[hidx] = _integrate(pose[rep], wheels[rep], base[rep], times.ravel())[
+                    :, :2
+                ].reshape(len(hidx), _SEARCH_SAMPLES, 2)
+                bad_pk = _blocked(hpairs.gaps_k(xy_k, radius), hgap0[:, None])
+                rows, cols = np.nonzero(bad_pk)
+                bad_bk = np.zeros((n, _SEARCH_SAMPLES), dtype=np.bool_)
+                bad_bk[hpairs.body[rows], cols] = True
+                bad_h = bad_bk[hidx]
+                any_bad = bad_h.any(axis=1)
+                first = np.where(any_bad, bad_h.argmax(axis=1), _SEARCH_SAMPLES)
+                hk = np.arange(len(hidx))
+                new_lo = np.where(first > 0, times[hk, np.maximum(first - 1, 0)], lo_h)
+                new_hi = np.where(any_bad, times[hk, np.minimum(first, _SEARCH_SAMPLES - 1)], hi_h)
+                lo_t[hidx], hi_t[hidx] = new_lo, new_hi
             xy = cur[:, :2].copy()
             xy[hidx] = at(hidx, hi_t[hidx])[:, :2]
             g = hpairs.gaps(xy, radius)
@@ -360,16 +400,31 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                 # Fallback that always terminates: put the offenders back where they started.
                 stop_all[members] = t0
             else:
-                lo_s, hi_s = t0, t1
-                for _ in range(_BISECTION_STEPS):
-                    mid_t = 0.5 * (lo_s + hi_s)
-                    trial = stop_all.copy()
-                    trial[movable] = np.minimum(trial[movable], mid_t)
-                    gaps = _pair_gaps(poses_at(trial), radius, bad_pairs)
-                    if _blocked(gaps, bad_gap0).any():
-                        hi_s = mid_t
+                lo_s, hi_s = float(t0), float(t1)
+                frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
+                mrep = np.repeat(movable, _SEARCH_SAMPLES)
+                for _ in range(_SEARCH_ROUNDS):
+                    # K common stop times at once: movable bodies at min(own stop, sample).
+                    times = lo_s + (hi_s - lo_s) * frac
+                    stops = np.minimum(stop_all[movable][:, None], times[None, :])
+                    pos_k = np.repeat(poses_at(stop_all)[:, None, :2], _SEARCH_SAMPLES, axis=1)
+                    pos_k[movable] = _integrate(
+                        pose[mrep], wheels[mrep], base[mrep], stops.ravel()
+                    )[:, :2].reshape(len(movable), _SEARCH_SAMPLES, 2)
+                    pi, pj = bad_pairs[:, 0], bad_pairs[:, 1]
+                    gaps = (
+                        np.hypot(
+                            pos_k[pi, :, 0] - pos_k[pj, :, 0], pos_k[pi, :, 1] - pos_k[pj, :, 1]
+                        )
+                        - (radius[pi] + radius[pj])[:, None]
+                    )
+                    bad_k = _blocked(gaps, bad_gap0[:, None]).any(axis=0)
+                    if bad_k.any():
+                        first_k = int(bad_k.argmax())
+                        lo_s = float(times[first_k - 1]) if first_k > 0 else lo_s
+                        hi_s = float(times[first_k])
                     else:
-                        lo_s = mid_t
+                        lo_s = float(times[-1])
                 stop_all[movable] = np.minimum(stop_all[movable], lo_s)
             body_stopped[members] = True
             for i, j in bad_pairs:

@@ -157,7 +157,9 @@ def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
     rx = points[:, 0] - segments[:, 0]
     ry = points[:, 1] - segments[:, 1]
     length2 = dx * dx + dy * dy
-    u = np.clip((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
+    u = np.minimum(
+        np.maximum((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0), 1.0
+    )
     out: FloatArray = np.hypot(rx - u * dx, ry - u * dy)
     return out
 
@@ -178,7 +180,7 @@ def _to_sensors(
     vx = d[:, 0] - pose[body, 0]
     vy = d[:, 1] - pose[body, 1]
     dist = np.hypot(vx, vy)
-    half = np.arcsin(np.clip(d[:, 2] / np.maximum(dist, 1e-300), 0.0, 1.0))
+    half = np.arcsin(np.minimum(d[:, 2] / np.maximum(dist, 1e-300), 1.0))
     fov = table.body_half_fov[body]
     width = 2.0 * (fov + half) + 4.0 * _EPS
     everything = (dist <= d[:, 2]) | (fov >= 0.5 * np.pi) | (width >= 2.0 * np.pi)
@@ -235,18 +237,20 @@ def cast_flat(
     dyn_grid = Grid(
         dynamic[:, :2] - dynamic[:, 2:3], dynamic[:, :2] + dynamic[:, 2:3], cell_m=geometry.cell_m
     )
-    for grid, circles, own in (
-        (geometry.circle_grid, geometry.circles, False),
-        (dyn_grid, dynamic, exclude_self),
-    ):
-        b, c = grid.query(qlo, qhi)
-        keep = np.hypot(*(centre[b] - circles[c, :2]).T) - circles[c, 2] <= reach[b] + _EPS
-        if own:
-            keep &= b != c
-        s, c = _to_sensors(table, pose, b[keep], c[keep], circles)
-        ray, c = _to_rays(table, s, c)
-        if len(ray):
-            np.minimum.at(dist, ray, _ray_circle(origin[ray], direction[ray], circles[c]))
+    # One pass over both kinds of disc: static (index < K) and dynamic (index >= K).
+    n_static = len(geometry.circles)
+    circles = np.concatenate([geometry.circles, dynamic], axis=0)
+    b_s, c_s = geometry.circle_grid.query(qlo, qhi)
+    b_d, c_d = dyn_grid.query(qlo, qhi)
+    b = np.concatenate([b_s, b_d])
+    c = np.concatenate([c_s, c_d + n_static])
+    keep = np.hypot(*(centre[b] - circles[c, :2]).T) - circles[c, 2] <= reach[b] + _EPS
+    if exclude_self:
+        keep &= c != b + n_static
+    s, c = _to_sensors(table, pose, b[keep], c[keep], circles)
+    ray, c = _to_rays(table, s, c)
+    if len(ray):
+        np.minimum.at(dist, ray, _ray_circle(origin[ray], direction[ray], circles[c]))
 
     # Segments: walls, thin walls and polygon edges.
     segments = geometry.segments

@@ -84,8 +84,8 @@ class Grid:
         nx, ny = self.shape
         # Clamp in float first: a box far outside the grid must not overflow the int cast.
         limit = np.array([nx - 1, ny - 1], dtype=np.float64)
-        c0f = np.clip(np.floor((lo - self.origin) / self.cell_m), 0.0, limit)
-        c1f = np.clip(np.floor((hi - self.origin) / self.cell_m), -1.0, limit)
+        c0f = np.minimum(np.maximum(np.floor((lo - self.origin) / self.cell_m), 0.0), limit)
+        c1f = np.minimum(np.maximum(np.floor((hi - self.origin) / self.cell_m), -1.0), limit)
         outside = np.any(hi < self.origin, axis=1) | np.any(c1f < c0f, axis=1)
         c0 = c0f.astype(np.intp)
         c1 = c1f.astype(np.intp)

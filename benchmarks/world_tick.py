@@ -1,0 +1,208 @@
+"""World tick time, and zenfleet vs IR-SIM side by side in one run.
+
+    .venv/bin/python benchmarks/world_tick.py            # everything (IR-SIM if installed)
+    .venv/bin/python benchmarks/world_tick.py --quick    # fewer ticks
+
+Part 1 — tick time of the in-process world (``WorldEngine``) for N = 10, 100, 1000 agents, each
+with 16 sensors x 3 rays (2 m range), among 500 obstacles (80 % circles, 12 % thin walls, 8 %
+triangles) in a 60 x 60 m arena. A tick is what the world does per control period: every
+sensor reading with faults (``ranges_flat``) plus one physics step with contacts, for random
+wheel commands; "with packets" adds building every agent's reading (``sense()``), the last
+step before encoding. Median over the ticks.
+
+Part 2 — the same scene in both simulators: N = 100 differential-drive robots (radius 0.2 m)
+with a 32-beam 360° range sensor (2 m), 30 circular obstacles (radius 0.4 m), 40 x 40 m,
+dt = 0.05 s, collision mode "stop", identical start poses and obstacles. zenfleet: 32 sensors
+x 1 ray of zero cone width; IR-SIM (PyPI ``ir-sim``, headless): ``lidar2d`` with 32 beams,
+each robot driven by its ``dash`` behaviour toward a goal. Reported as robot-steps per second
+and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from world_scenes import tick_scene
+
+from zenfleet_world.engine import WorldEngine
+from zenfleet_world.scenario import Scenario, parse_scenario
+
+COMPARE_N = 100
+COMPARE_BEAMS = 32
+COMPARE_OBSTACLES = 30
+COMPARE_SIZE = 40.0
+
+
+def median_ms(fn: Callable[[], object], ticks: int, warmup: int = 3) -> float:
+    for _ in range(warmup):
+        fn()
+    samples = []
+    for _ in range(ticks):
+        t0 = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - t0)
+    return 1000.0 * statistics.median(samples)
+
+
+def engine_ticker(engine: WorldEngine, *, packets: bool) -> Callable[[], object]:
+    rng = np.random.default_rng(0)
+    ids = engine.agent_ids
+
+    def tick() -> object:
+        if packets:
+            engine.sense()
+        else:
+            engine.ranges_flat()
+        wheels = rng.uniform(-0.1, 0.5, size=(len(ids), 2)).tolist()
+        return engine.step(dict(zip(ids, map(tuple, wheels), strict=True)))  # type: ignore[arg-type]
+
+    return tick
+
+
+def part1(ticks: int) -> list[dict[str, float]]:
+    rows = []
+    for n in (10, 100, 1000):
+        scenario = tick_scene(n)
+        core = median_ms(engine_ticker(WorldEngine(scenario), packets=False), ticks)
+        full = median_ms(engine_ticker(WorldEngine(scenario), packets=True), ticks)
+        rows.append({"agents": n, "tick_ms": core, "tick_with_packets_ms": full})
+        print(f"  N = {n:4d}: tick {core:7.2f} ms   with packets {full:7.2f} ms", flush=True)
+    return rows
+
+
+def compare_scene(seed: int = 5) -> tuple[list[list[float]], list[list[float]], list[list[float]]]:
+    """Start poses, goals and obstacle centres shared by both simulators."""
+    rng = np.random.default_rng(seed)
+    obstacles: list[list[float]] = []
+    while len(obstacles) < COMPARE_OBSTACLES:
+        p = rng.uniform(2.0, COMPARE_SIZE - 2.0, 2)
+        if all(math.dist(p, q) > 1.2 for q in obstacles):
+            obstacles.append([float(p[0]), float(p[1])])
+    starts: list[list[float]] = []
+    while len(starts) < COMPARE_N:
+        p = rng.uniform(1.0, COMPARE_SIZE - 1.0, 2)
+        if all(math.dist(p, q[:2]) > 0.6 for q in starts) and all(
+            math.dist(p, q) > 0.8 for q in obstacles
+        ):
+            starts.append([float(p[0]), float(p[1]), float(rng.uniform(-math.pi, math.pi))])
+    goals = [[COMPARE_SIZE - s[0], COMPARE_SIZE - s[1], 0.0] for s in starts]
+    return starts, goals, obstacles
+
+
+def zenfleet_compare_scenario() -> Scenario:
+    starts, _, obstacles = compare_scene()
+    lines = [
+        'name = "compare"',
+        "[world]",
+        f"size = [{COMPARE_SIZE}, {COMPARE_SIZE}]",
+        "dt = 0.05",
+        "[body]",
+        "radius = 0.2",
+        "[sensors]",
+        f"count = {COMPARE_BEAMS}",
+        "rays = 1",
+        "range = 2.0",
+        "fov_deg = 1e-9",
+    ]
+    for x, y in obstacles:
+        lines += ["[[obstacles]]", 'type = "circle"', f"center = [{x}, {y}]", "radius = 0.4"]
+    for i, (x, y, phi) in enumerate(starts):
+        lines += ["[[agents]]", f'id = "r{i}"', f"start = [{x}, {y}, {phi}]"]
+    return parse_scenario("\n".join(lines), source="compare.toml")
+
+
+def irsim_yaml() -> str:
+    starts, goals, obstacles = compare_scene()
+    return f"""
+world:
+  height: {COMPARE_SIZE}
+  width: {COMPARE_SIZE}
+  step_time: 0.05
+  sample_time: 0.05
+  collision_mode: 'stop'
+robot:
+  - number: {COMPARE_N}
+    distribution: {{name: 'manual'}}
+    state: {json.dumps(starts)}
+    goal: {json.dumps(goals)}
+    kinematics: {{name: 'diff'}}
+    shape: {{name: 'circle', radius: 0.2}}
+    vel_max: [0.5, 1.0]
+    behavior: {{name: 'dash'}}
+    sensors:
+      - name: 'lidar2d'
+        range_min: 0
+        range_max: 2.0
+        angle_range: {2 * math.pi}
+        number: {COMPARE_BEAMS}
+obstacle:
+  - number: {COMPARE_OBSTACLES}
+    distribution: {{name: 'manual'}}
+    state: {json.dumps([[x, y, 0.0] for x, y in obstacles])}
+    shape: {{name: 'circle', radius: 0.4}}
+"""
+
+
+def part2(ticks: int) -> dict[str, float] | None:
+    engine = WorldEngine(zenfleet_compare_scenario())
+    ours_ms = median_ms(engine_ticker(engine, packets=True), ticks)
+    ours = COMPARE_N / (ours_ms / 1000.0)
+    print(f"  zenfleet: {ours_ms:8.2f} ms/step  {ours:12.0f} robot-steps/s", flush=True)
+    try:
+        import irsim
+    except ImportError:
+        print("  IR-SIM not installed (pip install 'zenfleet[bench]'): no comparison")
+        return {"zenfleet_ms": ours_ms, "zenfleet_robot_steps_per_s": ours}
+    folder = tempfile.mkdtemp(prefix="irsim-")
+    path = os.path.join(folder, "compare.yaml")
+    Path(path).write_text(irsim_yaml(), encoding="utf-8")
+    env = irsim.make(path, display=False, disable_all_plot=True, log_level="ERROR", seed=1)
+    assert len(env.robot_list) == COMPARE_N and len(env.obstacle_list) == COMPARE_OBSTACLES
+    theirs_ms = median_ms(env.step, max(5, ticks // 4))
+    theirs = COMPARE_N / (theirs_ms / 1000.0)
+    env.end(0) if hasattr(env, "end") else None
+    print(f"  IR-SIM {irsim.__version__}: {theirs_ms:8.2f} ms/step  {theirs:12.0f} robot-steps/s")
+    print(f"  ratio: {ours / theirs:.1f}x IR-SIM's robot-steps/s", flush=True)
+    return {
+        "zenfleet_ms": ours_ms,
+        "zenfleet_robot_steps_per_s": ours,
+        "irsim_version": irsim.__version__,
+        "irsim_ms": theirs_ms,
+        "irsim_robot_steps_per_s": theirs,
+        "ratio": ours / theirs,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer ticks")
+    parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    args = parser.parse_args(argv)
+    ticks = 10 if args.quick else 40
+    print(f"world tick: 16 sensors x 3 rays, 500 obstacles ({ticks} ticks, median)")
+    rows = part1(ticks)
+    print(
+        f"zenfleet vs IR-SIM: {COMPARE_N} robots, {COMPARE_BEAMS} beams, "
+        f"{COMPARE_OBSTACLES} circles"
+    )
+    compare = part2(ticks)
+    if args.json:
+        Path(args.json).write_text(json.dumps({"tick": rows, "compare": compare}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
