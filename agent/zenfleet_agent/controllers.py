@@ -1,22 +1,44 @@
-"""Controllers selectable by name (``zenfleet agent --controller NAME``)."""
+"""Controllers selectable by name (``zenfleet agent --controller NAME``, ``zenfleet bench``).
+
+``paper`` (the default) is the layered controller of the paper; ``apf``, ``orca`` and
+``straight`` are the baselines it is measured against, ``gotogoal`` the walking skeleton's.
+``orca`` is offered only when its optional dependency (``pyrvo``, extra ``orca``) imports.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
+from zenfleet_agent import orca
+from zenfleet_agent.apf import Apf
 from zenfleet_agent.controller import Controller, Platform
 from zenfleet_agent.gotogoal import GoToGoal
+from zenfleet_agent.paper import PaperController
+from zenfleet_agent.straight import Straight
 
-DEFAULT_CONTROLLER = "gotogoal"
+DEFAULT_CONTROLLER = "paper"
+
+_FACTORIES: dict[str, Callable[[Platform], Controller[Any]]] = {
+    "paper": PaperController,
+    "apf": Apf,
+    "straight": Straight,
+    "gotogoal": GoToGoal,
+}
+if orca.available():
+    _FACTORIES["orca"] = orca.Orca
 
 
 def controller_names() -> tuple[str, ...]:
     """Names accepted by :func:`make_controller`, default first."""
-    return ("gotogoal",)
+    return tuple(_FACTORIES)
 
 
 def make_controller(name: str, platform: Platform) -> Controller[Any]:
     """Build the controller called ``name`` for ``platform``; ValueError names the choices."""
-    if name == "gotogoal":
-        return GoToGoal(platform)
-    raise ValueError(f"unknown controller {name!r} (choose from {', '.join(controller_names())})")
+    factory = _FACTORIES.get(name)
+    if factory is None:
+        raise ValueError(
+            f"unknown controller {name!r} (choose from {', '.join(controller_names())})"
+        )
+    return factory(platform)

@@ -62,6 +62,12 @@ def _scenarios(argv: Sequence[str]) -> int:
     return main(argv)
 
 
+def _bench(argv: Sequence[str]) -> int:
+    from zenfleet.bench.cli import main
+
+    return main(argv)
+
+
 #: verb -> (entry point, one-line help). Imports are lazy so each process loads only its part.
 VERBS: dict[str, tuple[Main, str]] = {
     "up": (_up, "start router, world and one process per agent; watch them reach their goals"),
@@ -72,6 +78,7 @@ VERBS: dict[str, tuple[Main, str]] = {
     "operator": (_operator, "the operator console, or one-shot verbs: fleet, goto, collect, …"),
     "monitor": (_monitor, "stream the fleet into Rerun: --save FILE.rrd, --serve, --spawn"),
     "scenarios": (_scenarios, "list the built-in scenarios"),
+    "bench": (_bench, "run scenario suites in-process and measure the controllers (JSON, plots)"),
 }
 
 

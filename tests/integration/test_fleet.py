@@ -68,7 +68,7 @@ def test_three_agents_reach_their_goals_with_zero_contacts(fleet: Fleet) -> None
         assert goal is not None
         assert math.dist(state.pose[:2], goal) <= 0.1 + 1e-9, agent_id
         assert state.wheels_ref == (0.0, 0.0)
-        assert state.controller == "gotogoal"
+        assert state.controller == "paper"
 
 
 def test_an_agent_stops_its_wheels_when_the_world_goes_and_resumes_when_it_returns(

@@ -1,0 +1,200 @@
+"""``paper``: the layered reactive controller of the paper (§3.1–3.5), composed from layers/.
+
+Per tick: L3 enables decide which layers run; L1 (obstacle avoidance) and L2 (drive toward
+goal) each produce a desired orientation change; arbitration fuses them by geometry (eq. 26–27)
+into φ_ref, which is smoothed, and a speed v_ref; L0 turns (v_ref, φ_ref) into wheel references
+(eq. 2–10), capped so the robot never drives into a point it sees in its path. Beyond the
+paper: a goal latch (``arrived``), and a progress monitor that reports ``blocked`` and stops
+when the robot made no progress for ``stuck_after_s`` (the U-trap).
+
+All the layers' internals are exposed in ``ControlOutput.arb`` (A, B, Δφ_OA, Δφ_DTG, φ_ref,
+v_ref) and ``wheels_ref_mps``; :attr:`PaperState.last` keeps the richer per-tick record.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
+from zenfleet_agent.paper_layers.arbitration import (
+    arbitrate,
+    obstacle_weight,
+    smooth_heading,
+    speed_reference,
+)
+from zenfleet_agent.paper_layers.enables import active_layers
+from zenfleet_agent.paper_layers.l0_motion import (
+    MotionParams,
+    MotionState,
+    initial_motion_state,
+    motion_step,
+    saturate_wheels,
+    wheels_from_controls,
+)
+from zenfleet_agent.paper_layers.l1_avoidance import (
+    AvoidanceOutput,
+    AvoidanceParams,
+    AvoidanceState,
+    avoidance_step,
+    sensed_points,
+)
+from zenfleet_agent.paper_layers.l2_goal import GoalParams, GoalState, goal_step
+from zenfleet_protocol.messages import Arbitration
+
+
+@dataclass(frozen=True, slots=True)
+class PaperParams:
+    """Tuning of the composed controller (speeds m/s, distances m from the rim, times s)."""
+
+    motion: MotionParams = field(default_factory=MotionParams)
+    avoidance: AvoidanceParams = field(default_factory=AvoidanceParams)
+    goal: GoalParams = field(default_factory=GoalParams)
+    cruise_fraction: float = 0.8  # of the wheel limit
+    goal_gain_per_s: float = 1.0  # v <= gain * distance to the goal
+    slow_m: float = 0.6
+    stop_m: float = 0.04
+    min_speed_fraction: float = 0.25
+    heading_smoothing: float = 0.4  # α of the φ_ref low-pass, per tick
+    arrive_hysteresis: float = 2.0  # stay arrived until distance > this * tolerance
+    stuck_after_s: float = 20.0
+    progress_m: float = 0.25
+
+
+@dataclass(frozen=True, slots=True)
+class PaperState:
+    """Everything the controller remembers between ticks."""
+
+    motion: MotionState | None = None
+    avoidance: AvoidanceState = field(default_factory=AvoidanceState)
+    goal: GoalState = field(default_factory=GoalState)
+    phi_ref: float | None = None
+    target: tuple[float, float] | None = None  # the goal the latches below refer to
+    arrived: bool = False
+    blocked: bool = False
+    best_distance_m: float = math.inf
+    best_t_s: float = 0.0
+
+
+class PaperController:
+    """Implements ``Controller[PaperState]`` for one platform."""
+
+    name = "paper"
+
+    def __init__(self, platform: Platform, params: PaperParams | None = None) -> None:
+        self.platform = platform
+        self.params = params or PaperParams()
+        self._angles = np.asarray(platform.sensor_angles_rad, dtype=np.float64)
+
+    def initial_state(self) -> PaperState:
+        return PaperState()
+
+    def step(self, state: PaperState, obs: Observation) -> tuple[PaperState, ControlOutput]:
+        p, pf = self.params, self.platform
+        x, y, phi = obs.pose
+        layers = active_layers(obs.enables, has_goal=obs.goal is not None)
+        if obs.goal != state.target:
+            state = PaperState(avoidance=state.avoidance, target=obs.goal)
+        if not layers.drive:
+            return dataclasses.replace(state, motion=None, phi_ref=None), stopped("stopped")
+        if obs.goal is None:
+            return dataclasses.replace(state, motion=None, phi_ref=None), stopped("idle")
+        distance = math.inf if obs.goal is None else math.hypot(obs.goal[0] - x, obs.goal[1] - y)
+        if obs.goal is not None:
+            limit = obs.goal_tolerance_m * (p.arrive_hysteresis if state.arrived else 1.0)
+            if distance <= limit:
+                rest = dataclasses.replace(state, motion=None, phi_ref=None, arrived=True)
+                return rest, stopped("arrived")
+            state = dataclasses.replace(state, arrived=False)
+            if distance < state.best_distance_m - p.progress_m or math.isinf(state.best_distance_m):
+                state = dataclasses.replace(state, best_distance_m=distance, best_t_s=obs.t_s)
+            elif obs.t_s - state.best_t_s > p.stuck_after_s:
+                state = dataclasses.replace(state, blocked=True)
+        if state.blocked:
+            return dataclasses.replace(state, motion=None, phi_ref=None), stopped("blocked")
+
+        goal_bearing = None
+        if obs.goal is not None:
+            goal_bearing = math.atan2(obs.goal[1] - y, obs.goal[0] - x)
+        oa = AvoidanceOutput(False, 0.0, 0.0, 0.0, math.inf, 0.0, 0)
+        avoidance = state.avoidance
+        if layers.oa:
+            pts, valid = sensed_points(
+                obs.ranges_m,
+                self._angles,
+                pose=obs.pose,
+                radius_m=pf.radius_m,
+                range_m=pf.sensor_range_m,
+            )
+            avoidance, oa = avoidance_step(
+                avoidance,
+                pts=pts,
+                valid=valid,
+                pose=obs.pose,
+                radius_m=pf.radius_m,
+                goal_bearing_rad=goal_bearing if layers.dtg else None,
+                goal_distance_m=distance if layers.dtg else None,
+                dt_s=pf.dt_s,
+                params=p.avoidance,
+            )
+        A = obstacle_weight(oa.theta, threat=oa.threat, floor=oa.floor) if oa.engaged else 0.0
+        goal_memory, dphi_dtg = state.goal, 0.0
+        if layers.dtg and obs.goal is not None:
+            goal_memory, dphi_dtg, _ = goal_step(
+                state.goal, pose=obs.pose, goal=obs.goal, dt_s=pf.dt_s, params=p.goal
+            )
+        else:
+            goal_memory = GoalState()
+        B = 1.0 - A
+        raw = arbitrate(phi, A, oa.dphi, dphi_dtg if layers.dtg else 0.0) + oa.dphi_centre
+        phi_ref = smooth_heading(state.phi_ref, raw, p.heading_smoothing)
+        heading_error = wrap_angle(phi_ref - phi)
+        cruise = p.cruise_fraction * pf.max_wheel_speed_mps
+        d_ahead = oa.d_ahead_m if layers.oa else math.inf
+        v_ref = speed_reference(
+            cruise_mps=cruise,
+            heading_error_rad=heading_error,
+            goal_distance_m=distance if layers.dtg else None,
+            goal_gain_per_s=p.goal_gain_per_s,
+            d_ahead_m=d_ahead,
+            slow_m=p.slow_m,
+            stop_m=p.stop_m,
+            min_fraction=p.min_speed_fraction,
+        )
+        # The hard cap: whatever L0's memory says, never faster than the path ahead allows.
+        v_safe = speed_reference(
+            cruise_mps=pf.max_wheel_speed_mps,
+            heading_error_rad=0.0,
+            goal_distance_m=None,
+            goal_gain_per_s=p.goal_gain_per_s,
+            d_ahead_m=d_ahead,
+            slow_m=p.slow_m,
+            stop_m=p.stop_m,
+            min_fraction=p.min_speed_fraction,
+        )
+        motion = state.motion or initial_motion_state(x, y)
+        motion, (u1, u2) = motion_step(
+            motion,
+            pose=obs.pose,
+            applied_wheels_mps=obs.wheels_mps,
+            v_ref_mps=v_ref,
+            phi_ref_rad=phi_ref,
+            wheel_base_m=pf.wheel_base_m,
+            dt_s=pf.dt_s,
+            params=p.motion,
+        )
+        u1 = min(max(u1, 0.0), 2.0 * v_safe) if math.isfinite(u1) else 0.0
+        u2 = u2 if math.isfinite(u2) else 0.0
+        wheels = saturate_wheels(
+            *wheels_from_controls(u1, u2), max_wheel_speed_mps=pf.max_wheel_speed_mps
+        )
+        new_state = dataclasses.replace(
+            state, motion=motion, avoidance=avoidance, goal=goal_memory, phi_ref=phi_ref
+        )
+        arb = Arbitration(
+            A=A, B=B, dphi_oa=oa.dphi, dphi_dtg=dphi_dtg, phi_ref=phi_ref, v_ref=v_ref
+        )
+        return new_state, ControlOutput(wheels_ref_mps=wheels, arb=arb, status="driving")

@@ -1,0 +1,83 @@
+"""``straight``: turn toward the goal and drive, no obstacle avoidance at all (a lower bound).
+
+Unlike ``gotogoal`` it has no safety stop: it measures what the scenes cost a robot that
+ignores its sensors. Heading loop ω = k·wrap(bearing − φ), speed falls with the heading error
+and near the goal; wheels from :func:`~zenfleet_agent.controller.unicycle_to_wheels`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from zenfleet_agent.controller import (
+    ControlOutput,
+    Observation,
+    Platform,
+    stopped,
+    unicycle_to_wheels,
+    wrap_angle,
+)
+from zenfleet_protocol.messages import Arbitration
+
+
+@dataclass(frozen=True, slots=True)
+class StraightParams:
+    heading_gain_per_s: float = 3.0
+    speed_gain_per_s: float = 1.0
+    cruise_fraction: float = 0.8
+
+
+@dataclass(frozen=True, slots=True)
+class StraightState:
+    """Stateless."""
+
+
+def head_for(
+    obs: Observation, platform: Platform, bearing_rad: float, speed_mps: float, gain: float
+) -> tuple[tuple[float, float], float]:
+    """Wheels that turn toward ``bearing_rad`` at ``speed_mps`` scaled by cos(error) ≥ 0.
+
+    Shared by the baselines: returns the wheels and the heading error (rad).
+    """
+    error = wrap_angle(bearing_rad - obs.pose[2])
+    v = speed_mps * max(0.0, math.cos(error))
+    wheels = unicycle_to_wheels(
+        v,
+        gain * error,
+        wheel_base_m=platform.wheel_base_m,
+        max_wheel_speed_mps=platform.max_wheel_speed_mps,
+    )
+    return wheels, error
+
+
+class Straight:
+    """Implements ``Controller[StraightState]``."""
+
+    name = "straight"
+
+    def __init__(self, platform: Platform, params: StraightParams | None = None) -> None:
+        self.platform = platform
+        self.params = params or StraightParams()
+
+    def initial_state(self) -> StraightState:
+        return StraightState()
+
+    def step(self, state: StraightState, obs: Observation) -> tuple[StraightState, ControlOutput]:
+        if not obs.enables.drive:
+            return state, stopped("stopped")
+        if obs.goal is None or not obs.enables.dtg:
+            return state, stopped("idle")
+        x, y, _ = obs.pose
+        dx, dy = obs.goal[0] - x, obs.goal[1] - y
+        distance = math.hypot(dx, dy)
+        if distance <= obs.goal_tolerance_m:
+            return state, stopped("arrived")
+        p = self.params
+        speed = min(
+            p.cruise_fraction * self.platform.max_wheel_speed_mps, p.speed_gain_per_s * distance
+        )
+        bearing = math.atan2(dy, dx)
+        wheels, error = head_for(obs, self.platform, bearing, speed, p.heading_gain_per_s)
+        arb = Arbitration(B=1.0, dphi_dtg=error, phi_ref=bearing, v_ref=speed)
+        return state, ControlOutput(wheels_ref_mps=wheels, arb=arb, status="driving")

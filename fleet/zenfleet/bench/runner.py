@@ -1,0 +1,193 @@
+"""The in-process bench runner: world engine and agent runtimes wired without Zenoh.
+
+Per tick k, exactly the code path of a distributed lockstep run (DESIGN §2):
+
+1. ``engine.sense()``;
+2. each agent's ``SensorPacket(tick, t, pose, wheels, ranges, contact, fields={})``, built as
+   world/zenfleet_world/service.py builds it, goes through ``encode()`` / ``decode()``;
+3. ``AgentRuntime.on_sensors(packet, now_s=t)`` — one runtime per agent, set up from
+   ``world_info(scenario, mode="lockstep")`` round-tripped through its codec;
+4. the answer's ``WheelCommand`` goes through ``encode()`` / ``decode()``;
+5. ``engine.step(wheels)`` integrates k -> k+1.
+
+So ``zenfleet bench --distributed`` (issue 3) can reproduce a :class:`RunResult` bit for bit.
+The run ends at ``max_ticks`` or as soon as every agent with a goal is ``arrived`` or
+``blocked`` (both latch in the controllers that report them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from zenfleet_agent.controller import Controller, Platform
+from zenfleet_agent.controllers import make_controller
+from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
+from zenfleet_protocol.messages import SensorPacket, WheelCommand, WorldInfo
+from zenfleet_world.engine import WorldEngine
+from zenfleet_world.scenario import Scenario
+from zenfleet_world.service import world_info
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["AgentTrace", "RunResult", "make_runtime", "run_in_process"]
+
+#: Statuses after which an agent with a goal is done for the purpose of ending a run early.
+TERMINAL = frozenset({"arrived", "blocked"})
+
+
+@dataclass(frozen=True, eq=False)
+class AgentTrace:
+    """What one agent did, tick by tick (T = ticks run).
+
+    ``poses`` (T + 1, 3) ``[x, y, φ]`` at ticks 0..T; ``wheels`` (T, 2) the commanded
+    ``[vR, vL]`` for ticks 0..T-1 (as decoded by the world); ``arb`` (T, 6) the arbitration
+    ``[A, B, dphi_oa, dphi_dtg, phi_ref, v_ref]`` the agent reported; ``status`` (T,) its
+    status; ``contacts`` the (tick, other) of every contact of a step k -> k+1.
+    """
+
+    id: str
+    start: tuple[float, float, float]
+    goal: tuple[float, float] | None
+    radius_m: float
+    wheel_base_m: float
+    oa_enabled: bool
+    poses: FloatArray
+    wheels: FloatArray
+    arb: FloatArray
+    status: tuple[str, ...]
+    contacts: tuple[tuple[int, str], ...]
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """One run of one scenario, seed and controller; ``mode`` is ``"in-process"`` here
+    (``"lockstep"`` for a distributed run that reproduces it)."""
+
+    scenario: Scenario
+    seed: int
+    controller: str
+    mode: str
+    ticks: int
+    dt_s: float
+    goal_tolerance_m: float
+    agents: dict[str, AgentTrace] = field(default_factory=dict)
+
+    def same_trajectories(self, other: RunResult) -> bool:
+        """Whether both runs have bit-identical poses and wheel commands for every agent."""
+        if self.ticks != other.ticks or set(self.agents) != set(other.agents):
+            return False
+        return all(
+            np.array_equal(a.poses, other.agents[k].poses)
+            and np.array_equal(a.wheels, other.agents[k].wheels)
+            for k, a in self.agents.items()
+        )
+
+
+def make_runtime(
+    agent_id: str,
+    controller: str,
+    info: WorldInfo,
+    *,
+    factory: Callable[[Platform], Controller[Any]] | None = None,
+) -> AgentRuntime:
+    """An agent runtime for ``agent_id`` running ``controller``, joined to world ``info``."""
+    runtime = AgentRuntime(
+        agent_id=agent_id,
+        controller_name=controller,
+        make_controller=factory or (lambda platform: make_controller(controller, platform)),
+    )
+    runtime.on_world_info(info)
+    return runtime
+
+
+def run_in_process(
+    scenario: Scenario,
+    *,
+    controller: str,
+    seed: int | None = None,
+    max_ticks: int | None = None,
+    controllers: dict[str, str] | None = None,
+) -> RunResult:
+    """Run ``scenario`` with every agent on ``controller`` (``controllers`` may override it
+    per agent id); ``seed`` replaces ``scenario.seed``; ``max_ticks`` defaults to the
+    scenario's duration / dt. Raises ValueError for an unknown controller name."""
+    import dataclasses
+
+    if seed is not None:
+        scenario = dataclasses.replace(scenario, seed=seed)
+    dt = scenario.world.dt_s
+    limit = max_ticks if max_ticks is not None else round(scenario.world.duration_s / dt)
+    engine = WorldEngine(scenario)
+    info = WorldInfo.decode(world_info(scenario, mode="lockstep").encode())
+    names = {a.id: (controllers or {}).get(a.id, controller) for a in scenario.agents}
+    runtimes = {
+        agent_id: make_runtime(agent_id, names[agent_id], info) for agent_id in engine.agent_ids
+    }
+    ids = engine.agent_ids
+    poses: dict[str, list[tuple[float, float, float]]] = {i: [] for i in ids}
+    wheels_log: dict[str, list[tuple[float, float]]] = {i: [] for i in ids}
+    arb_log: dict[str, list[tuple[float, ...]]] = {i: [] for i in ids}
+    status_log: dict[str, list[str]] = {i: [] for i in ids}
+    contacts: dict[str, list[tuple[int, str]]] = {i: [] for i in ids}
+    with_goal = [a.id for a in scenario.agents if a.goal is not None]
+    tick = 0
+    while tick < limit:
+        readings = engine.sense()
+        commands: dict[str, tuple[float, float]] = {}
+        for agent_id in ids:
+            reading = readings[agent_id]
+            packet = SensorPacket(
+                tick=engine.tick,
+                t=engine.t_s,
+                pose=reading.pose,
+                wheels=reading.wheels,
+                ranges=reading.ranges,
+                contact=reading.contact,
+                fields={},
+            )
+            packet = SensorPacket.decode(packet.encode())
+            out = runtimes[agent_id].on_sensors(packet, packet.t)
+            command = out.wheels or WheelCommand(tick=packet.tick, wheels=(0.0, 0.0))
+            commands[agent_id] = WheelCommand.decode(command.encode()).wheels
+            poses[agent_id].append(reading.pose)
+            wheels_log[agent_id].append(commands[agent_id])
+            a = out.state.arb
+            arb_log[agent_id].append((a.A, a.B, a.dphi_oa, a.dphi_dtg, a.phi_ref, a.v_ref))
+            status_log[agent_id].append(out.state.status)
+        for agent_id, other in engine.step(commands):
+            contacts[agent_id].append((tick, other))
+        tick += 1
+        if with_goal and all(status_log[i][-1] in TERMINAL for i in with_goal):
+            break
+    final = engine.poses()
+    agents: dict[str, AgentTrace] = {}
+    for spec in scenario.agents:
+        i = spec.id
+        agents[i] = AgentTrace(
+            id=i,
+            start=spec.start,
+            goal=spec.goal,
+            radius_m=spec.body.radius_m,
+            wheel_base_m=spec.body.wheel_base_m,
+            oa_enabled=spec.enable.oa,
+            poses=np.array([*poses[i], final[i]], dtype=np.float64).reshape(-1, 3),
+            wheels=np.array(wheels_log[i], dtype=np.float64).reshape(-1, 2),
+            arb=np.array(arb_log[i], dtype=np.float64).reshape(-1, 6),
+            status=tuple(status_log[i]),
+            contacts=tuple(contacts[i]),
+        )
+    return RunResult(
+        scenario=scenario,
+        seed=scenario.seed,
+        controller=controller,
+        mode="in-process",
+        ticks=tick,
+        dt_s=dt,
+        goal_tolerance_m=DEFAULT_GOAL_TOLERANCE_M,
+        agents=agents,
+    )

@@ -1,0 +1,57 @@
+"""Named suites of bench cases: a case is a label and a ``seed -> Scenario`` factory.
+
+Suites: ``paper`` (the paper's two experiments, scenarios/paper-*.toml), one suite per family
+of :mod:`zenfleet.bench.families` (``gap``, ``corridor``, …), ``families`` (all of them),
+``quick`` (the paper scenarios and one case of a few families, for a fast look), ``all``.
+A scenario *file* becomes a case whose seed replaces ``Scenario.seed`` (it only changes the
+sensor-noise draws); a family's seed also generates its scene.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from zenfleet.bench.families import FAMILIES
+from zenfleet_world.scenario import Scenario, load_scenario
+
+PAPER_SCENARIOS = ("paper-stationary", "paper-moving")
+QUICK_FAMILIES = ("gap", "corridor", "wall", "goalnear", "clutter", "crossing", "swap")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bench case: ``make(seed)`` builds its scenario for that seed."""
+
+    label: str
+    make: Callable[[int], Scenario]
+
+
+def scenario_case(ref: str) -> Case:
+    """A case from a built-in scenario name or a scenario file (ScenarioError if bad)."""
+    base = load_scenario(ref)
+    return Case(base.name, lambda seed: dataclasses.replace(base, seed=seed))
+
+
+def family_case(name: str) -> Case:
+    return Case(name, FAMILIES[name])
+
+
+def suite_names() -> tuple[str, ...]:
+    return ("paper", "quick", "families", "all", *FAMILIES)
+
+
+def suite(name: str) -> list[Case]:
+    """The cases of suite ``name``; ValueError names the choices."""
+    if name == "paper":
+        return [scenario_case(ref) for ref in PAPER_SCENARIOS]
+    if name == "quick":
+        return suite("paper") + [family_case(f) for f in QUICK_FAMILIES]
+    if name == "families":
+        return [family_case(f) for f in FAMILIES]
+    if name == "all":
+        return suite("paper") + suite("families")
+    if name in FAMILIES:
+        return [family_case(name)]
+    raise ValueError(f"unknown suite {name!r} (choose from {', '.join(suite_names())})")
