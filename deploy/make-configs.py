@@ -3,15 +3,19 @@
 
     python3 deploy/make-configs.py OUT_DIR --tls-dir DIR --routers router-a,router-b \
         --agents b1,b2,c1 [--world world] [--operators operator] [--observers monitor] \
-        [--namespace NS] [--lease-ms 3000] [--listen tls/[::]:7447] [--connect tls/127.0.0.1:7447]
+        [--namespace NS] [--lease-ms 3000] [--listen EP]... [--connect tls/127.0.0.1:7447]
 
 Every identity is the common name (CN) of its certificate (made by deploy/tls/make-certs.sh
 in ``--tls-dir``: ``ca.pem``, ``NAME.pem``, ``NAME-key.pem``). It writes one file per identity,
 ``OUT_DIR/NAME.json5``, that ``zenfleet router|world|agent|operator|monitor --zenoh-config``
 and zenohd accept:
 
-- routers: mode router, listen on ``--listen`` (TLS only), mTLS, and the access control below;
-  link them with ``zenfleet router --zenoh-config router-a.json5 --connect tls/HOST-B:7447``;
+- routers: mode router, listen on ``--listen`` (default ``tls/[::]:7447`` for the clients of
+  the host and ``quic/[::]:7447`` for the routers of other hosts), mTLS, and the access control
+  below; link them with ``zenfleet router --zenoh-config router-b.json5 --connect
+  quic/HOST-A:7447``. Links between hosts use QUIC (TLS 1.3 over UDP): over TLS-on-TCP, zenoh
+  1.10.2 does not expire the lease of a dead link while data is queued for it (measured: the
+  session hung for minutes), over QUIC it does, within the lease;
 - clients (world, agents, operators, observers): mode client, connect to ``--connect`` (the
   router of their host), their own certificate.
 
@@ -231,7 +235,7 @@ def _transport(tls_dir: Path, name: str, lease_ms: int, *, listen: bool) -> dict
         tls["listen_certificate"] = str(tls_dir / f"{name}.pem")
     return {
         "link": {
-            "protocols": ["tls"],  # no plain TCP, even if a --listen/--connect flag asks for it
+            "protocols": ["tls", "quic"],  # no plain TCP, even if a flag asks for it
             "tls": tls,
             # A frozen or unreachable process is declared gone after `lease_ms`.
             "tx": {"lease": lease_ms, "keep_alive": 4},
@@ -240,11 +244,11 @@ def _transport(tls_dir: Path, name: str, lease_ms: int, *, listen: bool) -> dict
 
 
 def router_config(
-    name: str, *, tls_dir: Path, listen: str, lease_ms: int, acl: dict[str, Any]
+    name: str, *, tls_dir: Path, listen: list[str], lease_ms: int, acl: dict[str, Any]
 ) -> dict[str, Any]:
     return {
         "mode": "router",
-        "listen": {"endpoints": [listen]},
+        "listen": {"endpoints": listen},
         **_common(),
         "transport": _transport(tls_dir, name, lease_ms, listen=True),
         "access_control": acl,
@@ -271,7 +275,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--observers", default="monitor", metavar="CN1,CN2")
     parser.add_argument("--namespace", metavar="NS", help="the fleet's --namespace, if any")
     parser.add_argument("--lease-ms", type=int, default=3000, metavar="MS")
-    parser.add_argument("--listen", default="tls/[::]:7447", metavar="EP", help="routers")
+    parser.add_argument(
+        "--listen",
+        action="append",
+        metavar="EP",
+        help="routers' endpoints, repeatable (default tls/[::]:7447 and quic/[::]:7447)",
+    )
     parser.add_argument("--connect", default="tls/127.0.0.1:7447", metavar="EP", help="clients")
     return parser
 
@@ -307,7 +316,11 @@ def main(argv: list[str] | None = None) -> int:
         write(
             name,
             router_config(
-                name, tls_dir=tls_dir, listen=args.listen, lease_ms=args.lease_ms, acl=acl
+                name,
+                tls_dir=tls_dir,
+                listen=args.listen or ["tls/[::]:7447", "quic/[::]:7447"],
+                lease_ms=args.lease_ms,
+                acl=acl,
             ),
             f"router {name} (mTLS, access control)",
         )

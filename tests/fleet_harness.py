@@ -12,7 +12,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeVar
@@ -152,3 +152,55 @@ def agent_ids_alive(samples: list[zenoh.Sample], live: set[str]) -> set[str]:
         else:
             live.discard(agent_id)
     return live
+
+
+DEPLOY = Path(__file__).resolve().parents[1] / "deploy"
+
+
+def secure_configs(
+    out: Path,
+    *,
+    routers: dict[str, Sequence[str]],
+    agents: Sequence[str],
+    observers: Sequence[str] = ("monitor",),
+    listen: Sequence[str],
+    connect: str,
+    extra_certs: Sequence[str] = (),
+) -> Path:
+    """Make a CA, certificates and mTLS + access-control configs with the deploy/ scripts.
+
+    ``routers`` maps each router CN to its SANs. Returns the folder of ``NAME.json5`` files;
+    certificates are in ``out/tls`` (also one per ``extra_certs`` name, for outsiders).
+    """
+    tls = out / "tls"
+    specs = [f"{name}={','.join(sans)}" for name, sans in routers.items()]
+    names = ["world", "operator", *observers, *agents, *extra_certs]
+    subprocess.run(
+        ["bash", str(DEPLOY / "tls" / "make-certs.sh"), str(tls), *specs, *names],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
+    configs = out / "configs"
+    subprocess.run(
+        [
+            sys.executable,
+            str(DEPLOY / "make-configs.py"),
+            str(configs),
+            "--tls-dir",
+            str(tls),
+            "--routers",
+            ",".join(routers),
+            "--agents",
+            ",".join(agents),
+            "--observers",
+            ",".join(observers),
+            *(arg for endpoint in listen for arg in ("--listen", endpoint)),
+            "--connect",
+            connect,
+        ],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
+    return configs

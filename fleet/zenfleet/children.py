@@ -63,10 +63,12 @@ class ChildGroup:
     env: dict[str, str] | None = None
     children: list[Child] = field(default_factory=list)
 
-    def start(self, name: str, args: Sequence[str]) -> Child:
+    def start(self, name: str, args: Sequence[str], *, prefix: Sequence[str] = ()) -> Child:
+        """Start ``python -m zenfleet ARGS``; ``prefix`` is a command that execs it (e.g.
+        ``ip netns exec NS``), so the child's pid is still the zenfleet process."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{name}.log"
-        argv = [sys.executable, "-m", "zenfleet", *args]
+        argv = [*prefix, sys.executable, "-m", "zenfleet", *args]
         env = dict(os.environ if self.env is None else self.env)
         env[PARENT_PID_ENV] = str(os.getpid())
         env.setdefault("PYTHONUNBUFFERED", "1")
