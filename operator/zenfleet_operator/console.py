@@ -106,6 +106,7 @@ class OperatorConsole(App[None]):
         #: Every line shown in the events pane (the pane itself only renders).
         self.lines: list[str] = []
         self.last_error: str | None = None
+        self._rows: dict[str, tuple[str, ...]] = {}
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -138,14 +139,16 @@ class OperatorConsole(App[None]):
                 self.say(event_line(update.agent_id, update.event))
         table = self.query_one("#fleet", DataTable)
         now = self.client.now_s()
-        existing = {key.value for key in table.rows}
         for view in self.client.view.all():
             row = fleet_row(view, now)
-            if view.id in existing:
-                for column, value in zip(FLEET_COLUMNS, row, strict=True):
-                    table.update_cell(view.id, column, value)
-            else:
+            old = self._rows.get(view.id)
+            if old is None:
                 table.add_row(*row, key=view.id)
+            else:  # only the cells that changed: a big fleet stays cheap to redraw
+                for column, value, before in zip(FLEET_COLUMNS, row, old, strict=True):
+                    if value != before:
+                        table.update_cell(view.id, column, value)
+            self._rows[view.id] = row
         self.sub_title = f"{len(self.client.view.live_ids())} agents live"
 
     def say(self, line: str, *, style: str = "") -> None:

@@ -11,10 +11,11 @@ import pytest
 from textual.pilot import Pilot
 from textual.widgets import DataTable, Static
 
-from fleet_harness import Fleet
+from fleet_harness import Fleet, wait_until
 from operator_harness import client_of, start_fleet
 from zenfleet_operator.console import CommandLine, OperatorConsole
 from zenfleet_operator.grammar import AGENT_VERBS
+from zenfleet_protocol import keys
 
 pytestmark = pytest.mark.integration
 
@@ -53,6 +54,24 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                     "both agents' states",
                     60,
                 )
+                assert fleet.probe is not None
+                operators = fleet.probe.watch_liveliness(keys.ALL_ALIVE_OPERATORS)
+                wait_until(
+                    operators,
+                    lambda samples: any(
+                        str(x.key_expr) == keys.alive_operator("test-operator") for x in samples
+                    ),
+                    timeout_s=30,
+                    what="the operator's liveliness token",
+                )
+                command = app.query_one(CommandLine)
+                await pilot.press(*"sto")
+                await pilot.press("tab")
+                assert command.value == "stop "
+                await pilot.press(*"a")
+                await pilot.press("tab")
+                assert command.value == "stop a"  # a1, a2 and all share only the "a"
+                command.value = ""
                 row = table.get_row("a1")
                 assert row[0] == "a1" and row[1] in ("driving", "arrived", "idle")
 
@@ -117,7 +136,7 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                 )
                 # history: up brings back the last line
                 await pilot.press("up")
-                assert app.query_one("#command").value == "stop zz9"  # type: ignore[attr-defined]
+                assert command.value == "stop zz9"
                 assert app.is_running
 
         asyncio.run(drive())
