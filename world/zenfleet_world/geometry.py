@@ -79,6 +79,10 @@ class Geometry:
     polygon_grid: Grid = field(init=False, repr=False)
     polygon_edge_counts: IntArray = field(init=False, repr=False)
     segment_discs: FloatArray = field(init=False, repr=False)
+    #: Grids of circles and segments dilated by ``sense_reach_m`` (see Grid.query_points).
+    sense_reach_m: float = 0.0
+    circle_sense_grid: Grid = field(init=False, repr=False)
+    segment_sense_grid: Grid = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Culling grids, built once per scenario (see zenfleet_world.spatial).
@@ -107,6 +111,21 @@ class Geometry:
         mid = 0.5 * (s[:, 0:2] + s[:, 2:4])
         half = 0.5 * np.hypot(s[:, 2] - s[:, 0], s[:, 3] - s[:, 1])
         object.__setattr__(self, "segment_discs", np.column_stack([mid, half]).reshape(-1, 3))
+        r = self.sense_reach_m
+        object.__setattr__(
+            self,
+            "circle_sense_grid",
+            Grid(c[:, :2] - c[:, 2:3] - r, c[:, :2] + c[:, 2:3] + r, cell_m=self.cell_m),
+        )
+        object.__setattr__(
+            self,
+            "segment_sense_grid",
+            Grid(
+                np.minimum(s[:, 0:2], s[:, 2:4]) - r,
+                np.maximum(s[:, 0:2], s[:, 2:4]) + r,
+                cell_m=self.cell_m,
+            ),
+        )
 
     @property
     def free_segments(self) -> FloatArray:
@@ -164,7 +183,15 @@ def build_geometry(scenario: Scenario) -> Geometry:
         polygon_edge_starts=start_array,
         n_walls=len(walls),
         cell_m=_cell_size(scenario),
+        sense_reach_m=_sense_reach(scenario),
     )
+
+
+def _sense_reach(scenario: Scenario) -> float:
+    """Largest body radius plus largest sensor range (m): how far any body can see."""
+    radii = [scenario.body.radius_m] + [a.body.radius_m for a in scenario.agents]
+    ranges = [scenario.sensors.range_m] + [a.sensors.range_m for a in scenario.agents]
+    return max(radii) + max(ranges)
 
 
 def _cell_size(scenario: Scenario) -> float:

@@ -234,14 +234,22 @@ def cast_flat(
     # Discs: static circles, then bodies and movers (gridded afresh, they move).
     extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
     dynamic = np.concatenate([np.column_stack([centre, radius_m]), extra], axis=0)
+    # Grids dilated by the sensing reach: one cell lookup per body finds its candidates.
+    far = float(reach.max()) + _EPS
     dyn_grid = Grid(
-        dynamic[:, :2] - dynamic[:, 2:3], dynamic[:, :2] + dynamic[:, 2:3], cell_m=geometry.cell_m
+        dynamic[:, :2] - dynamic[:, 2:3] - far,
+        dynamic[:, :2] + dynamic[:, 2:3] + far,
+        cell_m=geometry.cell_m,
     )
+    static_ok = far <= geometry.sense_reach_m
     # One pass over both kinds of disc: static (index < K) and dynamic (index >= K).
     n_static = len(geometry.circles)
     circles = np.concatenate([geometry.circles, dynamic], axis=0)
-    b_s, c_s = geometry.circle_grid.query(qlo, qhi)
-    b_d, c_d = dyn_grid.query(qlo, qhi)
+    if static_ok:
+        b_s, c_s = geometry.circle_sense_grid.query_points(centre)
+    else:
+        b_s, c_s = geometry.circle_grid.query(qlo, qhi)
+    b_d, c_d = dyn_grid.query_points(centre)
     b = np.concatenate([b_s, b_d])
     c = np.concatenate([c_s, c_d + n_static])
     keep = np.hypot(*(centre[b] - circles[c, :2]).T) - circles[c, 2] <= reach[b] + _EPS
@@ -254,7 +262,10 @@ def cast_flat(
 
     # Segments: walls, thin walls and polygon edges.
     segments = geometry.segments
-    b, g = geometry.segment_grid.query(qlo, qhi)
+    if static_ok:
+        b, g = geometry.segment_sense_grid.query_points(centre)
+    else:
+        b, g = geometry.segment_grid.query(qlo, qhi)
     keep = _point_segment(centre[b], segments[g]) <= reach[b] + _EPS
     s, g = _to_sensors(table, pose, b[keep], g[keep], geometry.segment_discs)
     keep = _point_segment(rim[s], segments[g]) <= table.sensor_range[s] + _EPS

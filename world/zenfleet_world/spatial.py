@@ -74,6 +74,26 @@ class Grid:
         out: IntArray = np.floor((xy - self.origin) / self.cell_m).astype(np.intp)
         return out
 
+    def query_points(self, xy: FloatArray) -> tuple[IntArray, IntArray]:
+        """``(query, item)`` pairs of the cell holding each point (Q, 2).
+
+        Built on boxes dilated by R, this returns every item within R (in the box sense) of
+        each point with one lookup per point, instead of a box query over several cells.
+        """
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if self.size == 0 or len(xy) == 0:
+            empty = np.zeros(0, dtype=np.intp)
+            return empty, empty
+        nx, ny = self.shape
+        cf = np.floor((xy - self.origin) / self.cell_m)
+        inside = (cf[:, 0] >= 0) & (cf[:, 0] < nx) & (cf[:, 1] >= 0) & (cf[:, 1] < ny)
+        c = np.where(inside[:, None], cf, 0.0).astype(np.intp)
+        cell = c[:, 1] * nx + c[:, 0]
+        first = self.starts[cell]
+        count = np.where(inside, self.starts[cell + 1] - first, 0)
+        q, pos = expand(first, count)
+        return q, self.items[pos]
+
     def query(self, lo: FloatArray, hi: FloatArray) -> tuple[IntArray, IntArray]:
         """``(query, item)`` pairs whose cells meet, for query boxes ``lo``, ``hi`` (Q, 2)."""
         lo = np.asarray(lo, dtype=np.float64).reshape(-1, 2)
