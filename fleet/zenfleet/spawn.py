@@ -229,9 +229,12 @@ class Supervisor:
     def start_all(self) -> None:
         for slot in self.slots.values():
             self._start(slot)
-        self._say(
-            f"{len(self.slots)} agents started ({', '.join(self.slots)}); logs in {self.plan.out}"
+        started = ", ".join(
+            f"{slot.agent_id} pid {slot.child.process.pid}"
+            for slot in self.slots.values()
+            if slot.child is not None
         )
+        self._say(f"{len(self.slots)} agents started ({started}); logs in {self.plan.out}")
 
     def poll(self) -> None:
         """Report exited agents, schedule their restarts, start the ones that are due.
@@ -263,7 +266,8 @@ class Supervisor:
                 self._say(f"{said}; restart {slot.failures} in {delay:.1f} s")
             if slot.restart_at_s is not None and now >= slot.restart_at_s:
                 self._start(slot)
-                self._say(f"agent {slot.agent_id} restarted")
+                pid = slot.child.process.pid if slot.child is not None else "?"
+                self._say(f"agent {slot.agent_id} restarted (pid {pid})")
 
     @property
     def all_done(self) -> bool:
