@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from debian import ensure_packages
+
 # Flags that work as root in a closed network: no sandbox (root), software GL, and no
 # background connections (they would be refused and slow the page down).
 CHROMIUM_FLAGS = (
@@ -40,17 +42,8 @@ CHROMIUM_FLAGS = (
 
 def ensure_chromium() -> str:
     """The chromium executable; installs Debian's ``chromium`` package when it is missing."""
-    found = shutil.which("chromium")
-    if found:
-        return found
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    subprocess.run(["apt-get", "update", "-qq"], check=True, env=env, timeout=600)
-    subprocess.run(
-        ["apt-get", "install", "-y", "-qq", "--no-install-recommends", "chromium"],
-        check=True,
-        env=env,
-        timeout=1200,
-    )
+    if shutil.which("chromium") is None:
+        ensure_packages("chromium")
     found = shutil.which("chromium")
     assert found, "chromium is not on PATH after apt-get install chromium"
     return found

@@ -24,6 +24,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import uuid
 from dataclasses import dataclass
@@ -136,17 +137,23 @@ def _free_port_check(host: str, port: int) -> None:
             raise SinkError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
 
 
-def _wait_port(host: str, port: int, child: subprocess.Popen[bytes], timeout_s: float) -> None:
+def _wait_port(
+    host: str,
+    port: int,
+    child: subprocess.Popen[bytes],
+    timeout_s: float,
+    what: str = "the web viewer server",
+) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if child.poll() is not None:
-            raise SinkError(f"the web viewer server exited with code {child.returncode}")
+            raise SinkError(f"{what} exited with code {child.returncode}")
         try:
             with socket.create_connection((host, port), timeout=0.2):
                 return
         except OSError:
             time.sleep(0.05)  # polling a socket: the viewer server has no other readiness signal
-    raise SinkError(f"the web viewer did not open port {port} within {timeout_s:.0f} s")
+    raise SinkError(f"{what} did not open port {port} within {timeout_s:.0f} s")
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
@@ -180,6 +187,7 @@ class Recorder:
         self.rec.set_log_tick_enabled(False)
         self.grpc_url: str | None = None
         self.viewer_url: str | None = None
+        self.native_viewer_pid: int | None = None
         self._web: subprocess.Popen[bytes] | None = None
         self._styled_version = -1
         self._had_movers = False
@@ -198,7 +206,7 @@ class Recorder:
                 host = _client_host(options.bind)
                 self.grpc_url = f"rerun+http://{host}:{options.grpc_port}/proxy"
             if options.spawn:
-                self.rec.spawn(port=options.spawn_port, connect=False)
+                self._spawn_native_viewer()
                 sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{options.spawn_port}/proxy"))
             if sinks:
                 self.rec.set_sinks(*sinks, default_blueprint=blueprint())
@@ -213,6 +221,35 @@ class Recorder:
             raise SinkError(
                 str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
             ) from None
+
+    def _spawn_native_viewer(self) -> None:
+        """Start the native viewer (the wheel's own binary, whatever PATH says), listening on
+        ``spawn_port``; it outlives the monitor, like ``rr.spawn``, so the user can keep looking."""
+        port = self.options.spawn_port
+        _free_port_check("127.0.0.1", port)
+        # Its stderr goes to an unlinked file: readable if it fails to start, never a full pipe.
+        with tempfile.TemporaryFile() as err:
+            viewer = subprocess.Popen(
+                [str(rerun_executable()), "--port", str(port), "--expect-data-soon"],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+                env=dict(os.environ, RERUN_APP_ONLY="true"),
+                start_new_session=True,
+            )
+            try:
+                _wait_port("127.0.0.1", port, viewer, timeout_s=30.0, what="the native viewer")
+            except SinkError:
+                if viewer.poll() is None:
+                    viewer.kill()
+                viewer.wait()
+                err.seek(0)
+                lines = err.read().decode(errors="replace").strip().splitlines()
+                display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+                hint = "" if display else " (no DISPLAY: use --save or --serve without a screen)"
+                detail = f": {lines[-1][:160]}" if lines else ""
+                raise SinkError(f"the native viewer did not start{hint}{detail}") from None
+        self.native_viewer_pid = viewer.pid
 
     def _start_web_viewer(self) -> None:
         # The SDK's own web server binds every interface; the rerun CLI honours --bind.

@@ -159,7 +159,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 viewer = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
                 print(f"{PROG}: recording to {args.save}; open it with: {viewer} {args.save}")
             if args.spawn:
-                print(f"{PROG}: native viewer started, listening on port {args.spawn_port}")
+                print(
+                    f"{PROG}: native viewer started (pid {recorder.native_viewer_pid}), "
+                    f"listening on port {args.spawn_port}"
+                )
             if recorder.viewer_url is not None:
                 print(f"{PROG}: web viewer at {recorder.viewer_url}")
                 print(f"{PROG}: gRPC at {recorder.grpc_url}")

@@ -98,3 +98,13 @@ def test_random_arguments_never_crash(
         code = exc.code
     assert code in (1, 2)
     one_line(capsys.readouterr().err)
+
+
+def test_spawn_without_a_display_is_exit_1(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["--spawn", "--spawn-port", str(free_port()), *DEAD]) == 1
+    line = one_line(capsys.readouterr().err)
+    assert "the native viewer did not start (no DISPLAY" in line
