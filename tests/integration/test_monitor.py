@@ -63,7 +63,7 @@ def test_monitor_started_before_the_fleet_records_the_whole_run(fleet: Fleet) ->
     ticks = world_ticks(probe)
     rrd = fleet.tmp / "run.rrd"
     stats = fleet.tmp / "stats.json"
-    monitor = start_monitor(fleet, "monitor", "--save", str(rrd), "--stats", str(stats))
+    monitor = start_monitor(fleet, "monitor", "--save", str(rrd), "--stats", str(stats), "--rays")
     wait_line(monitor, READY)
     start_fleet(fleet)
     ticks(80)  # 4 s of a 20 Hz world
@@ -97,6 +97,11 @@ def test_monitor_started_before_the_fleet_records_the_whole_run(fleet: Fleet) ->
         assert any("→ driving" in line for line in lines), lines
     counters = json.loads(stats.read_text())
     assert counters["rejected"] == {} and counters["worlds"] == 1
+    # --rays: every sensor of every agent, from its mount on the rim outwards
+    rays = [row for row in rec.column("/map/rays", "LineStrips2D:strips") if row]
+    sensors = sum(len(a.sensors.angles_rad) for a in SCENARIO.agents)
+    assert rays and len(rays[-1]) == sensors
+    assert all(len(strip) == 2 for strip in rays[-1])
 
 
 def test_monitor_started_after_the_fleet_and_restarted_mid_run(fleet: Fleet) -> None:
