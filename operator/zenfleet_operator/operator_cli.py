@@ -177,33 +177,34 @@ def _agent_verb(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -
     result = client.command(
         request.target, request.command.verb, request.command.args, timeout_s=args.ack_timeout
     )
-    extra: dict[str, Any] = {}
-    ok = result.ok
-    if args.verb == "goto" and args.wait and result.acked_ids():
-        goal = (request.command.args["x"], request.command.args["y"])
-        progress = _WaitProgress()
-        try:
-            arrival = client.wait_arrival(
-                result.acked_ids(),
-                goal=goal,
-                timeout_s=args.timeout,
-                on_progress=progress.show,
-                stop=stop.is_set,
-            )
-        finally:
-            progress.close()
-        extra = {"arrived": list(arrival.arrived), "pending": list(arrival.pending)}
-        ok = ok and arrival.ok
-        _report(result, args, extra)
-        if not args.json:
-            for agent_id in arrival.pending:
-                why = stop.reason if stop.is_set() else f"within {args.timeout:g} s"
-                print(f"{agent_id}: not arrived ({why})", flush=True)
-            if arrival.arrived:
-                print(f"arrived: {', '.join(arrival.arrived)}", flush=True)
+    waiting = args.verb == "goto" and args.wait and bool(result.acked_ids())
+    if not args.json:
+        _report(result, args, {})  # the acks first, so they show while waiting
+    if not waiting:
+        if args.json:
+            _report(result, args, {})
+        return EXIT_OK if result.ok else EXIT_FAILURE
+    goal = (request.command.args["x"], request.command.args["y"])
+    progress = _WaitProgress()
+    try:
+        arrival = client.wait_arrival(
+            result.acked_ids(),
+            goal=goal,
+            timeout_s=args.timeout,
+            on_progress=progress.show,
+            stop=stop.is_set,
+        )
+    finally:
+        progress.close()
+    if args.json:
+        _report(result, args, {"arrived": list(arrival.arrived), "pending": list(arrival.pending)})
     else:
-        _report(result, args, extra)
-    return EXIT_OK if ok else EXIT_FAILURE
+        for agent_id in arrival.pending:
+            why = stop.reason if stop.is_set() else f"within {args.timeout:g} s"
+            print(f"{agent_id}: not arrived ({why})", flush=True)
+        if arrival.arrived:
+            print(f"arrived: {', '.join(arrival.arrived)}", flush=True)
+    return EXIT_OK if result.ok and arrival.ok else EXIT_FAILURE
 
 
 class _WaitProgress:
