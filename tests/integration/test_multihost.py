@@ -7,8 +7,8 @@ access control of deploy/make-configs.py. B's link is then taken down for a few 
 agents must stop (wheels 0, status no-world), the world must hold their bodies, and on link up
 they resume and arrive. The times measured are printed (run with -s to see them).
 
-Needs root (ip netns); without it the test is skipped and says why, except where
-ZENFLEET_REQUIRE_NETNS=1 (CI), where it fails.
+Needs root (ip netns); without it the test is skipped and says why, except in CI (CI=true or
+ZENFLEET_REQUIRE_NETNS=1), where it fails instead.
 """
 
 from __future__ import annotations
@@ -325,8 +325,8 @@ def wait_log(child: Child, text: str, timeout_s: float) -> None:
 def hosts(tmp_path: Path) -> Iterator[Hosts]:
     reason = _netns_unavailable()
     if reason is not None:
-        if os.environ.get("ZENFLEET_REQUIRE_NETNS") == "1":
-            pytest.fail(f"ZENFLEET_REQUIRE_NETNS=1 but {reason}")
+        if os.environ.get("ZENFLEET_REQUIRE_NETNS") == "1" or os.environ.get("CI") == "true":
+            pytest.fail(f"CI must run the multi-host test, but {reason}")
         pytest.skip(reason)
     net = Net(run=f"zf{uuid.uuid4().hex[:8]}")
     routers = {f"router-{h}": [net.addr(h), "127.0.0.1", "localhost"] for h in HOSTS}

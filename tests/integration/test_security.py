@@ -258,3 +258,18 @@ def test_generated_router_config_denies_by_default_and_forbids_plain_tcp(
         client = make_config(BusOptions(zenoh_config=secure.config(name)))
         assert json.loads(client.get_json("mode")) == "client"
         assert json.loads(client.get_json("transport/link/tls/enable_mtls")) is True
+
+
+def test_the_committed_secure_example_is_what_the_generator_makes(tmp_path: Path) -> None:
+    example = Path(__file__).resolve().parents[2] / "deploy" / "secure-example"
+    subprocess.run(
+        [sys.executable, str(example.parent / "make-configs.py"), str(tmp_path),
+         "--tls-dir", "/etc/zenfleet/tls", "--routers", "router-a,router-b,router-c",
+         "--agents", "b1,b2,c1,c2"],
+        check=True, capture_output=True, timeout=60,
+    )  # fmt: skip
+    made = sorted(p.name for p in tmp_path.glob("*.json5"))
+    assert made == sorted(p.name for p in example.glob("*.json5"))
+    for name in made:
+        assert (tmp_path / name).read_text() == (example / name).read_text(), name
+        make_config(BusOptions(zenoh_config=example / name))  # zenoh accepts it
