@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import logging
 import sqlite3
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import msgpack
 import zenoh
@@ -39,12 +41,13 @@ from zenfleet_protocol.process import RuntimeFailure, StopFlag
 log = logging.getLogger("zenfleet.agent")
 
 _MSG_MARK = "/msg/"
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, slots=True)
 class AgentTiming:
-    #: Heartbeat period while no sensor packet arrives (the state message is the heartbeat);
-    #: also the longest a command waits for the loop when no sensors arrive.
+    #: Heartbeat period while no sensor packet arrives (the state message is the heartbeat).
+    #: The loop also wakes at once for each sensor packet and each command.
     heartbeat_s: float = 0.1
     #: How long one world/info query may take.
     info_timeout_s: float = 1.0
@@ -115,18 +118,27 @@ def run_agent(
     commands: Inbox[zenoh.Query] = Inbox(256)
     messages: Inbox[tuple[str, bytes]] = Inbox(256)
     bad = _BadInput()
+    wake = threading.Event()
+
+    def wake_after(put: Callable[[T], None], item: T) -> None:
+        put(item)
+        wake.set()
+
     state_pub = session.declare_publisher(keys.agent_state(agent_id))
     wheels_pub = session.declare_publisher(
         keys.agent_wheels(agent_id), congestion_control=zenoh.CongestionControl.DROP
     )
     events_pub = session.declare_publisher(keys.agent_events(agent_id))
     sensor_sub = session.declare_subscriber(
-        keys.agent_sensors(agent_id), lambda sample: sensors.put(sample.payload.to_bytes())
+        keys.agent_sensors(agent_id),
+        lambda sample: wake_after(sensors.put, sample.payload.to_bytes()),
     )
     world_sub = session.liveliness().declare_subscriber(
         keys.ALIVE_WORLD, lambda sample: world_liveliness.put(sample.kind), history=True
     )
-    ctl = session.declare_queryable(keys.agent_ctl_queryable(agent_id), commands.put)
+    ctl = session.declare_queryable(
+        keys.agent_ctl_queryable(agent_id), lambda query: wake_after(commands.put, query)
+    )
     msg_sub = session.declare_subscriber(
         keys.agent_msg(agent_id),
         lambda sample: messages.put((str(sample.key_expr), sample.payload.to_bytes())),
@@ -222,7 +234,11 @@ def run_agent(
                 world_alive = alive
             if not runtime.has_world and world_alive:
                 fetch_info()
-            payload = sensors.wait(timing.heartbeat_s)
+            # Wake on a sensor packet or a command, or after a heartbeat period. The flag is
+            # cleared before taking, so nothing put after the wake-up is missed.
+            wake.wait(timing.heartbeat_s)
+            wake.clear()
+            payload = sensors.take()
             now = clock()
             replies = take_commands()
             take_messages(now)
