@@ -1,7 +1,9 @@
 """Controllers selectable by name (``zenfleet agent --controller NAME``, ``zenfleet bench``).
 
-``paper`` (the default) is the layered controller of the paper; ``apf``, ``orca`` and
-``straight`` are the baselines it is measured against, ``gotogoal`` the walking skeleton's.
+``paper`` (the default) is the layered controller of the paper with our completions;
+``paper-static`` the same without the velocity-aware prediction (the paper-only ablation);
+``apf``, ``orca`` and ``straight`` are the baselines it is measured against, ``gotogoal`` the
+walking skeleton's.
 ``orca`` is offered only when its optional dependency (``pyrvo``, extra ``orca``) imports.
 """
 
@@ -14,13 +16,16 @@ from zenfleet_agent import orca
 from zenfleet_agent.apf import Apf
 from zenfleet_agent.controller import Controller, Platform
 from zenfleet_agent.gotogoal import GoToGoal
-from zenfleet_agent.paper import PaperController
+from zenfleet_agent.paper import PaperController, static_params
 from zenfleet_agent.straight import Straight
 
 DEFAULT_CONTROLLER = "paper"
 
 _FACTORIES: dict[str, Callable[[Platform], Controller[Any]]] = {
     "paper": PaperController,
+    "paper-static": lambda platform: PaperController(
+        platform, static_params(), name="paper-static"
+    ),
     "apf": Apf,
     "straight": Straight,
     "gotogoal": GoToGoal,

@@ -79,12 +79,24 @@ class PaperState:
     best_t_s: float = 0.0
 
 
+def static_params() -> PaperParams:
+    """The ablation: everything as ``paper`` but L1 without velocity-aware prediction."""
+    base = PaperParams()
+    avoidance = dataclasses.replace(
+        base.avoidance, prediction=dataclasses.replace(base.avoidance.prediction, horizons_s=())
+    )
+    return dataclasses.replace(base, avoidance=avoidance)
+
+
 class PaperController:
     """Implements ``Controller[PaperState]`` for one platform."""
 
     name = "paper"
 
-    def __init__(self, platform: Platform, params: PaperParams | None = None) -> None:
+    def __init__(
+        self, platform: Platform, params: PaperParams | None = None, *, name: str = "paper"
+    ) -> None:
+        self.name = name
         self.platform = platform
         self.params = params or PaperParams()
         self._angles = np.asarray(platform.sensor_angles_rad, dtype=np.float64)

@@ -20,13 +20,14 @@ Completions measured on the prototype (issue 8) and kept here:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from zenfleet_agent.controller import wrap_angle
 from zenfleet_agent.paper_layers.l0_motion import lyapunov_step
+from zenfleet_agent.paper_layers.prediction import PredictionParams, Tracks, predict
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -55,21 +56,27 @@ class AvoidanceParams:
     side_release_ticks: int = 20  # free ticks before the passing side is forgotten
     side_switch_rad: float = 0.35  # re-choose the side once the obstacle is this far across
     u_limit: float = 2.0  # |u| of eq. 16 in units of (1 + dt·D)/dt: anti-wind-up
+    prediction: PredictionParams = field(default_factory=PredictionParams)
 
 
 @dataclass(frozen=True, slots=True)
 class AvoidanceState:
-    """L1 memory: eq. 16's u^(k-1), e^(k-1), the latched side, the point memory."""
+    """L1 memory: eq. 16's u and e of the last tick, the last unit force (whose measured rate of
+    change is the realised u^(k-1), as L0 uses the measured wheels), the latched side and the
+    point memory."""
 
     u_r: float = 0.0
     u_phi: float = 0.0
     e_r: float = 0.0
     e_phi: float = 0.0
+    f_r: float = 0.0  # unit force components of the last tick (cos θ, sin θ)
+    f_phi: float = 0.0
     side: int = 0  # +1, -1, or 0 = not engaged
     free_ticks: int = 0
     points: FloatArray | None = None  # (K, S, 2) world-frame points of the last K ticks
     valid: BoolArray | None = None  # (K, S)
     slot: int = 0
+    tracks: Tracks | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -244,6 +251,10 @@ def avoidance_step(
     x, y, phi = pose
     memory, memory_ok, slot = remember(state, pts, valid, params.memory_ticks)
     flat = memory.reshape(-1, 2)[memory_ok.reshape(-1)]
+    tracks = state.tracks
+    if params.prediction.horizons_s:
+        tracks, ahead_pts = predict(tracks, pts, valid, dt_s=dt_s, params=params.prediction)
+        flat = np.concatenate([flat, ahead_pts], axis=0)
     rel = flat - np.array([x, y])
     c, s = math.cos(phi), math.sin(phi)
     x_r = rel[:, 0] * c + rel[:, 1] * s
@@ -299,7 +310,14 @@ def avoidance_step(
         side = 0 if free >= params.side_release_ticks else state.side
         out = AvoidanceOutput(False, 0.0, 0.0, 0.0, d_ahead, 0.0, side, 0.0, dphi_centre)
         return (
-            AvoidanceState(points=memory, valid=memory_ok, slot=slot, free_ticks=free, side=side),
+            AvoidanceState(
+                points=memory,
+                valid=memory_ok,
+                slot=slot,
+                free_ticks=free,
+                side=side,
+                tracks=tracks,
+            ),
             out,
         )
     f = repulsive_force(rel, d, gate, params.k_rep)
@@ -314,15 +332,18 @@ def avoidance_step(
         fresh = True
     target = side * (math.pi / 2.0 + params.floor_bias_rad * floor)
     e_r, e_phi = force_errors(theta, target)
+    f_r, f_phi = math.cos(theta), math.sin(theta)
+    # u^(k-1) of eq. 16 is the realised rate of the force (eq. 14: Ḟ = u), measured from the
+    # last two ticks: the incremental law then has no memory to wind up.
     u_r = lyapunov_step(
-        0.0 if fresh else state.u_r,
+        0.0 if fresh else (f_r - state.f_r) / dt_s,
         e_r,
         0.0 if fresh else state.e_r,
         gain_per_s=params.D_r_per_s,
         dt_s=dt_s,
     )
     u_phi = lyapunov_step(
-        0.0 if fresh else state.u_phi,
+        0.0 if fresh else (f_phi - state.f_phi) / dt_s,
         e_phi,
         0.0 if fresh else state.e_phi,
         gain_per_s=params.D_phi_per_s,
@@ -336,11 +357,14 @@ def avoidance_step(
         u_phi=u_phi,
         e_r=e_r,
         e_phi=e_phi,
+        f_r=f_r,
+        f_phi=f_phi,
         side=side,
         free_ticks=0,
         points=memory,
         valid=memory_ok,
         slot=slot,
+        tracks=tracks,
     )
     threat = float(np.max(path)) if len(path) else 0.0
     return new_state, AvoidanceOutput(

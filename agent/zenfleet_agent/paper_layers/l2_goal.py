@@ -41,6 +41,8 @@ class GoalState:
     u_phi: float = 0.0
     e_r: float = 0.0
     e_phi: float = 0.0
+    g_r: float = 0.0  # unit force components of the last tick: their rate is u^(k-1)
+    g_phi: float = 0.0
     active: bool = False
 
 
@@ -70,13 +72,19 @@ def goal_step(
     _, theta_rep, _, _ = decompose_force(-f_x, -f_y, phi)
     theta = wrap_angle(theta_rep)  # θ' = φ − θ_atr
     e_r, e_phi = force_errors(theta, 0.0)
-    prev = state if state.active else GoalState()
-    u_r = lyapunov_step(prev.u_r, e_r, prev.e_r, gain_per_s=params.D_r_per_s, dt_s=dt_s)
-    u_phi = lyapunov_step(prev.u_phi, e_phi, prev.e_phi, gain_per_s=params.D_phi_per_s, dt_s=dt_s)
+    g_r, g_phi = math.cos(theta), math.sin(theta)
+    # As in L1: u^(k-1) is the realised rate of the (unit) force, measured over the last tick.
+    if state.active:
+        u_r_prev, u_phi_prev = (g_r - state.g_r) / dt_s, (g_phi - state.g_phi) / dt_s
+        e_r_prev, e_phi_prev = state.e_r, state.e_phi
+    else:
+        u_r_prev = u_phi_prev = e_r_prev = e_phi_prev = 0.0
+    u_r = lyapunov_step(u_r_prev, e_r, e_r_prev, gain_per_s=params.D_r_per_s, dt_s=dt_s)
+    u_phi = lyapunov_step(u_phi_prev, e_phi, e_phi_prev, gain_per_s=params.D_phi_per_s, dt_s=dt_s)
     u_r, u_phi = limit_norm(u_r, u_phi, params.u_limit * (1.0 / dt_s + params.D_r_per_s))
     theta_des = desired_relative_angle(u_r, u_phi, theta)
     return (
-        GoalState(u_r=u_r, u_phi=u_phi, e_r=e_r, e_phi=e_phi, active=True),
+        GoalState(u_r=u_r, u_phi=u_phi, e_r=e_r, e_phi=e_phi, g_r=g_r, g_phi=g_phi, active=True),
         orientation_change(theta_des, theta),
         theta,
     )

@@ -1,7 +1,7 @@
 """``zenfleet bench``: run suites and scenario files in-process, write JSON, draw figures.
 
     zenfleet bench [--suite NAME]… [--scenario FILE]… [--controller NAME]… [--seeds N]
-                   [--json FILE] [--plots DIR]
+                   [--distributed] [--json FILE] [--plots DIR]
 
 Every (case, seed, controller) is one :func:`~zenfleet.bench.runner.run_in_process` run; the
 JSON (DESIGN §6) is ``{runs: [{scenario, seed, controller, mode, ticks, agents: [...]}]}``
@@ -72,6 +72,12 @@ def build_parser() -> OneLineParser:
     parser.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
     parser.add_argument("--plots", type=Path, metavar="DIR", help="draw figures into DIR")
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
+    parser.add_argument(
+        "--distributed",
+        action="store_true",
+        help="run each case over real processes (router, world --lockstep, one per agent); "
+        "reproduces the in-process run bit for bit",
+    )
     return parser
 
 
@@ -146,7 +152,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                     except ScenarioError as exc:
                         raise UsageError(str(exc)) from None
                     started = time.perf_counter()
-                    result = run_in_process(scenario, controller=controller, seed=seed)
+                    if args.distributed:
+                        from zenfleet.bench.distributed import run_distributed
+
+                        result = run_distributed(scenario, controller=controller, seed=seed)
+                    else:
+                        result = run_in_process(scenario, controller=controller, seed=seed)
                     metrics = agent_metrics(result)
                     collected += metrics
                     runs.append(run_record(result, metrics, scenario_name=case.label))

@@ -86,6 +86,11 @@ def clearances(result: RunResult) -> dict[str, float]:
             n = min(len(other.poses), len(trace.poses))
             d = np.hypot(*(trace.poses[:n, :2] - other.poses[:n, :2]).T)
             best = min(best, float((d - trace.radius_m - other.radius_m).min()))
+        movers = result.movers
+        if movers.shape[1] and len(movers) >= len(trace.poses):
+            m = movers[: len(trace.poses)]
+            d = np.hypot(m[..., 0] - trace.poses[:, None, 0], m[..., 1] - trace.poses[:, None, 1])
+            best = min(best, float((d - m[..., 2] - trace.radius_m).min()))
         out[trace.id] = best
     return out
 

@@ -49,6 +49,17 @@ def plot_run(result: RunResult, path: Path, *, title: str | None = None) -> Path
         ax.plot(*trace.start[:2], "o", color=colour)
         if trace.goal is not None:
             ax.plot(*trace.goal, "*", color=colour, ms=14)
+    for k in range(result.movers.shape[1]):
+        track = result.movers[:, k]
+        ax.plot(track[:, 0], track[:, 1], ":", color="0.5", lw=1)
+        ax.add_patch(
+            Circle(
+                (float(track[-1, 0]), float(track[-1, 1])),
+                float(track[-1, 2]),
+                color="0.6",
+                alpha=0.5,
+            )
+        )
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title or f"{sc.name} seed {result.seed} — {result.controller}")
     ax.set_xlabel("x (m)")

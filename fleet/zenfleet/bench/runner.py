@@ -3,7 +3,7 @@
 Per tick k, exactly the code path of a distributed lockstep run (DESIGN §2):
 
 1. ``engine.sense()``;
-2. each agent's ``SensorPacket(tick, t, pose, wheels, ranges, contact, fields={})``, built as
+2. each agent's ``SensorPacket(tick, t, pose, wheels, ranges, contact, fields)``, built as
    world/zenfleet_world/service.py builds it, goes through ``encode()`` / ``decode()``;
 3. ``AgentRuntime.on_sensors(packet, now_s=t)`` — one runtime per agent, set up from
    ``world_info(scenario, mode="lockstep")`` round-tripped through its codec;
@@ -76,6 +76,8 @@ class RunResult:
     dt_s: float
     goal_tolerance_m: float
     agents: dict[str, AgentTrace] = field(default_factory=dict)
+    #: (T + 1, M, 3) ``[x, y, r]`` of the scenario's scripted movers at ticks 0..T.
+    movers: FloatArray = field(default_factory=lambda: np.zeros((1, 0, 3)))
 
     def same_trajectories(self, other: RunResult) -> bool:
         """Whether both runs have bit-identical poses and wheel commands for every agent."""
@@ -135,8 +137,10 @@ def run_in_process(
     status_log: dict[str, list[str]] = {i: [] for i in ids}
     contacts: dict[str, list[tuple[int, str]]] = {i: [] for i in ids}
     with_goal = [a.id for a in scenario.agents if a.goal is not None]
+    mover_log: list[tuple[tuple[float, float, float], ...]] = []
     tick = 0
     while tick < limit:
+        mover_log.append(engine.movers())
         readings = engine.sense()
         commands: dict[str, tuple[float, float]] = {}
         for agent_id in ids:
@@ -148,7 +152,7 @@ def run_in_process(
                 wheels=reading.wheels,
                 ranges=reading.ranges,
                 contact=reading.contact,
-                fields={},
+                fields=reading.fields,
             )
             packet = SensorPacket.decode(packet.encode())
             out = runtimes[agent_id].on_sensors(packet, packet.t)
@@ -165,6 +169,7 @@ def run_in_process(
         if with_goal and all(status_log[i][-1] in TERMINAL for i in with_goal):
             break
     final = engine.poses()
+    mover_log.append(engine.movers())
     agents: dict[str, AgentTrace] = {}
     for spec in scenario.agents:
         i = spec.id
@@ -190,4 +195,5 @@ def run_in_process(
         dt_s=dt,
         goal_tolerance_m=DEFAULT_GOAL_TOLERANCE_M,
         agents=agents,
+        movers=np.array(mover_log, dtype=np.float64).reshape(len(mover_log), -1, 3),
     )

@@ -1,0 +1,249 @@
+"""``zenfleet bench --distributed``: the in-process run, over real processes in lockstep.
+
+One run = a Zenoh router on a free loopback port, ``zenfleet world --lockstep`` on the
+scenario (written as TOML by :func:`~zenfleet_world.scenario_toml.dump_scenario`, so a
+generated scenario or a seed override reaches the world exactly), and one ``zenfleet agent``
+process per agent, all in a fresh namespace. This process watches as a plain Zenoh client and
+records what the in-process runner records, from the bus:
+
+- poses and movers of ticks 0..T from ``zenfleet/world/state``; the contacts of step k -> k+1
+  from the state of tick k+1;
+- the wheels each agent sent for tick k (the first ``WheelCommand`` with that tick, decoded
+  as the world decodes it), and its arbitration and status from its ``AgentState`` of tick k.
+
+The run ends, as in :func:`~zenfleet.bench.runner.run_in_process`, after ``max_ticks`` steps or
+after the first tick at which every agent with a goal is ``arrived`` or ``blocked``; then
+every process is stopped. Because the world steps exactly like the in-process loop, with the
+same commands through the same codecs, the :class:`RunResult` is equal to the in-process one
+bit for bit (``mode`` aside).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import socket
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from zenfleet.bench.runner import TERMINAL, AgentTrace, RunResult
+from zenfleet.children import ChildGroup
+from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M
+from zenfleet_protocol import keys
+from zenfleet_protocol.bus import BusOptions, open_session
+from zenfleet_protocol.channels import Inbox
+from zenfleet_protocol.messages import AgentState, ProtocolError, WheelCommand, WorldState
+from zenfleet_protocol.process import RuntimeFailure
+from zenfleet_world.scenario import Scenario
+from zenfleet_world.scenario_toml import dump_scenario
+
+__all__ = ["run_distributed"]
+
+
+@dataclass
+class _Record:
+    """What the bus showed, per tick."""
+
+    states: dict[int, WorldState] = field(default_factory=dict)
+    wheels: dict[str, dict[int, tuple[float, float]]] = field(default_factory=dict)
+    agents: dict[str, dict[int, AgentState]] = field(default_factory=dict)
+
+    def fold(self, key: str, payload: bytes) -> None:
+        try:
+            if key == keys.WORLD_STATE:
+                state = WorldState.decode(payload)
+                self.states.setdefault(state.tick, state)
+                return
+            parsed = keys.parse_agent_key(key)
+            if parsed.topic == "wheels":
+                command = WheelCommand.decode(payload)
+                self.wheels.setdefault(parsed.agent_id, {}).setdefault(command.tick, command.wheels)
+            elif parsed.topic == "state":
+                agent = AgentState.decode(payload)
+                self.agents.setdefault(parsed.agent_id, {}).setdefault(agent.tick, agent)
+        except (ProtocolError, keys.InvalidIdError):
+            return  # nothing else publishes on a fresh namespace; never fatal anyway
+
+    def ticks_run(self, ids: list[str], with_goal: list[str], limit: int) -> int | None:
+        """T once the run is complete on the bus (see the module docstring), else None."""
+        k = 0
+        while k < limit:
+            have = all(k in self.agents.get(i, {}) and k in self.wheels.get(i, {}) for i in ids)
+            if not have or k + 1 not in self.states:
+                return None
+            if with_goal and all(self.agents[i][k].status in TERMINAL for i in with_goal):
+                return k + 1
+            k += 1
+        return limit if limit in self.states else None
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _wait_port(port: int, group: ChildGroup, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        _check(group)
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)  # polling a socket: the router has no other readiness signal
+    raise RuntimeFailure(f"the router did not open port {port} within {timeout_s:.0f} s")
+
+
+def _check(group: ChildGroup) -> None:
+    child = group.first_exited()
+    if child is not None:
+        raise RuntimeFailure(f"{child.name} exited: {child.last_line() or 'no output'}")
+
+
+def run_distributed(
+    scenario: Scenario,
+    *,
+    controller: str,
+    seed: int | None = None,
+    max_ticks: int | None = None,
+    workdir: Path | None = None,
+    timeout_s: float = 600.0,
+) -> RunResult:
+    """Run ``scenario`` over real processes in lockstep; see the module docstring.
+
+    ``seed`` replaces ``scenario.seed``; ``max_ticks`` defaults to duration / dt; process logs
+    go to ``workdir/logs`` (a temporary folder by default). Raises RuntimeFailure if a process
+    dies or the run does not finish within ``timeout_s``.
+    """
+    if seed is not None:
+        scenario = dataclasses.replace(scenario, seed=seed)
+    dt = scenario.world.dt_s
+    limit = max_ticks if max_ticks is not None else round(scenario.world.duration_s / dt)
+    ids = [a.id for a in scenario.agents]
+    with_goal = [a.id for a in scenario.agents if a.goal is not None]
+    with tempfile.TemporaryDirectory(prefix="zenfleet-bench-") as tmp:
+        folder = workdir or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        scenario_file = folder / "scenario.toml"
+        scenario_file.write_text(dump_scenario(scenario), encoding="utf-8")
+        port = _free_port()
+        endpoint = f"tcp/127.0.0.1:{port}"
+        namespace = f"bench-{uuid.uuid4().hex[:12]}"
+        bus = ["--connect", endpoint, "--namespace", namespace]
+        group = ChildGroup(log_dir=folder / "logs")
+        inbox: Inbox[tuple[str, bytes]] = Inbox(1_000_000)
+        record = _Record()
+        with group.running():
+            group.start("router", ["router", "--listen", endpoint])
+            _wait_port(port, group, 30.0)
+            options = BusOptions(connect=(endpoint,), namespace=namespace)
+            with open_session(options) as session:
+                subs = [
+                    session.declare_subscriber(
+                        key, lambda s: inbox.put((str(s.key_expr), s.payload.to_bytes()))
+                    )
+                    for key in (keys.WORLD_STATE, keys.ALL_AGENT_WHEELS, keys.ALL_AGENT_STATES)
+                ]
+                try:
+                    group.start(
+                        "world",
+                        [
+                            "world",
+                            "--scenario",
+                            str(scenario_file),
+                            "--lockstep",
+                            "--ticks",
+                            str(limit),
+                            "--log-level",
+                            "WARNING",
+                            *bus,
+                        ],
+                    )
+                    for agent_id in ids:
+                        group.start(
+                            f"agent-{agent_id}",
+                            ["agent", "--id", agent_id, "--controller", controller, *bus],
+                        )
+                    ticks = _collect(inbox, record, group, ids, with_goal, limit, timeout_s)
+                finally:
+                    for sub in subs:
+                        sub.undeclare()
+    return _result(scenario, controller, record, ticks)
+
+
+def _collect(  # noqa: PLR0917 - internal
+    inbox: Inbox[tuple[str, bytes]],
+    record: _Record,
+    group: ChildGroup,
+    ids: list[str],
+    with_goal: list[str],
+    limit: int,
+    timeout_s: float,
+) -> int:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        inbox.wait(0.2)
+        for key, payload in inbox.drain():
+            record.fold(key, payload)
+        ticks = record.ticks_run(ids, with_goal, limit)
+        if ticks is not None:
+            return ticks
+        world = next(c for c in group.children if c.name == "world")
+        if world.exited() not in (None, 0):
+            raise RuntimeFailure(f"world exited: {world.last_line() or 'no output'}")
+        for child in group.children:
+            if child.name.startswith("agent-") and child.exited() is not None:
+                raise RuntimeFailure(f"{child.name} exited: {child.last_line() or 'no output'}")
+    raise RuntimeFailure(f"the distributed run did not finish within {timeout_s:.0f} s")
+
+
+def _result(scenario: Scenario, controller: str, record: _Record, ticks: int) -> RunResult:
+    agents: dict[str, AgentTrace] = {}
+    for spec in scenario.agents:
+        i = spec.id
+        states = [record.agents[i][k] for k in range(ticks)]
+        agents[i] = AgentTrace(
+            id=i,
+            start=spec.start,
+            goal=spec.goal,
+            radius_m=spec.body.radius_m,
+            wheel_base_m=spec.body.wheel_base_m,
+            oa_enabled=spec.enable.oa,
+            poses=np.array(
+                [record.states[k].agents[i] for k in range(ticks + 1)], dtype=np.float64
+            ).reshape(-1, 3),
+            wheels=np.array([record.wheels[i][k] for k in range(ticks)], dtype=np.float64).reshape(
+                -1, 2
+            ),
+            arb=np.array(
+                [
+                    (s.arb.A, s.arb.B, s.arb.dphi_oa, s.arb.dphi_dtg, s.arb.phi_ref, s.arb.v_ref)
+                    for s in states
+                ],
+                dtype=np.float64,
+            ).reshape(-1, 6),
+            status=tuple(s.status for s in states),
+            contacts=tuple(
+                (k, other)
+                for k in range(ticks)
+                for agent_id, other in record.states[k + 1].contacts
+                if agent_id == i
+            ),
+        )
+    movers = [record.states[k].movers for k in range(ticks + 1)]
+    return RunResult(
+        scenario=scenario,
+        seed=scenario.seed,
+        controller=controller,
+        mode="lockstep",
+        ticks=ticks,
+        dt_s=scenario.world.dt_s,
+        goal_tolerance_m=DEFAULT_GOAL_TOLERANCE_M,
+        agents=agents,
+        movers=np.array(movers, dtype=np.float64).reshape(len(movers), -1, 3),
+    )

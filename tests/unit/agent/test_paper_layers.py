@@ -1,0 +1,227 @@
+"""Each equation of the paper's layers on its own (docs/controller.md maps them)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from zenfleet_agent.paper_layers import arbitration, l0_motion, l1_avoidance, l2_goal
+
+DT = 0.05
+L = 0.3
+finite = st.floats(-5.0, 5.0, allow_nan=False)
+
+
+@pytest.mark.parametrize(("gain", "plant"), [(8.0, 2.0), (8.0, L), (4.0, 1.0)])
+def test_eq9_drives_sigma_to_zero_at_rate_D(gain: float, plant: float) -> None:
+    # Plant of eq. 7 in discrete time: sigma^(k+1) = sigma^k - (dt / plant_gain) u^k.
+    sigma, sigma_prev, u = 1.0, 0.0, 0.0
+    ratios = []
+    for k in range(10):
+        u = l0_motion.lyapunov_step(
+            u, sigma, sigma_prev if k else 0.0, gain_per_s=gain, dt_s=DT, plant_gain=plant
+        )
+        if k == 0:
+            u = (plant / DT) * (1 + DT * gain) * sigma  # from rest, as the controller starts
+        sigma_prev, sigma = sigma, sigma - (DT / plant) * u
+        ratios.append(sigma / sigma_prev)
+    assert ratios[1:] == pytest.approx([1 - DT * gain] * 9)
+
+
+def test_eq9_without_the_plant_gain_is_unstable_for_the_heading_loop() -> None:
+    # The prototype's finding: u2 += (1/dt)(...) instead of (L/dt)(...) diverges (root ~ -2.96).
+    sigma, sigma_prev, u = 0.1, 0.1, 0.0
+    for _ in range(40):
+        u, sigma_prev = (
+            l0_motion.lyapunov_step(u, sigma, sigma_prev, gain_per_s=8.0, dt_s=DT),
+            sigma,
+        )
+        sigma -= (DT / L) * u
+    assert abs(sigma) > 10.0
+
+
+@given(finite, finite)
+def test_eq10_inverts_eq6(v_right: float, v_left: float) -> None:
+    u1, u2 = l0_motion.controls_from_wheels(v_right, v_left)
+    assert l0_motion.wheels_from_controls(u1, u2) == pytest.approx((v_right, v_left))
+
+
+@given(finite, finite)
+def test_saturation_keeps_the_curvature(v_right: float, v_left: float) -> None:
+    r, left = l0_motion.saturate_wheels(v_right, v_left, max_wheel_speed_mps=0.5)
+    assert max(abs(r), abs(left)) <= 0.5 + 1e-12
+    # The same direction of (vR, vL): v/omega (the arc) is unchanged.
+    assert r * v_left == pytest.approx(left * v_right, abs=1e-9)
+
+
+def test_saturation_stops_on_non_finite_input() -> None:
+    assert l0_motion.saturate_wheels(math.nan, 0.1, max_wheel_speed_mps=0.5) == (0.0, 0.0)
+
+
+@given(finite, finite, st.floats(-math.pi, math.pi))
+def test_eq4_projects_on_the_heading_axes(e_x: float, e_y: float, phi: float) -> None:
+    e_r, e_phi = l0_motion.project_errors(e_x, e_y, phi)
+    assert math.hypot(e_r, e_phi) == pytest.approx(math.hypot(e_x, e_y), abs=1e-9)
+    assert e_r == pytest.approx(e_x * math.cos(phi) + e_y * math.sin(phi), abs=1e-9)
+
+
+def test_eq2_advances_the_reference_along_phi_ref() -> None:
+    x, y = l0_motion.advance_reference(1.0, 2.0, v_ref_mps=0.4, phi_ref_rad=math.pi / 2, dt_s=DT)
+    assert (x, y) == pytest.approx((1.0, 2.02))
+
+
+@given(st.floats(-2.5, 2.5))
+def test_l0_lyapunov_function_does_not_increase_nominally(heading_error: float) -> None:
+    # Turn in place toward a fixed phi_ref, wheels applied as commanded (no saturation hit for
+    # these gains as long as the errors are the nominal ones of one tick): gamma = sigma^2/2.
+    params = l0_motion.MotionParams(D_phi_per_s=4.0)
+    state = l0_motion.initial_motion_state(0.0, 0.0)
+    phi, wheels = 0.0, (0.0, 0.0)
+    gammas = []
+    for _ in range(60):
+        state, (u1, u2) = l0_motion.motion_step(
+            state,
+            pose=(0.0, 0.0, phi),
+            applied_wheels_mps=wheels,
+            v_ref_mps=0.0,
+            phi_ref_rad=heading_error,
+            wheel_base_m=L,
+            dt_s=DT,
+            params=params,
+        )
+        gammas.append(state.sigma_phi_prev**2 / 2)
+        wheels = l0_motion.wheels_from_controls(0.0, u2)
+        phi += (wheels[0] - wheels[1]) / L * DT
+    assert all(b <= a + 1e-12 for a, b in zip(gammas, gammas[1:], strict=False))
+    assert gammas[-1] < 1e-6
+
+
+def test_eq11_repulsion_points_away_from_the_obstacle() -> None:
+    rel = np.array([[1.0, 0.0]])
+    f = l1_avoidance.repulsive_force(rel, np.array([0.5]), np.array([1.0]), k_rep=1.0)
+    assert f[0] == pytest.approx(-4.0) and f[1] == pytest.approx(0.0)
+
+
+def test_eq12_obstacle_dead_ahead_has_theta_zero() -> None:
+    magnitude, theta, f_r, f_phi = l1_avoidance.decompose_force(-4.0, 0.0, 0.0)
+    assert (magnitude, theta, f_r) == pytest.approx((4.0, 0.0, 4.0))
+    assert f_phi == pytest.approx(0.0)
+    _, theta_left, _, _ = l1_avoidance.decompose_force(0.0, -1.0, 0.0)  # obstacle on the left
+    assert theta_left == pytest.approx(-math.pi / 2)
+
+
+@given(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-math.pi, math.pi))
+def test_eq17_takes_the_branch_nearest_the_current_angle(
+    u_r: float, u_phi: float, now: float
+) -> None:
+    got = l1_avoidance.desired_relative_angle(u_r, u_phi, now)
+    if u_r == 0.0 and u_phi == 0.0:
+        assert got == now
+        return
+    # It solves u_r / u_phi = -tan(theta) ...
+    assert -math.sin(got) * u_phi == pytest.approx(math.cos(got) * u_r, abs=1e-9)
+    # ... on the branch within pi/2 of the current angle.
+    assert abs(l1_avoidance.wrap_angle(got - now)) <= math.pi / 2 + 1e-9
+
+
+def test_eq18_orientation_change_moves_theta_to_the_target() -> None:
+    assert l1_avoidance.orientation_change(1.0, 0.25) == pytest.approx(0.75)
+    assert l1_avoidance.orientation_change(-3.0, 3.0) == pytest.approx(2 * math.pi - 6.0)
+
+
+def _obstacle_at(bearing_rad: float, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.array([[distance_m * math.cos(bearing_rad), distance_m * math.sin(bearing_rad)]])
+    return pts, np.array([True])
+
+
+def _oa(
+    bearing: float, distance: float = 0.6, goal_bearing: float | None = 0.0
+) -> l1_avoidance.AvoidanceOutput:
+    pts, valid = _obstacle_at(bearing, distance)
+    _, out = l1_avoidance.avoidance_step(
+        l1_avoidance.AvoidanceState(),
+        pts=pts,
+        valid=valid,
+        pose=(0.0, 0.0, 0.0),
+        radius_m=0.2,
+        goal_bearing_rad=goal_bearing,
+        goal_distance_m=None,
+        dt_s=DT,
+        params=l1_avoidance.AvoidanceParams(),
+    )
+    return out
+
+
+def test_an_obstacle_dead_ahead_gives_A_1_and_turns_the_robot_away() -> None:
+    out = _oa(0.0)
+    assert out.engaged and out.theta == pytest.approx(0.0)
+    assert arbitration.obstacle_weight(out.theta, threat=out.threat, floor=out.floor) == 1.0
+    assert abs(out.dphi) > 0.3  # a real turn, to the latched side
+    assert math.copysign(1.0, out.dphi) == out.side
+
+
+def test_an_obstacle_abeam_gives_A_0() -> None:
+    out = _oa(math.pi / 2, distance=0.5)
+    weight = arbitration.obstacle_weight(out.theta, threat=out.threat, floor=out.floor)
+    assert weight == 0.0
+
+
+def test_the_passing_side_is_the_one_toward_the_goal() -> None:
+    # Obstacle ahead, goal up-left: pass with the obstacle on the right (s = +1, turn left).
+    assert _oa(0.0, goal_bearing=0.6).side == 1
+    assert _oa(0.0, goal_bearing=-0.6).side == -1
+
+
+def test_obstacle_weight_shape() -> None:
+    assert arbitration.obstacle_weight(0.0) == 1.0
+    assert arbitration.obstacle_weight(math.pi / 2) == 0.0
+    assert arbitration.obstacle_weight(math.pi) == 0.0
+    assert arbitration.obstacle_weight(0.3, threat=0.4) == pytest.approx(0.4)
+    assert arbitration.obstacle_weight(math.pi, floor=0.7) == pytest.approx(0.7)
+
+
+def test_eq26_fuses_by_squared_weights() -> None:
+    assert arbitration.arbitrate(0.5, 0.25, 1.0, -1.0) == pytest.approx(0.5 + 0.0625 - 0.5625)
+
+
+def test_eq19_attractive_force_is_B_d_squared_toward_the_goal() -> None:
+    f = l2_goal.attractive_force(0.0, 0.0, (3.0, 4.0), k_att=2.0)
+    assert f == pytest.approx((2.0 * 5.0 * 3.0, 2.0 * 5.0 * 4.0))
+    assert math.hypot(*f) == pytest.approx(2.0 * 25.0)
+
+
+@pytest.mark.parametrize("start_heading", [-3.0, -1.0, 0.5, 2.0, 3.1])
+def test_dtg_aligns_the_heading_with_the_goal(start_heading: float) -> None:
+    state, phi = l2_goal.GoalState(), start_heading
+    for _ in range(40):
+        state, dphi, _ = l2_goal.goal_step(
+            state, pose=(0.0, 0.0, phi), goal=(5.0, 5.0), dt_s=DT, params=l2_goal.GoalParams()
+        )
+        phi = l1_avoidance.wrap_angle(phi + dphi)
+    assert phi == pytest.approx(math.pi / 4, abs=1e-3)
+
+
+def test_phi_ref_smoothing_goes_the_short_way() -> None:
+    assert arbitration.smooth_heading(3.0, -3.0, 0.5) == pytest.approx(
+        l1_avoidance.wrap_angle(3.0 + 0.5 * (2 * math.pi - 6.0))
+    )
+    assert arbitration.smooth_heading(None, 7.0, 0.5) == pytest.approx(7.0 - 2 * math.pi)
+
+
+def test_speed_reference_slows_near_obstacles_and_stops_inside_the_stop_distance() -> None:
+    kw = dict(
+        cruise_mps=0.4,
+        goal_distance_m=None,
+        goal_gain_per_s=1.0,
+        slow_m=0.6,
+        stop_m=0.04,
+        min_fraction=0.25,
+    )
+    assert arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=math.inf, **kw) == 0.4
+    assert arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=0.03, **kw) == 0.0
+    assert 0.1 <= arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=0.3, **kw) < 0.4
+    assert arbitration.speed_reference(heading_error_rad=2.0, d_ahead_m=math.inf, **kw) == 0.0
