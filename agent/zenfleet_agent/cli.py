@@ -171,6 +171,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _resume(runtime: AgentRuntime, memory: Memory) -> None:
+    layers = memory.layers()
+    if layers:
+        runtime.restore_layers(layers)
     snapshot = memory.control()
     if snapshot is None:
         return

@@ -81,5 +81,13 @@ class Follow(UserLayer):
             raise LayerCommandError(f"follow: unknown verb {verb!r} (follow, configure, cancel)")
         return self.status()
 
+    def snapshot(self) -> dict[str, Any]:
+        return {"leader": self.leader, "distance": self.distance_m}
+
+    def restore(self, data: Mapping[str, Any]) -> None:
+        self.distance_m = require_number(data, "distance", 0.2, 20.0)
+        leader = data.get("leader")
+        self.leader = None if leader is None else validate_agent_id(leader)
+
     def status(self) -> dict[str, Any]:
         return {"leader": self.leader, "distance": self.distance_m, "mode": self.mode}

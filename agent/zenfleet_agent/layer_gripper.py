@@ -5,7 +5,8 @@ world time (states ``closing`` / ``opening``), and while it moves the agent stan
 (a ``hold`` request: a carrier must be stationary while it grasps or releases its load).
 Commands: the ``gripper {action: open|close}`` verb, or ``layer {name: gripper, verb:
 open|close|configure}``; ``configure {actuate_s}`` sets the actuation time (0–30 s). Every
-change is a Layer-4 record ``gripper.change`` ({from, to}).
+change is a Layer-4 record ``gripper.change`` ({from, to}). The state survives a restart (a
+carrier must know it still holds its load); an interrupted motion starts over.
 """
 
 from __future__ import annotations
@@ -69,3 +70,15 @@ class Gripper(UserLayer):
 
     def status(self) -> dict[str, Any]:
         return {"state": self.state}
+
+    def snapshot(self) -> dict[str, Any]:
+        # A carrier that restarts must know whether it still holds its load.
+        return {"state": self.state, "actuate_s": self.actuate_s}
+
+    def restore(self, data: Mapping[str, Any]) -> None:
+        state = data.get("state")
+        if state not in ("open", "closed", *_MOVING):
+            raise LayerCommandError(f"gripper: unknown state {state!r:.40}")
+        self.actuate_s = require_number(data, "actuate_s", 0.0, 30.0)
+        self.state = str(state)
+        self._since_s = None  # an interrupted motion starts over

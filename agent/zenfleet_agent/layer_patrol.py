@@ -5,6 +5,7 @@ Commands (``layer {name: patrol, verb, args}``): ``configure`` / ``set {waypoint
 last one it starts again; false: it stops at the last one and lets go of the goal);
 ``cancel {}`` ends it. While patrolling the layer requests the current waypoint as the goal;
 it moves on when the agent is within the goal tolerance of it, logging ``patrol.waypoint``.
+A restarted agent resumes the patrol at the waypoint it was heading for.
 """
 
 from __future__ import annotations
@@ -55,19 +56,33 @@ class Patrol(UserLayer):
     def command(self, verb: str, args: Mapping[str, Any], ctx: LayerContext) -> dict[str, Any]:
         if verb in ("configure", "set"):
             only_args(args, ("waypoints", "loop"))
-            points = require_points(args, "waypoints", MAX_WAYPOINTS)
-            loop = args.get("loop", True)
-            if not isinstance(loop, bool):
-                raise LayerCommandError(
-                    f"argument 'loop': expected true or false, got {loop!r:.40}"
-                )
-            self.waypoints, self.loop, self.index, self.laps = points, loop, 0, 0
+            self._start(args)
         elif verb == "cancel":
             only_args(args, ())
             self.waypoints = []
         else:
             raise LayerCommandError(f"patrol: unknown verb {verb!r} (set, configure, cancel)")
         return self.status()
+
+    def _start(self, args: Mapping[str, Any]) -> None:
+        points = require_points(args, "waypoints", MAX_WAYPOINTS)
+        loop = args.get("loop", True)
+        if not isinstance(loop, bool):
+            raise LayerCommandError(f"argument 'loop': expected true or false, got {loop!r:.40}")
+        self.waypoints, self.loop, self.index, self.laps = points, loop, 0, 0
+
+    def snapshot(self) -> dict[str, Any]:
+        return {**self.status(), "loop": self.loop}
+
+    def restore(self, data: Mapping[str, Any]) -> None:
+        if not data.get("waypoints"):
+            return
+        self._start(data)
+        index, laps = data.get("index", 0), data.get("laps", 0)
+        if isinstance(index, int) and 0 <= index < len(self.waypoints):
+            self.index = index
+        if isinstance(laps, int) and laps >= 0:
+            self.laps = laps
 
     def status(self) -> dict[str, Any]:
         return {

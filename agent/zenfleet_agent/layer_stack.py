@@ -55,6 +55,7 @@ class LayerStack:
         self._contexts = {n: LayerContext(n, log=log, send=send) for n in names}
         self._error = error
         self._failing: set[str] = set()
+        self._unsnappable: set[str] = set()
         self._peers: dict[str, tuple[AgentState, float]] = {}
 
     def __bool__(self) -> bool:
@@ -114,6 +115,32 @@ class LayerStack:
                 layer.on_message(subject, data, self._contexts[layer.name])
             except Exception as exc:  # a user layer's bug must not stop the agent
                 self._error(layer.name, one_line(exc))
+
+    def snapshot(self) -> dict[str, Any]:
+        """Each layer's :meth:`~UserLayer.snapshot` that is not None, by name."""
+        snap: dict[str, Any] = {}
+        for layer in self.layers:
+            try:
+                data = layer.snapshot()
+                if data is not None:
+                    snap[layer.name] = check_data(data, f"layer {layer.name} snapshot")
+                self._unsnappable.discard(layer.name)
+            except Exception as exc:
+                if layer.name not in self._unsnappable:  # report once, not every tick
+                    self._unsnappable.add(layer.name)
+                    self._error(layer.name, f"cannot snapshot: {one_line(exc)}")
+        return snap
+
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        """Hand each loaded layer its part of a previous run's snapshot."""
+        for layer in self.layers:
+            data = snapshot.get(layer.name)
+            if not isinstance(data, dict):
+                continue
+            try:
+                layer.restore(data)
+            except Exception as exc:  # a stale or foreign snapshot: start the layer afresh
+                self._error(layer.name, f"cannot restore: {one_line(exc)}")
 
     def status(self) -> dict[str, Any]:
         status: dict[str, Any] = {}

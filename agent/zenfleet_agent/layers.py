@@ -157,7 +157,8 @@ class UserLayer:
     The agent builds the layer with no arguments; it calls ``step`` once per sensor packet,
     ``command`` for each ``layer {name, verb, args}`` command (and ``configure`` with the
     ``--layer SPEC=JSON`` arguments at start), ``on_message`` for each agent-to-agent message,
-    and ``status`` for the agent's state message. None of them may block or do I/O; an
+    ``status`` for the agent's state message, and ``snapshot`` / ``restore`` to survive a
+    restart. None of them may block or do I/O; an
     exception in ``step`` makes the agent hold still until the layer steps cleanly again.
     """
 
@@ -181,6 +182,16 @@ class UserLayer:
     def status(self) -> dict[str, Any]:
         """A small free-form map shown under ``state.layers[name]`` (default: empty)."""
         return {}
+
+    def snapshot(self) -> dict[str, Any] | None:
+        """What to remember across a crash (free-form data), or None for nothing (default).
+
+        The agent persists it with the control snapshot whenever it changes, and hands it to
+        :meth:`restore` after a restart, before the first step."""
+        return None
+
+    def restore(self, data: Mapping[str, Any]) -> None:
+        """Take back a :meth:`snapshot` of a previous run (default: ignore it)."""
 
 
 def require_number(args: Mapping[str, Any], key: str, lo: float, hi: float) -> float:

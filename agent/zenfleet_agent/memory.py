@@ -1,8 +1,9 @@
 """Layer 4: the agent's durable long-term memory, one SQLite database (WAL) per agent.
 
 ``<log_dir>/<agent_id>.sqlite`` holds ``records(seq PRIMARY KEY, tick, t, kind, data)`` (data
-is msgpack) and ``meta(key, value)``: the agent id, the next seq and the control snapshot
-(goal, running, enables, settings) that a restarted agent resumes from.
+is msgpack) and ``meta(key, value)``: the agent id, the next seq, the control snapshot
+(goal, running, enables, settings) and the user layers' snapshots that a restarted agent
+resumes from.
 
 Durability contract: :meth:`Memory.write` appends a batch of records and the snapshot in ONE
 transaction (the agent calls it once per loop iteration, before publishing anything of that
@@ -145,8 +146,18 @@ class Memory:
         blob = self._meta("control")
         return None if blob is None else _unpack(blob)
 
-    def write(self, records: Iterable[LogRecord], control: dict[str, Any] | None = None) -> None:
-        """Commit ``records`` (seqs must continue ``next_seq`` exactly) and the snapshot."""
+    def layers(self) -> dict[str, Any] | None:
+        """The last committed user-layer snapshots by layer name, or None."""
+        blob = self._meta("layers")
+        return None if blob is None else _unpack(blob)
+
+    def write(
+        self,
+        records: Iterable[LogRecord],
+        control: dict[str, Any] | None = None,
+        layers: dict[str, Any] | None = None,
+    ) -> None:
+        """Commit ``records`` (seqs must continue ``next_seq`` exactly) and the snapshots."""
         rows = []
         seq = self.next_seq
         for record in records:
@@ -154,7 +165,7 @@ class Memory:
                 raise ValueError(f"record seq {record.seq} does not continue {seq}")
             rows.append((record.seq, record.tick, record.t, record.kind, _pack(record.data)))
             seq += 1
-        if not rows and control is None:
+        if not rows and control is None and layers is None:
             return
         conn = self._conn
         conn.execute("BEGIN")
@@ -164,11 +175,12 @@ class Memory:
                 "INSERT OR REPLACE INTO meta(key, value) VALUES ('next_seq', ?)",
                 (str(seq).encode(),),
             )
-            if control is not None:
-                conn.execute(
-                    "INSERT OR REPLACE INTO meta(key, value) VALUES ('control', ?)",
-                    (_pack(control),),
-                )
+            for key, snapshot in (("control", control), ("layers", layers)):
+                if snapshot is not None:
+                    conn.execute(
+                        "INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)",
+                        (key, _pack(snapshot)),
+                    )
             self._writes += 1
             if self._writes % PRUNE_EVERY == 0:
                 conn.execute("DELETE FROM records WHERE seq < ?", (seq - self.retain,))

@@ -65,7 +65,8 @@ class Outputs:
     """What the service commits and publishes after one runtime call.
 
     ``records`` (seq order, events included) go to memory in one transaction together with
-    ``control`` (the new snapshot, None when unchanged); only then are ``wheels``, ``state``,
+    ``control`` and ``layers`` (the new control and user-layer snapshots, None when
+    unchanged); only then are ``wheels``, ``state``,
     ``events`` and ``messages`` published, so nothing seen outside can be lost by a crash.
     """
 
@@ -75,6 +76,7 @@ class Outputs:
     records: tuple[LogRecord, ...] = ()
     messages: tuple[Outgoing, ...] = ()
     control: Control | None = None
+    layers: dict[str, Any] | None = None
 
 
 @dataclass(slots=True)
@@ -115,6 +117,7 @@ class AgentRuntime:
     _events: list[AgentEvent] = field(default_factory=list)
     _outgoing: list[Outgoing] = field(default_factory=list)
     _controller_failed: bool = False
+    _layer_snapshot: dict[str, Any] = field(default_factory=dict)
     _stack: LayerStack = field(init=False)
 
     def __post_init__(self) -> None:
@@ -143,6 +146,11 @@ class AgentRuntime:
         self._goal = control.goal
         self._seeded = True
         self._event("resumed", control.to_dict())
+
+    def restore_layers(self, snapshot: dict[str, Any]) -> None:
+        """Hand the user layers their state of the previous run (from memory)."""
+        self._stack.restore(snapshot)
+        self._layer_snapshot = self._stack.snapshot()
 
     def watched_agents(self) -> frozenset[str]:
         """Agents whose state the layers need (the service subscribes to them)."""
@@ -351,7 +359,12 @@ class AgentRuntime:
         self._outgoing.clear()  # in place: the layer contexts hold its append
         control = self.control if self._control_dirty else None
         self._control_dirty = False
-        return Outputs(state, wheels, events, records, messages, control)
+        layers = None
+        if self._stack:
+            snapshot = self._stack.snapshot()
+            if snapshot != self._layer_snapshot:
+                layers = self._layer_snapshot = snapshot
+        return Outputs(state, wheels, events, records, messages, control, layers)
 
     def _set_control(self, control: Control) -> None:
         if control != self.control:

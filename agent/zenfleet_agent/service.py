@@ -149,7 +149,7 @@ def run_agent(
 
     def commit(out: Outputs) -> None:
         try:
-            memory.write(out.records, out.control.to_dict() if out.control else None)
+            memory.write(out.records, out.control.to_dict() if out.control else None, out.layers)
         except (sqlite3.Error, OSError) as exc:
             raise RuntimeFailure(f"memory {memory.path}: cannot write: {exc}") from None
 

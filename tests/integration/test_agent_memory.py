@@ -1,5 +1,5 @@
 """Layer 4 over real processes: kill -9, restart, nothing committed lost or duplicated, the
-goal resumed from memory; retention; @log paging and parameters."""
+goal (and the gripper's load) resumed from memory; retention; @log paging and parameters."""
 
 from __future__ import annotations
 
@@ -23,13 +23,15 @@ def test_kill_9_loses_no_committed_record_and_the_goal_is_resumed(
     fleet: Fleet, tmp_path: Path
 ) -> None:
     log_dir = tmp_path / "memory"
-    agent_args = ["--log-dir", str(log_dir), "--log-every", "1"]
+    agent_args = ["--log-dir", str(log_dir), "--log-every", "1", "--layer", "gripper"]
     probe = start_fleet(fleet, {"a1": agent_args})
     states = States(probe, "a1")
     states.wait(lambda s: s.status == "driving", "driving")
     assert ctl(probe, "a1", "goto", {"x": 6.0, "y": 2.0}).ok
     assert ctl(probe, "a1", "disable", {"layer": "oa"}).ok
     states.wait(lambda s: s.goal == (6.0, 2.0) and not s.enables.oa, "new goal, oa off")
+    assert ctl(probe, "a1", "gripper", {"action": "close"}).ok  # it picks up its load
+    states.wait(lambda s: s.layers["gripper"] == {"state": "closed"}, "gripper closed")
     for crash in range(2):
         # Let it write for a while (a record or three per tick), then kill it mid-run.
         start_tick = fetch_log(probe, "a1")[-1].tick
@@ -42,6 +44,7 @@ def test_kill_9_loses_no_committed_record_and_the_goal_is_resumed(
         resumed = states.fresh(lambda s: s.status == "driving", f"driving after crash {crash}")
         # Resumed from memory: no goto was sent to the new process.
         assert resumed.goal == (6.0, 2.0) and not resumed.enables.oa
+        assert resumed.layers["gripper"] == {"state": "closed"}  # it still holds its load
         after = fetch_log(probe, "a1")
         seqs = [r.seq for r in after]
         assert seqs[0] == 0 and _contiguous(seqs), "seq has gaps or duplicates"

@@ -109,3 +109,13 @@ def test_kill_9_keeps_every_committed_batch_and_nothing_else(tmp_path: Path) -> 
     assert mem.next_seq == len(seqs)
     assert mem.control() == {"last": len(seqs) - 1}
     mem.close()
+
+
+def test_layer_snapshots_are_kept(tmp_path: Path) -> None:
+    mem = Memory(tmp_path, "a1")
+    assert mem.layers() is None
+    mem.write([], layers={"gripper": {"state": "closed"}})
+    mem.close()
+    mem = Memory(tmp_path, "a1")
+    assert mem.layers() == {"gripper": {"state": "closed"}} and mem.next_seq == 0
+    mem.close()

@@ -366,3 +366,37 @@ def test_a_failing_controller_stops_the_wheels_and_is_reported_once() -> None:
         assert out.state.status == "stopped"
         errors = [e for e in out.events if e.kind == "controller_error"]
         assert len(errors) == (1 if tick == 1 else 0)
+
+
+def test_layer_state_is_snapshotted_when_it_changes_and_restored_after_a_restart() -> None:
+    runtime, _ = _runtime(Gripper(), Patrol(), Follow())
+    first = runtime.on_idle(0.0)
+    assert first.layers is not None and first.layers["gripper"]["state"] == "open"
+    assert _cmd(runtime, "gripper", action="close").ok
+    waypoints = [[2.0, 1.0], [3.0, 1.0], [4.0, 1.0]]
+    assert _cmd(runtime, "layer", name="patrol", verb="set", args={"waypoints": waypoints}).ok
+    assert _cmd(runtime, "layer", name="follow", verb="follow", args={"leader": "lead"}).ok
+    for tick in range(1, 30):  # the gripper closes, the patrol passes its first waypoint
+        runtime.on_sensors(_packet(tick, x=2.0), now_s=tick * 0.05)
+    out = runtime.on_sensors(_packet(30, x=2.0), now_s=1.5)
+    assert out.layers is None  # unchanged since the last output: nothing to rewrite
+    snapshot = runtime._layer_snapshot
+    assert snapshot["gripper"]["state"] == "closed"
+    assert snapshot["patrol"]["index"] == 1 and snapshot["follow"]["leader"] == "lead"
+
+    again, made = _runtime(Gripper(), Patrol(), Follow())
+    again.restore_layers(snapshot)
+    out = again.on_sensors(_packet(1, x=1.0), now_s=0.0)
+    assert out.state.layers["gripper"] == {"state": "closed"}
+    assert made[0].seen[-1].goal == (3.0, 1.0)  # the patrol goes on where it was
+    assert again.watched_agents() == {"lead"}
+
+
+def test_a_bad_snapshot_is_reported_and_the_layer_starts_afresh() -> None:
+    runtime, _ = _runtime(Gripper(), Patrol())
+    runtime.restore_layers({"gripper": {"state": "melted"}, "patrol": {"waypoints": "x"}})
+    out = runtime.on_idle(0.0)
+    errors = [e.data for e in out.events if e.kind == "layer_error"]
+    assert [e["layer"] for e in errors] == ["gripper", "patrol"]
+    assert all("cannot restore" in e["error"] for e in errors)
+    assert out.state.layers["gripper"] == {"state": "open"}
