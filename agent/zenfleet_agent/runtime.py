@@ -3,8 +3,8 @@
 The Zenoh adapter (:mod:`zenfleet_agent.service`) feeds it world info, sensor packets,
 commands, agent-to-agent messages, watched agents' states and the passage of time; it answers
 with the wheel command, the state (which doubles as the agent's heartbeat), events, the
-Layer-4 records to commit, outgoing messages and, when it changed, the control snapshot to
-persist. Safety lives here so it is testable without a network: when sensor packets stop for
+Layer-4 records to commit, outgoing messages and, when they changed, the control and
+user-layer snapshots to persist. Safety lives here so it is testable without a network: when sensor packets stop for
 ``sensor_timeout`` the wheels go to 0 and the status becomes ``no-world``, and the agent
 recovers by itself when packets return.
 
