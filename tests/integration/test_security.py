@@ -18,7 +18,13 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from fleet_harness import Probe, free_port, secure_configs, wait_port, wait_until
+from fleet_harness import (
+    Probe,
+    free_port,
+    secure_configs,
+    wait_port,
+    wait_until,
+)
 from zenfleet.children import ChildGroup
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusError, BusOptions, make_config, open_session
@@ -273,3 +279,36 @@ def test_the_committed_secure_example_is_what_the_generator_makes(tmp_path: Path
     for name in made:
         assert (tmp_path / name).read_text() == (example / name).read_text(), name
         make_config(BusOptions(zenoh_config=example / name))  # zenoh accepts it
+
+
+def test_an_agent_cannot_impersonate_another_or_answer_its_commands(secure: SecureFleet) -> None:
+    with open_session(BusOptions(zenoh_config=secure.config("a2"))) as rogue:
+        token = rogue.liveliness().declare_token(keys.alive_agent("ghost"))
+        hijack = rogue.declare_queryable(
+            keys.agent_ctl_queryable("a1"),
+            lambda query: query.reply(query.key_expr, b'{"ok": true, "id": "a1", "hijacked": 1}'),
+        )
+        try:
+            with open_session(BusOptions(zenoh_config=secure.config("operator"))) as operator:
+                # Every queryable, no consolidation: a hijacker would add a second reply.
+                replies = [
+                    r.ok.payload.to_bytes()
+                    for r in operator.get(
+                        keys.agent_ctl("a1", "stop"),
+                        payload="{}",
+                        target=zenoh.QueryTarget.ALL,
+                        consolidation=zenoh.ConsolidationMode.NONE,
+                        timeout=2.0,
+                    )
+                    if r.ok is not None
+                ]
+                tokens = {
+                    str(r.ok.key_expr).rsplit("/", 1)[-1]
+                    for r in operator.liveliness().get(keys.ALL_ALIVE_AGENTS, timeout=2.0)
+                    if r.ok is not None
+                }
+            assert len(replies) == 1 and b"hijacked" not in replies[0], replies
+            assert tokens == set(AGENTS), tokens
+        finally:
+            hijack.undeclare()
+            token.undeclare()
