@@ -86,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description=(
             "Run N supervised agent processes on this machine, ids PREFIX<FIRST>…; options "
-            "not listed here (--controller, --log-dir, …) are passed to every agent."
+            "not listed here (--controller, --log-dir, …) are passed to every agent; "
+            "--zenoh-config may contain {id} (one file, one identity per agent)."
         ),
         allow_abbrev=False,  # an abbreviation must not swallow an agent option
     )

@@ -49,11 +49,12 @@ def test_plan_passes_bus_flags_and_agent_options_to_every_agent(tmp_path: Path) 
     plan = _plan(
         "--count", "2", "--prefix", "b", "--connect", "tcp/10.0.0.1:7447",
         "--namespace", "ns1", "--controller", "apf", "--out", str(tmp_path),
+        "--log-dir", str(tmp_path / "memory"),
     )  # fmt: skip
     assert list(plan.agent_argv) == ["b1", "b2"]
     assert plan.agent_argv["b2"] == (
         "agent", "--id", "b2", "--connect", "tcp/10.0.0.1:7447", "--namespace", "ns1",
-        "--controller", "apf",
+        "--controller", "apf", "--log-dir", str(tmp_path / "memory"),
     )  # fmt: skip
     assert plan.out == tmp_path
 
