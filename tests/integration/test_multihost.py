@@ -445,6 +445,9 @@ def test_fleet_across_hosts_survives_a_dropped_link(hosts: Hosts, tmp_path: Path
         timeout_s=60,
         what="b1 and b2 driving again after the link returned",
     )
+    # Commands reach host B again after the outage.
+    result = hosts.operator("goto", "b2", "7.5", "2.2")
+    assert result.returncode == 0 and "b2: ok" in result.stdout, result.stdout + result.stderr
     t_arrived = probe_d.wait_for(
         lambda ls: all(last_states(ls).get(a, {}).get("status") == "arrived" for a in agents),
         timeout_s=MOVE_TIMEOUT_S,
@@ -452,7 +455,7 @@ def test_fleet_across_hosts_survives_a_dropped_link(hosts: Hosts, tmp_path: Path
     )
     final = last_states(probe_d.snapshot())
     assert abs(final["b1"]["pose"][0] - 8.0) < 0.3 and abs(final["c1"]["pose"][0] - 8.0) < 0.3
-    assert abs(final["b2"]["pose"][0] - 8.5) < 0.3 and abs(final["c2"]["pose"][0] - 8.5) < 0.3
+    assert abs(final["b2"]["pose"][0] - 7.5) < 0.3 and abs(final["c2"]["pose"][0] - 8.5) < 0.3
     print(
         f"\nmultihost: fleet up across 4 hosts in {fleet_up_s:.1f} s; link B down: "
         f"agents on B stopped after {t_stopped - t_down:.2f} s, "
