@@ -9,7 +9,7 @@ import signal
 
 import pytest
 
-from fleet_harness import Fleet, agent_ids_alive, wait_until
+from fleet_harness import Fleet, agent_ids_alive, wait_until, zenfleet
 
 pytestmark = pytest.mark.integration
 
@@ -59,3 +59,17 @@ def test_spawn_restarts_a_killed_agent_and_stops_all_on_sigterm(fleet: Fleet) ->
     assert not _pid_alive(new_pid) and not _pid_alive(pids["a2"]), "an agent outlived spawn"
     final = set(back)
     wait_until(alive, lambda s: not agent_ids_alive(s, final), timeout_s=30, what="no agents")
+
+
+def test_spawn_stops_with_the_agents_usage_error_instead_of_retrying(fleet: Fleet) -> None:
+    bad = fleet.tmp / "a1.json5"
+    bad.write_text("{ mode: 'client', no_such_section: { x: 1 } }")
+    result = zenfleet(
+        "spawn", "--count", "1", "--zenoh-config", str(fleet.tmp / "{id}.json5"),
+        "--out", str(fleet.tmp / "agents"), timeout_s=60,
+    )  # fmt: skip
+    assert result.returncode == 2, result.stdout + result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("zenfleet spawn: error: agent a1 exited"), lines
+    assert "a1.json5" in lines[0]
+    assert "restart" not in result.stdout
