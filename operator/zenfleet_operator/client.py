@@ -23,8 +23,9 @@ from __future__ import annotations
 import os
 import re
 import socket
+import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -177,7 +178,9 @@ class FleetClient:
         #: Messages rejected by their decoder, by kind (a bad message is counted, never fatal).
         self.rejected: Counter[str] = Counter()
         self._clock = clock
-        self._liveliness_answered = False
+        self._live_lock = threading.Lock()
+        self._live_tokens: set[str] = set()
+        self._alive_updates: deque[AliveUpdate] = deque(maxlen=16_384)
         self._alive: Inbox[tuple[str, bool]] = Inbox(16_384)
         self._states: Inbox[bytes] = Inbox(65_536)
         self._events: Inbox[tuple[str, bytes]] = Inbox(65_536)
@@ -237,14 +240,13 @@ class FleetClient:
     def poll(self) -> list[Update]:
         """Fold everything received since the last call into :attr:`view`; return it."""
         updates: list[Update] = []
-        for key, alive in self._alive.drain():
-            try:
-                agent_id = keys.parse_alive_agent(key)
-            except keys.InvalidIdError:
-                self.rejected["liveliness"] += 1
-                continue
-            self.view.on_alive(agent_id, alive)
-            updates.append(AliveUpdate(agent_id, alive))
+        with self._live_lock:
+            self._fold_liveliness()
+            alive_updates = list(self._alive_updates)
+            self._alive_updates.clear()
+        for update in alive_updates:
+            self.view.on_alive(update.agent_id, update.alive)
+            updates.append(update)
         now = self._clock()
         for payload in self._states.drain():
             try:
@@ -294,12 +296,29 @@ class FleetClient:
             if isinstance(update, EventUpdate):
                 yield update
 
-    def alive_ids(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> tuple[str, ...]:
-        """Ask the router which agent liveliness tokens exist right now (sorted ids).
+    def _fold_liveliness(self) -> None:
+        # Caller holds _live_lock. The token set is kept apart from the view so that
+        # alive_ids() can use it from any thread (the console queries from worker threads).
+        for key, alive in self._alive.drain():
+            try:
+                agent_id = keys.parse_alive_agent(key)
+            except keys.InvalidIdError:
+                self.rejected["liveliness"] += 1
+                continue
+            if alive:
+                self._live_tokens.add(agent_id)
+            else:
+                self._live_tokens.discard(agent_id)
+            self._alive_updates.append(AliveUpdate(agent_id, alive))
 
-        Right after the session opened, the router may answer before it knows of this
-        session's interest, with nothing; so until a first answer named an agent, an empty
-        answer is asked again (woken by the liveliness subscription) until ``timeout_s``.
+    def alive_ids(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> tuple[str, ...]:
+        """The agents whose liveliness token exists right now (sorted ids): a liveliness
+        query to the router, joined with the tokens the liveliness subscription has seen.
+
+        Both are needed: Zenoh 1.10 answers an occasional liveliness query with nothing (about
+        one in ten, measured, in a busy client session), and right after the session opened
+        the subscription may not have its history yet. While neither names an agent, both
+        are asked again (woken by the subscription) until ``timeout_s``.
         """
         deadline = self._clock() + timeout_s
         while True:
@@ -312,9 +331,10 @@ class FleetClient:
                     found.add(keys.parse_alive_agent(str(reply.ok.key_expr)))
                 except keys.InvalidIdError:
                     self.rejected["liveliness"] += 1
-            if found:
-                self._liveliness_answered = True
-            if found or self._liveliness_answered or self._clock() >= deadline:
+            with self._live_lock:
+                self._fold_liveliness()
+                found |= self._live_tokens
+            if found or self._clock() >= deadline:
                 return tuple(sorted(found))
             self._alive.wait(min(0.1, max(0.0, deadline - self._clock())))
 

@@ -16,6 +16,7 @@ from operator_harness import client_of, start_fleet
 from zenfleet_operator.console import CommandLine, OperatorConsole
 from zenfleet_operator.grammar import AGENT_VERBS
 from zenfleet_protocol import keys
+from zenfleet_protocol.messages import STATUSES
 
 pytestmark = pytest.mark.integration
 
@@ -73,7 +74,7 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                 assert command.value == "stop a"  # a1, a2 and all share only the "a"
                 command.value = ""
                 row = table.get_row("a1")
-                assert row[0] == "a1" and row[1] in ("driving", "arrived", "idle")
+                assert row[0] == "a1" and row[1] in STATUSES
 
                 await _type(pilot, "goto a1 2.5 2")
                 await _until(
