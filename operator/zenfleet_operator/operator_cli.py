@@ -41,6 +41,8 @@ from zenfleet_protocol.process import (
 PROG: Final = "zenfleet operator"
 DEFAULT_STORE: Final = Path("fleet-logs.sqlite")
 DEFAULT_WAIT_S: Final = 300.0
+#: The most records an agent sends for one @log query (docs/protocol.md).
+MAX_CHUNK: Final = 100_000
 #: The agent verbs registered as one-shot verbs (each really answered by the agents).
 ONE_SHOT_AGENT_VERBS: Final = ("stop", "start", "enable", "disable", "set", "gripper", "layer")
 
@@ -117,7 +119,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--export-file", type=Path, metavar="PATH", help="export path (default FILE.<format>)"
     )
     coll.add_argument(
-        "--chunk", type=positive(int), default=DEFAULT_CHUNK, metavar="N", help="records/query"
+        "--chunk",
+        type=positive(int),
+        default=DEFAULT_CHUNK,
+        metavar="N",
+        help=f"records per @log query (default {DEFAULT_CHUNK})",
     )
     return parser
 
@@ -269,6 +275,8 @@ def _agent_id(text: str) -> str:
 
 
 def _collect(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
+    if args.chunk > MAX_CHUNK:
+        raise UsageError(f"--chunk {args.chunk:g}: an agent answers at most {MAX_CHUNK} per query")
     try:
         targets = [parse_target(t) for t in args.targets]
     except TargetError as exc:

@@ -82,6 +82,7 @@ def test_fleet_lists_live_agents_and_bad_input_exits_with_one_line(fleet: Fleet)
         (("collect", "--out", str(fleet.tmp / "no" / "x.db")), 2, "no such folder"),
         (("collect", "a/b"), 2, "invalid target"),
         (("collect", "--export", "xml"), 2, "invalid choice"),
+        (("collect", "--chunk", "200000"), 2, "at most 100000"),
     ]
     for args, code, needle in cases:
         proc = operator(fleet, *args)
