@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Mapping
@@ -400,3 +401,13 @@ def test_a_bad_snapshot_is_reported_and_the_layer_starts_afresh() -> None:
     assert [e["layer"] for e in errors] == ["gripper", "patrol"]
     assert all("cannot restore" in e["error"] for e in errors)
     assert out.state.layers["gripper"] == {"state": "open"}
+
+
+def test_field_readings_are_recorded_with_the_pose() -> None:
+    runtime, _ = _runtime(control=Control(log_every=1))
+    packet = dataclasses.replace(_packet(1, x=2.0), fields={"radiation": 0.7})
+    out = runtime.on_sensors(packet, now_s=0.0)
+    fields = [r for r in out.records if r.kind == "field"]
+    assert [r.data for r in fields] == [{"pose": [2.0, 1.0, 0.0], "fields": {"radiation": 0.7}}]
+    assert fields[0].tick == 1 and fields[0].t == 0.05
+    assert not any(r.kind == "field" for r in runtime.on_sensors(_packet(2), now_s=0.05).records)
