@@ -168,9 +168,9 @@ class Browser:
                 raise CdpError(f"{url}: no load event within {timeout_s:.0f} s")
             self.events.append(message)
 
-    def screenshot(self, path: Path) -> Path:
-        """A PNG of the page, written to ``path``."""
-        data = self.call("Page.captureScreenshot", {"format": "png"})["data"]
+    def screenshot(self, path: Path, *, timeout_s: float = 180.0) -> Path:
+        """A PNG of the page, written to ``path`` (a software-rendered frame can take long)."""
+        data = self.call("Page.captureScreenshot", {"format": "png"}, timeout_s=timeout_s)["data"]
         path.write_bytes(base64.b64decode(data))
         return path
 

@@ -18,12 +18,10 @@ Timelines: ``tick`` (sequence) and ``sim_time`` (seconds, a duration).
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import os
-import signal
+import shutil
 import socket
 import subprocess
-import sys
 import tempfile
 import time
 import uuid
@@ -156,9 +154,11 @@ def _wait_port(
     raise SinkError(f"{what} did not open port {port} within {timeout_s:.0f} s")
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
-    with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+def _with_parent_death_signal(argv: list[str]) -> list[str]:
+    """``argv`` run so the kernel SIGTERMs it if the monitor dies unclean (util-linux setpriv;
+    a preexec_fn would be unsafe in a process that already runs Rerun and Zenoh threads)."""
+    setpriv = shutil.which("setpriv")
+    return [setpriv, "--pdeathsig", "SIGTERM", "--", *argv] if setpriv else argv
 
 
 def rerun_executable() -> Path:
@@ -257,20 +257,21 @@ class Recorder:
         opts = self.options
         env = dict(os.environ, RERUN_APP_ONLY="true")
         self._web = subprocess.Popen(
-            [
-                str(rerun_executable()),
-                "--serve-web",
-                "--bind",
-                opts.bind,
-                "--web-viewer-port",
-                str(opts.web_port),
-                self.grpc_url,
-            ],
+            _with_parent_death_signal(
+                [
+                    str(rerun_executable()),
+                    "--serve-web",
+                    "--bind",
+                    opts.bind,
+                    "--web-viewer-port",
+                    str(opts.web_port),
+                    self.grpc_url,
+                ]
+            ),
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
             env=env,
-            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,  # noqa: PLW1509
         )
         host = _client_host(opts.bind)
         _wait_port(host, opts.web_port, self._web, timeout_s=20.0)

@@ -29,7 +29,7 @@ SATURATED_STATUSES = ("driving", "arrived", "stopped", "blocked", "no-world")
 
 @pytest.fixture
 def browser() -> Iterator[Browser]:
-    b = Browser(width=1400, height=900)
+    b = Browser(width=1200, height=760)  # fewer pixels: faster software rendering
     try:
         yield b
     finally:
@@ -55,10 +55,11 @@ def fleet_drawn(png: Path) -> tuple[bool, str]:
     agents = sum(near(pixels, STATUS_COLORS[s], 40) for s in SATURATED_STATUSES)
     obstacles = near(pixels, OBSTACLE_GREY, 15)
     detail = f"background {background:.0%}, agent px={agents}, obstacle px={obstacles}"
-    # At ~80 px/m an agent disc (r = 0.2 m) is ~800 px and an obstacle (r = 0.25 m) ~1200 px.
-    return background >= 0.3 and agents >= 800 and obstacles >= 800, detail
+    # At ~70 px/m an agent disc (r = 0.2 m) is ~600 px and an obstacle (r = 0.25 m) ~950 px.
+    return background >= 0.3 and agents >= 600 and obstacles >= 600, detail
 
 
+@pytest.mark.timeout(480)  # software WebGL on a loaded 2-core box is slow to first paint
 def test_web_viewer_shows_the_fleet_in_a_real_browser(fleet: Fleet, browser: Browser) -> None:
     fleet.start_router()
     probe = fleet.open_probe()
@@ -79,8 +80,8 @@ def test_web_viewer_shows_the_fleet_in_a_real_browser(fleet: Fleet, browser: Bro
     blank = fleet.tmp / "blank.png"
     browser.screenshot(blank)
     assert not fleet_drawn(blank)[0]  # about:blank: the check can fail
-    browser.navigate(url)
-    deadline = time.monotonic() + 120.0
+    browser.navigate(url, timeout_s=180.0)
+    deadline = time.monotonic() + 240.0
     shot = fleet.tmp / "viewer.png"
     drawn, detail = False, "no screenshot"
     while time.monotonic() < deadline:
