@@ -6,8 +6,9 @@ accepted only if the key names a body the world has, the payload decodes as a
 infinities never pass), its speeds are not absurd (``|v| <= absurd_mps``; speeds above the
 body's own limit but below that are clamped later, keeping the curvature), and its tick is
 neither in the future nor older than the newest command already accepted from that agent
-(lockstep additionally wants exactly the current tick). Everything else is rejected, counted
-per sender, and reported as ``first`` once per sender so the service logs each sender once.
+(lockstep additionally wants exactly the current tick, and only the first command for it).
+Everything else is rejected, counted per sender, and reported as ``first`` once per sender so
+the service logs each sender once.
 """
 
 from __future__ import annotations
@@ -104,6 +105,10 @@ class WheelGate:
             return self._reject(agent_id, f"stale tick {command.tick} (already have tick {newest})")
         if exact_tick and command.tick != tick:
             return self._reject(agent_id, f"stale tick {command.tick} (waiting for tick {tick})")
+        if exact_tick and command.tick == newest:
+            # Lockstep steps with an agent's answer to the packet; a later command for the same
+            # tick (a stop after its sensor timeout while the world waited) must not replace it.
+            return self._reject(agent_id, f"second command for tick {tick} (the first counts)")
         self._newest[agent_id] = command.tick
         return Accepted(agent_id, command)
 

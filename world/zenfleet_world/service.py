@@ -69,8 +69,8 @@ class WorldOptions:
     ``rate_hz``: realtime tick rate (lockstep: an upper bound, ``None`` = as fast as the agents
     answer); ``command_timeout_s``: realtime watchdog; ``step_timeout_s``: lockstep wait for the
     wheels of one tick; ``join_timeout_s``: lockstep wait for every slot before tick 0;
-    ``max_ticks``: stop (exit 0) after integrating this many ticks, ``None`` = run until
-    stopped.
+    ``max_ticks``: stop (exit 0) after integrating this many ticks and publishing the state of
+    tick ``max_ticks``; ``None`` = run until stopped.
     """
 
     mode: str = "realtime"
@@ -464,5 +464,7 @@ def run_world(
             world.run_lockstep()
         else:
             world.run_realtime()
+        if not stop.is_set():
+            world.publish()  # the state of the last tick, max_ticks, as integrated
     finally:
         world.close()

@@ -9,7 +9,9 @@ records what the in-process runner records, from the bus:
 - poses and movers of ticks 0..T from ``zenfleet/world/state``; the contacts of step k -> k+1
   from the state of tick k+1;
 - the wheels each agent sent for tick k (the first ``WheelCommand`` with that tick, decoded
-  as the world decodes it), and its arbitration and status from its ``AgentState`` of tick k.
+  as the world decodes it — the lockstep world steps with that one too), and its
+  arbitration and status from its first ``AgentState`` of tick k that is not a ``no-world``
+  heartbeat.
 
 The run ends, as in :func:`~zenfleet.bench.runner.run_in_process`, after ``max_ticks`` steps or
 after the first tick at which every agent with a goal is ``arrived`` or ``blocked``; then
@@ -64,7 +66,10 @@ class _Record:
                 self.wheels.setdefault(parsed.agent_id, {}).setdefault(command.tick, command.wheels)
             elif parsed.topic == "state":
                 agent = AgentState.decode(payload)
-                self.agents.setdefault(parsed.agent_id, {}).setdefault(agent.tick, agent)
+                # A heartbeat before the first packet (or after a lost world) says no-world
+                # with an empty arbitration: the state of tick k is the first other one.
+                if agent.status != "no-world":
+                    self.agents.setdefault(parsed.agent_id, {}).setdefault(agent.tick, agent)
         except (ProtocolError, keys.InvalidIdError):
             return  # nothing else publishes on a fresh namespace; never fatal anyway
 
@@ -167,7 +172,17 @@ def run_distributed(
                     for agent_id in ids:
                         group.start(
                             f"agent-{agent_id}",
-                            ["agent", "--id", agent_id, "--controller", controller, *bus],
+                            [
+                                "agent",
+                                "--id",
+                                agent_id,
+                                "--controller",
+                                controller,
+                                # Lockstep may legitimately wait on the slowest agent.
+                                "--sensor-timeout",
+                                "60",
+                                *bus,
+                            ],
                         )
                     ticks = _collect(inbox, record, group, ids, with_goal, limit, timeout_s)
                 finally:

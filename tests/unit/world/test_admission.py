@@ -115,7 +115,13 @@ def test_each_kind_of_bad_input_is_rejected_with_its_reason() -> None:
     assert "waiting for tick 5" in reason(
         WheelCommand(tick=4, wheels=(0.1, 0.1)).encode(), exact=True
     )
-    assert gate.counts["a1"] == 10 and gate.counts["zz"] == 1
+    five = WheelCommand(tick=5, wheels=(0.3, 0.3)).encode()
+    first = gate.check(key, five, tick=5, bodies=BODIES, exact_tick=True)
+    assert isinstance(first, Accepted)
+    assert "second command for tick 5" in reason(
+        WheelCommand(tick=5, wheels=(0.0, 0.0)).encode(), exact=True
+    )
+    assert gate.counts["a1"] == 11 and gate.counts["zz"] == 1
     gate.forget("a1")
     again = gate.check(key, WheelCommand(tick=0, wheels=(0.0, 0.0)).encode(), tick=5, bodies=BODIES)
     assert isinstance(again, Accepted)

@@ -1,0 +1,60 @@
+"""``zenfleet bench --distributed`` (router, world --lockstep, one process per agent)
+reproduces the in-process run bit for bit: trajectories, commands, arbitration, statuses,
+contacts, movers, and the bench JSON."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fleet_harness import zenfleet
+from zenfleet.bench.distributed import run_distributed
+from zenfleet.bench.families import FAMILIES
+from zenfleet.bench.runner import RunResult, run_in_process
+
+pytestmark = pytest.mark.integration
+
+
+def assert_same(a: RunResult, b: RunResult) -> None:
+    assert (a.ticks, a.seed, a.controller) == (b.ticks, b.seed, b.controller)
+    assert a.same_trajectories(b)
+    assert np.array_equal(a.movers, b.movers)
+    for agent_id, trace in a.agents.items():
+        other = b.agents[agent_id]
+        assert np.array_equal(trace.arb, other.arb), agent_id
+        assert trace.status == other.status, agent_id
+        assert trace.contacts == other.contacts, agent_id
+
+
+@pytest.mark.parametrize(("family", "seed"), [("swap", 1), ("movers", 2)])
+def test_distributed_run_equals_in_process_run(family: str, seed: int, tmp_path: Path) -> None:
+    scenario = FAMILIES[family](seed)
+    reference = run_in_process(scenario, controller="paper", seed=seed, max_ticks=400)
+    distributed = run_distributed(
+        scenario, controller="paper", seed=seed, max_ticks=400, workdir=tmp_path
+    )
+    assert distributed.mode == "lockstep" and reference.mode == "in-process"
+    assert_same(distributed, reference)
+    moved = [t for t in reference.agents.values() if not np.array_equal(t.poses[0], t.poses[-1])]
+    assert moved  # the comparison is about motion, not about standing still
+
+
+def test_bench_cli_distributed_json_equals_in_process_json(tmp_path: Path) -> None:
+    local = tmp_path / "local.json"
+    remote = tmp_path / "remote.json"
+    common = ("bench", "--scenario", "paper-moving", "--seeds", "2", "--quiet")
+    first = zenfleet(*common, "--json", str(local), timeout_s=300)
+    assert first.returncode == 0, first.stderr
+    second = zenfleet(*common, "--distributed", "--json", str(remote), timeout_s=300)
+    assert second.returncode == 0, second.stderr
+    a = json.loads(local.read_text())
+    b = json.loads(remote.read_text())
+    assert [r["mode"] for r in a["runs"]] == ["in-process"] * 2
+    assert [r["mode"] for r in b["runs"]] == ["lockstep"] * 2
+    for run in (*a["runs"], *b["runs"]):
+        del run["mode"]
+    assert a == b
+    assert all(run["ticks"] > 50 for run in a["runs"])
