@@ -302,11 +302,15 @@ def test_an_agent_cannot_impersonate_another_or_answer_its_commands(secure: Secu
                     )
                     if r.ok is not None
                 ]
-                tokens = {
-                    str(r.ok.key_expr).rsplit("/", 1)[-1]
-                    for r in operator.liveliness().get(keys.ALL_ALIVE_AGENTS, timeout=2.0)
-                    if r.ok is not None
-                }
+                tokens: set[str] = set()
+                for _ in range(10):  # a liveliness query is sometimes answered empty: ask again
+                    tokens = {
+                        str(r.ok.key_expr).rsplit("/", 1)[-1]
+                        for r in operator.liveliness().get(keys.ALL_ALIVE_AGENTS, timeout=2.0)
+                        if r.ok is not None
+                    }
+                    if tokens >= set(AGENTS):
+                        break
             assert len(replies) == 1 and b"hijacked" not in replies[0], replies
             assert tokens == set(AGENTS), tokens
         finally:
