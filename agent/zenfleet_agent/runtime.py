@@ -4,9 +4,9 @@ The Zenoh adapter (:mod:`zenfleet_agent.service`) feeds it world info, sensor pa
 commands, agent-to-agent messages, watched agents' states and the passage of time; it answers
 with the wheel command, the state (which doubles as the agent's heartbeat), events, the
 Layer-4 records to commit, outgoing messages and, when they changed, the control and
-user-layer snapshots to persist. Safety lives here so it is testable without a network: when sensor packets stop for
-``sensor_timeout`` the wheels go to 0 and the status becomes ``no-world``, and the agent
-recovers by itself when packets return.
+user-layer snapshots to persist. Safety lives here so it is testable without a network:
+when sensor packets stop for ``sensor_timeout`` the wheels go to 0 and the status becomes
+``no-world``, and the agent recovers by itself when packets return.
 
 Per sensor packet: user layers step (lowest first) and their motion requests are combined
 (:func:`zenfleet_agent.layers.combine`); the request's goal overrides the operator's, a hold,
@@ -102,6 +102,7 @@ class AgentRuntime:
     layers: Sequence[UserLayer] = ()
     next_seq: int = 0
     _seeded: bool = False
+    _enables_commanded: bool = False
     _control_dirty: bool = False
     _slot: _Slot | None = None
     _info: WorldInfo | None = None
@@ -172,13 +173,12 @@ class AgentRuntime:
         first_world = self._info is None and not self._seeded
         self._info = info
         if first_world:
-            # The scenario's goal and enables are the starting point; commands change them.
+            # The scenario's goal and enables are the starting point, unless a command given
+            # before the world came already set them.
             self._seeded = True
-            self._set_control(
-                dataclasses.replace(
-                    self.control, goal=self.control.goal or slot.goal, enables=slot.enable
-                )
-            )
+            enables = self.control.enables if self._enables_commanded else slot.enable
+            goal = self.control.goal or slot.goal
+            self._set_control(dataclasses.replace(self.control, goal=goal, enables=enables))
             self._goal = self.control.goal
         self._event("world", {"name": info.name, "dt": info.dt, "mode": info.mode})
 
@@ -225,6 +225,7 @@ class AgentRuntime:
         if command.verb == "layer":
             return self._stack.command(args["name"], args["verb"], args.get("args", {}))
         control, data = self.control.apply(command)
+        self._enables_commanded |= command.verb in ("enable", "disable")
         self._set_control(control)
         if command.verb == "goto":
             self._goal = control.goal

@@ -411,3 +411,16 @@ def test_field_readings_are_recorded_with_the_pose() -> None:
     assert [r.data for r in fields] == [{"pose": [2.0, 1.0, 0.0], "fields": {"radiation": 0.7}}]
     assert fields[0].tick == 1 and fields[0].t == 0.05
     assert not any(r.kind == "field" for r in runtime.on_sensors(_packet(2), now_s=0.05).records)
+
+
+def test_commands_before_the_world_are_not_undone_by_its_slot() -> None:
+    made: list[Recorder] = []
+    runtime = AgentRuntime(
+        agent_id="a1",
+        controller_name="recorder",
+        make_controller=lambda p: made.append(Recorder(p)) or made[-1],
+    )
+    assert _cmd(runtime, "disable", layer="dtg").ok
+    runtime.on_world_info(_info())  # its slot says oa off, dtg on, goal (5, 1)
+    out = runtime.on_sensors(_packet(1), now_s=0.0)
+    assert out.state.enables == Enables(dtg=False) and out.state.goal == (5.0, 1.0)
