@@ -27,6 +27,8 @@ from zenfleet_protocol.messages import LogRecord
 
 POLL_S: Final = 0.2
 LOG_LINES_SHOWN: Final = 50
+#: Fixed widths of the fleet table's columns (cells), so a growing value is never cut.
+COLUMN_WIDTHS: Final = (14, 16, 22, 14, 16, 12, 10)
 
 
 def console_verbs() -> tuple[str, ...]:
@@ -119,8 +121,8 @@ class OperatorConsole(App[None]):
 
     def on_mount(self) -> None:
         table = self.query_one("#fleet", DataTable)
-        for column in FLEET_COLUMNS:
-            table.add_column(column, key=column)
+        for column, width in zip(FLEET_COLUMNS, COLUMN_WIDTHS, strict=True):
+            table.add_column(column, key=column, width=width)
         self.set_interval(self.poll_s, self.refresh_fleet)
         self.query_one(CommandLine).focus()
         self.say(f"connected as operator {self.client.name}; type help for the verbs")

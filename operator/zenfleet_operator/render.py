@@ -55,7 +55,7 @@ def fleet_row(view: AgentView, now_s: float) -> tuple[str, ...]:
 def fleet_table(views: Sequence[AgentView], now_s: float) -> Table:
     table = Table(title=f"{len(views)} agents")
     for column in FLEET_COLUMNS:
-        table.add_column(column, no_wrap=column in ("id", "status"))
+        table.add_column(column, no_wrap=column in ("id", "status", "pose"))
     for view in views:
         table.add_row(*fleet_row(view, now_s))
     return table
