@@ -25,7 +25,7 @@ from zenfleet_protocol.bus import BusOptions, open_session
 from zenfleet_protocol.channels import Inbox
 
 T = TypeVar("T")
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 
 
 def free_port() -> int:
