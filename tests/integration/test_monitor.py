@@ -8,11 +8,15 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import subprocess
+import sys
 import uuid
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from rerun.chunk import RrdReader
 
 from fleet_harness import Fleet
 from monitor_harness import READY, start_monitor, stop_child, wait_line, world_ticks
@@ -130,6 +134,16 @@ def test_monitor_started_after_the_fleet_and_restarted_mid_run(fleet: Fleet) -> 
         map_ticks = assert_one_row_per_tick(rec, "/map/agents")
         assert map_ticks[0] > last_of_first and len(map_ticks) >= 30
         last_of_first = map_ticks[-1]
+    # One recording: merged, the two processes' rows form a single store on one timeline.
+    merged = fleet.tmp / "merged.rrd"
+    rerun = Path(sys.executable).with_name("rerun")
+    subprocess.run(
+        [str(rerun), "rrd", "merge", "-o", str(merged), *map(str, files)], check=True, timeout=120
+    )
+    reader = RrdReader(merged)
+    assert [r.recording_id for r in reader.recordings()] == [recording_id]
+    both = read_rrd(merged).ticks("/map/agents")
+    assert both == sorted(first.ticks("/map/agents") + second.ticks("/map/agents"))
 
 
 def test_monitor_follows_a_world_restart(fleet: Fleet) -> None:

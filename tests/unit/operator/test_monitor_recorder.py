@@ -67,6 +67,7 @@ def test_a_recording_has_the_static_scene_and_one_row_per_tick(tmp_path: Path) -
                 tick=tick,
                 t=tick * 0.05,
                 agents={"a1": (1.0 + 0.02 * tick, 1.0, 0.0), "a2": (2.0, 3.0, 1.0)},
+                movers=((5.0, 0.1 * tick, 0.3),) if tick < 8 else (),
             )
             for agent_id in ("a1", "a2"):
                 model.on_agent_state(agent_state(agent_id, tick))
@@ -96,6 +97,10 @@ def test_a_recording_has_the_static_scene_and_one_row_per_tick(tmp_path: Path) -
     a2 = [row for row in rec.column("/series/A2", "Scalars:scalars") if row is not None]
     assert all(np.allclose(row, [0.25, 0.25]) for row in a2)
     assert len(rec.ticks("/map/trail")) == 5
+    # movers every tick while there are some, then one empty batch clears them
+    assert rec.ticks("/map/movers") == list(range(9))
+    movers = rec.column("/map/movers", "Points2D:positions", static=False)
+    assert np.allclose(movers[3], [[5.0, 0.3]]) and movers[-1] == []
     assert rec.ticks("/events/a1") == [3]
     assert rec.flat("/events/a1", "TextLog:text") == ["a1: idle → driving"]
 
