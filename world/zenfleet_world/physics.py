@@ -407,7 +407,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                     # K common stop times at once: movable bodies at min(own stop, sample).
                     times = lo_s + (hi_s - lo_s) * frac
                     stops = np.minimum(stop_all[movable][:, None], times[None, :])
-                    pos_k = np.repeat(poses_at(stop_all)[:, None, :2], _SEARCH_SAMPLES, axis=1)
+                    pos_k = np.repeat(now[:, None, :2], _SEARCH_SAMPLES, axis=1)
                     pos_k[movable] = _integrate(
                         pose[mrep], wheels[mrep], base[mrep], stops.ravel()
                     )[:, :2].reshape(len(movable), _SEARCH_SAMPLES, 2)

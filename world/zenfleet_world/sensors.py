@@ -49,7 +49,8 @@ class RingTable:
     (its sensors' slice), ``body_range`` (longest range), ``body_half_fov`` (widest half cone).
     ``ring_key`` / ``ring_sensor`` (2S,): every body's mounting angles sorted in [0, 2π), listed
     twice (the second time + 2π) and offset by ``4π·body``, so one ``searchsorted`` finds the
-    sensors of any body whose mounting angle lies in an angular window.
+    sensors of any body whose mounting angle lies in an angular window. ``sensor_cos/sin`` (S,)
+    and ``ray_cos/sin`` (T,) are the body-frame unit vectors of each cone axis and each ray.
     """
 
     sensor_body: IntArray
@@ -66,6 +67,10 @@ class RingTable:
     body_half_fov: FloatArray
     ring_key: FloatArray
     ring_sensor: IntArray
+    sensor_cos: FloatArray
+    sensor_sin: FloatArray
+    ray_cos: FloatArray
+    ray_sin: FloatArray
 
     @classmethod
     def build(cls, layouts: Sequence[SensorSpec]) -> RingTable:
@@ -86,6 +91,8 @@ class RingTable:
                 tiled[key] = np.tile(ray_offsets(spec), spec.count)
             parts.append(tiled[key])
         first_ray = (np.cumsum(rays) - rays).astype(np.intp)
+        ray_offset = np.concatenate(parts or [np.zeros(0)])
+        ray_angle = angle[np.repeat(np.arange(len(rays), dtype=np.intp), rays)] + ray_offset
         body_first = (np.cumsum(counts) - counts).astype(np.intp)
         keys: list[FloatArray] = []
         owners: list[IntArray] = []
@@ -103,7 +110,7 @@ class RingTable:
             sensor_rays=rays,
             sensor_first_ray=first_ray,
             ray_sensor=np.repeat(np.arange(len(rays), dtype=np.intp), rays),
-            ray_offset=np.concatenate(parts or [np.zeros(0)]),
+            ray_offset=ray_offset,
             body_first=body_first,
             body_count=counts,
             body_range=np.array(
@@ -114,6 +121,10 @@ class RingTable:
             ).reshape(n),
             ring_key=np.concatenate(keys or [np.zeros(0)]),
             ring_sensor=np.concatenate(owners or [np.zeros(0, dtype=np.intp)]),
+            sensor_cos=np.cos(angle),
+            sensor_sin=np.sin(angle),
+            ray_cos=np.cos(ray_angle),
+            ray_sin=np.sin(ray_angle),
         )
 
 
@@ -219,11 +230,24 @@ def cast_flat(
     if n_sensors == 0:
         return np.zeros(0)
     sb = table.sensor_body
-    mount = pose[sb, 2] + table.sensor_angle
-    axis = np.stack([np.cos(mount), np.sin(mount)], axis=1)
+    # Directions by rotating the body-relative unit vectors (built once) by each heading:
+    # two trig calls per body instead of per sensor and per ray.
+    cos_b = np.cos(pose[:, 2])
+    sin_b = np.sin(pose[:, 2])
+    cs, ss = cos_b[sb], sin_b[sb]
+    axis = np.stack(
+        [
+            cs * table.sensor_cos - ss * table.sensor_sin,
+            ss * table.sensor_cos + cs * table.sensor_sin,
+        ],
+        axis=1,
+    )
     rim = pose[sb, :2] + radius_m[sb, None] * axis
-    heading = mount[table.ray_sensor] + table.ray_offset
-    direction = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    rb = sb[table.ray_sensor]
+    cr, sr = cos_b[rb], sin_b[rb]
+    direction = np.stack(
+        [cr * table.ray_cos - sr * table.ray_sin, sr * table.ray_cos + cr * table.ray_sin], axis=1
+    )
     origin = rim[table.ray_sensor]
     dist = np.full(len(table.ray_sensor), np.inf)
     reach = radius_m + table.body_range
