@@ -25,15 +25,20 @@ from zenfleet_agent.controllers import controller_names
 
 #: (controller, case label prefix or "*") -> seeds
 PLAN: list[tuple[str, str, int]] = [
-    ("paper", "clutter", 100),
-    ("paper", "*", 10),
-    ("paper-static", "crossing", 10),
-    ("paper-static", "movers", 10),
+    ("paper", "paper-", 1),  # no sensor noise in the paper scenarios: every seed is the same run
+    ("paper", "clutter", 5),
+    ("paper", "*", 5),
+    ("paper-static", "crossing", 5),
+    ("paper-static", "movers", 5),
     ("paper-static", "paper-moving", 1),
-    ("apf", "clutter", 20),
-    ("apf", "*", 5),
-    ("orca", "*", 5),
-    ("straight", "*", 3),
+    ("apf", "paper-", 1),
+    ("apf", "clutter", 10),
+    ("apf", "*", 3),
+    ("orca", "paper-", 1),
+    ("orca", "*", 3),
+    ("straight", "paper-", 1),
+    ("straight", "*", 2),
+    ("paper-clutter100", "clutter", 100),  # the issue's >= 100-seed clutter target, last
 ]
 
 
@@ -63,12 +68,13 @@ def main() -> int:
                 continue
             started = time.perf_counter()
             collected: list[AgentMetrics] = []
+            real = controller.removesuffix("-clutter100")
             for seed in range(n):
-                result = run_in_process(case.make(seed), controller=controller, seed=seed)
+                result = run_in_process(case.make(seed), controller=real, seed=seed)
                 metrics = agent_metrics(result)
                 collected += metrics
                 runs.append(run_record(result, metrics, scenario_name=case.label))
-            row = summarize(case.label, controller, collected)
+            row = summarize(case.label, real, collected)
             row["seeds"] = n
             row["wall_s"] = round(time.perf_counter() - started, 1)
             summary.append(row)

@@ -1,0 +1,184 @@
+"""The composed ``paper`` controller: properties, L3 enables, safety, status words."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from zenfleet_agent import orca
+from zenfleet_agent.controller import CONTROL_STATUSES, ControlOutput, Observation, Platform
+from zenfleet_agent.controllers import DEFAULT_CONTROLLER, controller_names, make_controller
+from zenfleet_agent.paper import PaperController, PaperParams
+from zenfleet_protocol.messages import Enables
+
+ANGLES = np.array([2 * math.pi * i / 16 for i in range(16)])
+PLATFORM = Platform(
+    radius_m=0.2,
+    wheel_base_m=0.3,
+    max_wheel_speed_mps=0.5,
+    sensor_angles_rad=ANGLES,
+    sensor_range_m=2.0,
+    sensor_fov_rad=math.radians(20.0),
+    dt_s=0.05,
+)
+FREE = np.full(16, 2.0)
+
+
+def obs(
+    *,
+    tick: int = 0,
+    pose: tuple[float, float, float] = (1.0, 1.0, 0.0),
+    wheels: tuple[float, float] = (0.0, 0.0),
+    ranges: np.ndarray = FREE,
+    goal: tuple[float, float] | None = (5.0, 1.0),
+    enables: Enables = Enables(),  # noqa: B008 - frozen value
+) -> Observation:
+    return Observation(
+        tick=tick,
+        t_s=tick * 0.05,
+        pose=pose,
+        wheels_mps=wheels,
+        ranges_m=ranges,
+        goal=goal,
+        goal_tolerance_m=0.1,
+        enables=enables,
+    )
+
+
+def run(controller: PaperController, observations: list[Observation]) -> list[ControlOutput]:
+    state, outs = controller.initial_state(), []
+    for o in observations:
+        state, out = controller.step(state, o)
+        outs.append(out)
+    return outs
+
+
+coord = st.floats(-50.0, 50.0, allow_nan=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    poses=st.lists(st.tuples(coord, coord, st.floats(-10.0, 10.0)), min_size=1, max_size=6),
+    wheels=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)),
+    ranges=st.lists(st.floats(0.0, 2.0), min_size=16, max_size=16),
+    goal=st.none() | st.tuples(coord, coord),
+    drive=st.booleans(),
+    dtg=st.booleans(),
+    oa=st.booleans(),
+)
+def test_any_finite_input_gives_finite_wheels_within_limits(
+    *,
+    poses: list[tuple[float, float, float]],
+    wheels: tuple[float, float],
+    ranges: list[float],
+    goal: tuple[float, float] | None,
+    drive: bool,
+    dtg: bool,
+    oa: bool,
+) -> None:
+    controller = PaperController(PLATFORM)
+    seq = [
+        obs(
+            tick=k,
+            pose=p,
+            wheels=wheels,
+            ranges=np.array(ranges),
+            goal=goal,
+            enables=Enables(drive=drive, dtg=dtg, oa=oa),
+        )
+        for k, p in enumerate(poses)
+    ]
+    for out in run(controller, seq):
+        assert all(math.isfinite(w) and abs(w) <= 0.5 + 1e-12 for w in out.wheels_ref_mps)
+        arb = out.arb
+        assert 0.0 <= arb.A <= 1.0 and 0.0 <= arb.B <= 1.0
+        assert all(math.isfinite(v) for v in (arb.dphi_oa, arb.dphi_dtg, arb.phi_ref, arb.v_ref))
+        assert out.status in CONTROL_STATUSES
+
+
+def test_drive_disabled_stands_still() -> None:
+    (out,) = run(PaperController(PLATFORM), [obs(enables=Enables(drive=False))])
+    assert out.wheels_ref_mps == (0.0, 0.0) and out.status == "stopped"
+
+
+def test_no_goal_is_idle_and_arrival_stops() -> None:
+    (idle,) = run(PaperController(PLATFORM), [obs(goal=None)])
+    assert idle.status == "idle" and idle.wheels_ref_mps == (0.0, 0.0)
+    (arrived,) = run(PaperController(PLATFORM), [obs(goal=(1.05, 1.0))])
+    assert arrived.status == "arrived" and arrived.wheels_ref_mps == (0.0, 0.0)
+
+
+def _wall_ahead(distance: float) -> np.ndarray:
+    ranges = FREE.copy()
+    ranges[[15, 0, 1]] = distance
+    return ranges
+
+
+def test_it_never_drives_forward_into_what_it_sees() -> None:
+    outs = run(
+        PaperController(PLATFORM), [obs(tick=k, ranges=_wall_ahead(0.03)) for k in range(20)]
+    )
+    for out in outs:
+        v_right, v_left = out.wheels_ref_mps
+        assert (v_right + v_left) / 2 <= 1e-12
+
+
+def test_an_obstacle_ahead_engages_avoidance_and_oa_disabled_ignores_it() -> None:
+    seq = [obs(tick=k, ranges=_wall_ahead(0.4), wheels=(0.3, 0.3)) for k in range(5)]
+    with_oa = run(PaperController(PLATFORM), seq)[-1]
+    assert with_oa.arb.A == 1.0 and with_oa.arb.dphi_oa != 0.0
+    blind = [
+        obs(tick=k, ranges=_wall_ahead(0.4), wheels=(0.3, 0.3), enables=Enables(oa=False))
+        for k in range(5)
+    ]
+    without = run(PaperController(PLATFORM), blind)[-1]
+    assert without.arb.A == 0.0
+    assert sum(without.wheels_ref_mps) / 2 > 0.2  # straight on, as the paper's forklift
+
+
+def test_dtg_disabled_leaves_only_avoidance() -> None:
+    seq = [obs(tick=k, pose=(1.0, 1.0, 2.0), enables=Enables(dtg=False)) for k in range(3)]
+    out = run(PaperController(PLATFORM), seq)[-1]
+    assert out.arb.dphi_dtg == 0.0 and out.arb.B == 1.0 and out.status == "driving"
+
+
+def test_no_progress_reports_blocked_and_stops() -> None:
+    params = PaperParams(stuck_after_s=2.0)
+    seq = [obs(tick=k, ranges=_wall_ahead(0.03)) for k in range(60)]
+    outs = run(PaperController(PLATFORM, params), seq)
+    assert outs[10].status == "driving"
+    assert outs[-1].status == "blocked" and outs[-1].wheels_ref_mps == (0.0, 0.0)
+    # A new goal clears the latch.
+    state = PaperController(PLATFORM, params).initial_state()
+    ctl = PaperController(PLATFORM, params)
+    for o in seq:
+        state, _ = ctl.step(state, o)
+    _, again = ctl.step(state, obs(tick=61, goal=(1.0, 5.0)))
+    assert again.status == "driving"
+
+
+def test_the_registry() -> None:
+    names = controller_names()
+    assert DEFAULT_CONTROLLER == "paper" == names[0]
+    assert {"paper", "paper-static", "apf", "straight", "gotogoal"} <= set(names)
+    assert ("orca" in names) == orca.available()
+    for name in names:
+        assert make_controller(name, PLATFORM).name == name
+    with pytest.raises(ValueError, match="unknown controller 'nope'"):
+        make_controller("nope", PLATFORM)
+
+
+@pytest.mark.parametrize("name", ["apf", "straight", "orca"])
+def test_baselines_head_for_the_goal_in_free_space(name: str) -> None:
+    if name not in controller_names():
+        pytest.fail("pyrvo (the orca extra) is part of the dev install")
+    controller = make_controller(name, PLATFORM)
+    state = controller.initial_state()
+    state, out = controller.step(state, obs(pose=(1.0, 1.0, 0.0), wheels=(0.3, 0.3)))
+    v_right, v_left = out.wheels_ref_mps
+    assert (v_right + v_left) / 2 > 0.2 and abs(v_right - v_left) < 0.05
+    assert out.status == "driving"

@@ -1,0 +1,87 @@
+"""``zenfleet bench``: JSON of DESIGN §6, plots, and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from zenfleet.bench.cli import main
+from zenfleet.cli import VERBS
+
+
+def run(argv: list[str]) -> int:
+    """``main`` as the zenfleet command runs it (argparse's usage errors exit)."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else 2
+
+
+def test_bench_is_a_registered_verb() -> None:
+    assert "bench" in VERBS
+
+
+def test_json_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "bench.json"
+    plots = tmp_path / "plots"
+    code = main(
+        [
+            "--suite", "goalnear", "--seeds", "2",
+            "--controller", "paper", "--controller", "straight",
+            "--json", str(out), "--plots", str(plots), "--quiet",
+        ]
+    )  # fmt: skip
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert [(r["scenario"], r["seed"], r["controller"]) for r in doc["runs"]] == [
+        ("goalnear", 0, "paper"),
+        ("goalnear", 1, "paper"),
+        ("goalnear", 0, "straight"),
+        ("goalnear", 1, "straight"),
+    ]
+    for run in doc["runs"]:
+        assert run["mode"] == "in-process" and run["ticks"] > 0
+        (agent,) = run["agents"]
+        for key in (
+            "id",
+            "success",
+            "contacts",
+            "time_s",
+            "path_m",
+            "straight_m",
+            "min_clearance_m",
+        ):
+            assert key in agent
+        for key in ("shortest_ratio", "oscillation_per_m", "chatter_per_m"):
+            assert key in agent
+        assert (agent["time_s"] is None) == (not agent["success"])
+    paper = [r["agents"][0] for r in doc["runs"] if r["controller"] == "paper"]
+    assert all(a["success"] for a in paper)
+    assert {p.name for p in plots.iterdir()} == {
+        "goalnear-paper.png",
+        "goalnear-straight.png",
+        "summary.png",
+    }
+    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in plots.iterdir())
+    summary = capsys.readouterr().out
+    assert "goalnear" in summary and "success" in summary
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--suite", "nope"], "unknown suite 'nope'"),
+        (["--controller", "nope"], "unknown controller 'nope'"),
+        (["--scenario", "missing.toml"], "missing.toml: no such file"),
+        (["--seeds", "0"], "--seeds"),
+        (["--frobnicate"], "unrecognized arguments"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert run(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) >= 1 and message in err[-1], err

@@ -1,0 +1,65 @@
+"""The paper's experiments and the default scenario, in-process, with the paper controller."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from zenfleet.bench.metrics import agent_metrics
+from zenfleet.bench.runner import run_in_process
+from zenfleet.bench.suites import scenario_case
+from zenfleet_world.scenario import load_scenario
+
+
+def _no_shortest(*_: object) -> None:
+    return None
+
+
+@pytest.mark.parametrize("name", ["paper-stationary", "paper-moving"])
+def test_the_paper_scenario_succeeds_with_zero_contacts(name: str) -> None:
+    result = run_in_process(scenario_case(name).make(0), controller="paper")
+    metrics = agent_metrics(result, shortest=_no_shortest)
+    robots = [m for m in metrics if m.role == "robot"]
+    assert robots
+    for m in robots:
+        assert m.success, m
+        assert m.contacts == 0
+        assert m.min_clearance_m > 0.05  # measured 0.076 / 0.103 (docs/benchmarks.md)
+    # Nobody at all touched anything: the movers were dodged, not shoved.
+    assert all(m.contacts == 0 for m in metrics)
+
+
+def test_the_default_scenario_reaches_every_goal_with_zero_contacts() -> None:
+    result = run_in_process(load_scenario("default"), controller="paper")
+    metrics = agent_metrics(result, shortest=_no_shortest)
+    assert len(metrics) == 3
+    assert all(m.success and m.contacts == 0 for m in metrics)
+
+
+@pytest.mark.parametrize(
+    "faults",
+    [
+        {"noise_m": 0.03},
+        {"dropout": 0.2},
+        {"dead": (0, 3, 9)},  # the front sensor among them
+        {"noise_m": 0.02, "dropout": 0.1, "dead": (0,)},
+    ],
+    ids=["noise", "dropout", "dead", "all"],
+)
+def test_bad_sensors_still_get_there_without_touching_anything(faults: dict[str, object]) -> None:
+    base = load_scenario("paper-stationary")
+    agent = base.agents[0]
+    faulty = dataclasses.replace(agent, sensors=dataclasses.replace(agent.sensors, **faults))
+    scenario = dataclasses.replace(base, agents=(faulty,), seed=3)
+    (m,) = agent_metrics(run_in_process(scenario, controller="paper"), shortest=_no_shortest)
+    assert m.success and m.contacts == 0, m
+
+
+def test_the_u_trap_never_collides() -> None:
+    from zenfleet.bench.families import utrap
+
+    for seed in range(2):
+        (m,) = agent_metrics(run_in_process(utrap(seed), controller="paper"), shortest=_no_shortest)
+        assert m.contacts == 0
+        assert m.success or m.final_status == "blocked"
