@@ -57,13 +57,15 @@ def test_kill_9_loses_no_committed_record_and_the_goal_is_resumed(
 
 
 def test_log_queries_page_and_bad_parameters_are_refused(fleet: Fleet, tmp_path: Path) -> None:
-    probe = start_fleet(fleet, {"a1": ["--log-every", "1", "--log-retain", "300"]})
+    probe = start_fleet(fleet, {"a1": ["--log-every", "1", "--log-retain", "100"]}, rate="60")
     states = States(probe, "a1")
-    states.wait(lambda s: s.tick > 400, "400 ticks")  # > 300 records: retention has pruned
+    # ~3 records a tick, pruned every 200 commits: 250 ticks later the oldest are gone.
+    first = states.wait(lambda s: s.status == "driving", "driving").tick
+    states.wait(lambda s: s.tick > first + 250, "250 ticks")
     records = fetch_log(probe, "a1", limit=70)
     seqs = [r.seq for r in records]
     assert _contiguous(seqs) and seqs[0] > 0, "retention keeps the newest, contiguous"
-    assert len(records) <= 300 + 200 * 3  # the bound, plus what arrives between two prunes
+    assert len(records) <= 100 + 200 * 3  # the bound, plus what arrives between two prunes
     for selector, expected in [
         ("since=x", "since='x'"),
         ("limit=0", "limit=0"),
