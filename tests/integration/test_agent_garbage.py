@@ -76,6 +76,7 @@ def test_random_commands_and_messages_never_crash_the_agent(fleet: Fleet) -> Non
         ("enable", {"layer": "oa"}),
         ("set", {"name": "speed_scale", "value": 1.0}),
         ("set", {"name": "sensor_timeout", "value": 0.5}),
+        ("set", {"name": "goal_tolerance", "value": 0.1}),
         ("gripper", {"action": "open"}),
         ("layer", {"name": "patrol", "verb": "cancel"}),
         ("layer", {"name": "follow", "verb": "cancel"}),
