@@ -10,6 +10,7 @@ import pytest
 
 from agent_probe import States, ctl, fetch_log, start_fleet
 from fleet_harness import Fleet, zenfleet
+from zenfleet_protocol import keys
 
 pytestmark = pytest.mark.integration
 
@@ -57,6 +58,21 @@ def test_layers_are_found_through_the_entry_point_group(fleet: Fleet, tmp_path: 
     assert state.layers == {"wave": {"hello": True}, "gripper": {"state": "open"}}
     reply = ctl(probe, "a1", "layer", {"name": "wave", "verb": "hi"})
     assert reply.ok and reply.data["result"] == {"waved": "hi"}
+
+
+def test_layers_talk_agent_to_agent_over_msg(fleet: Fleet) -> None:
+    _with_pythonpath(fleet, PLUGINS)
+    probe = start_fleet(fleet, {"a1": ["--layer", "slowzone:Echo"], "a2": []})
+    States(probe, "a1").wait(lambda s: "echo" in s.layers, "a1 with its echo layer")
+    probe.session.put(keys.agent_msg("a1", "ping"), b'{"from": "a2", "n": 7}')
+    a2 = States(probe, "a2")
+    pongs: list[dict[str, object]] = []
+    for _ in range(100):  # each heartbeat of a2 is a chance that the pong has been logged
+        a2.fresh(lambda s: True, "a2 heartbeat")
+        pongs = [r.data for r in fetch_log(probe, "a2") if r.kind == "msg"]
+        if pongs:
+            break
+    assert pongs == [{"subject": "pong", "data": {"n": 7}}]
 
 
 def test_a_failing_layer_holds_the_agent_still_and_is_reported(fleet: Fleet) -> None:

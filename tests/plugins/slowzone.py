@@ -60,3 +60,14 @@ class Broken(UserLayer):
 
     def step(self, inp: LayerInput, ctx: LayerContext) -> MotionRequest:
         raise RuntimeError("boom")
+
+
+class Echo(UserLayer):
+    """Answers a ``ping`` message with a ``pong`` to the agent named in ``from``."""
+
+    name: ClassVar[str] = "echo"
+
+    def on_message(self, subject: str, data: Mapping[str, Any], ctx: LayerContext) -> None:
+        sender = data.get("from")
+        if subject == "ping" and isinstance(sender, str):
+            ctx.send(sender, "pong", {"n": data.get("n")})
