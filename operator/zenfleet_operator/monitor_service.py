@@ -154,6 +154,173 @@ def _agent_of(key: str) -> str:
     return keys.parse_agent_key(key).agent_id
 
 
+class _Follower:
+    """The monitor's state between loop turns; one method per kind of input."""
+
+    def __init__(
+        self,
+        feeds: _Feeds,
+        recorder: Recorder,
+        options: MonitorOptions,
+        clock: Callable[[], float],
+    ) -> None:
+        self.feeds = feeds
+        self.recorder = recorder
+        self.options = options
+        self.clock = clock
+        self.model = MapModel()
+        self.series = SeriesAssembler(self.model.index, hold_s=options.hold_s)
+        self.stats = MonitorStats()
+        self.rejected = _Rejections(self.stats)
+        self.sensors: dict[str, SensorPacket] = {}
+        self.world_alive = False
+        self.info_wanted_since: float | None = clock()
+        self.last_tick, self.last_t = 0, 0.0
+        self.goals_logged = -1
+
+    def note(self, text: str, level: str = "INFO") -> None:
+        """A line in ``events/monitor`` (and the process log)."""
+        self.recorder.log_event(self.last_tick, self.last_t, "monitor", text, level)
+        log.info("%s", text)
+
+    def turn(self, now: float) -> None:
+        """Everything that arrived since the last turn, in dependency order."""
+        self.world_liveliness(now)
+        self.world_info()
+        self.membership()
+        self.agent_states(now)
+        self.agent_events()
+        self.sensor_packets()
+        self.world_states()
+        self.cut_series()
+
+    def world_liveliness(self, now: float) -> None:
+        """(Re)query ``world/info`` whenever a world appears, and retry while unanswered."""
+        for kind in self.feeds.world_alive.drain():
+            if kind == zenoh.SampleKind.PUT:
+                if not self.world_alive:
+                    self.world_alive = True
+                    if self.stats.worlds > 0:
+                        self.model.on_world_restart()
+                        self.series.reset()
+                    self.feeds.query_info()
+                    self.info_wanted_since = now
+            else:
+                if self.world_alive:
+                    self.note("the world left", "WARN")
+                self.world_alive = False
+        wanted = self.info_wanted_since
+        if wanted is not None and self.world_alive and now - wanted > INFO_RETRY_S:
+            self.feeds.query_info()
+            self.info_wanted_since = now
+
+    def world_info(self) -> None:
+        for payload in self.feeds.info.drain():
+            try:
+                info = WorldInfo.decode(payload)
+            except ProtocolError as exc:
+                self.rejected.report("world info", "world", exc)
+                continue
+            if self.info_wanted_since is None:
+                continue  # a second reply to one question
+            self.info_wanted_since = None
+            self.stats.worlds += 1
+            self.model.on_world_info(info)
+            scene = static_scene(info)
+            for problem in scene.problems:
+                self.rejected.report("obstacle", "world", problem)
+            self.recorder.log_scene(scene)
+            self.note(
+                f"world {info.name!r}: {len(info.agents)} slots, {info.mode}, dt={info.dt:g} s"
+            )
+
+    def membership(self) -> None:
+        for key, kind in self.feeds.agents_alive.drain():
+            try:
+                agent_id = keys.parse_alive_agent(key)
+            except keys.InvalidIdError as exc:
+                self.rejected.report("liveliness token", key, exc)
+                continue
+            joined = kind == zenoh.SampleKind.PUT
+            self.note(f"{agent_id} {'joined' if joined else 'left'}", "INFO" if joined else "WARN")
+
+    def agent_states(self, now: float) -> None:
+        for _arrived, key, payload in self.feeds.states.drain():
+            self.stats.received["agent_state"] += 1
+            try:
+                state = AgentState.decode(payload)
+                if state.id != _agent_of(key):
+                    raise ProtocolError(f"state.id {state.id!r} does not match key {key!r}")
+            except (ProtocolError, keys.InvalidIdError) as exc:
+                self.rejected.report("agent state", key, exc)
+                continue
+            self.model.on_agent_state(state)
+            self.series.push(state, now)
+
+    def agent_events(self) -> None:
+        for _arrived, key, payload in self.feeds.events.drain():
+            self.stats.received["agent_event"] += 1
+            try:
+                agent_id = _agent_of(key)
+                event = AgentEvent.decode(payload)
+            except (ProtocolError, keys.InvalidIdError) as exc:
+                self.rejected.report("agent event", key, exc)
+                continue
+            text, level = event_line(agent_id, event)
+            self.recorder.log_event(event.tick, event.t, agent_id, text, level)
+            self.stats.logged["event"] += 1
+
+    def sensor_packets(self) -> None:
+        for _arrived, key, payload in self.feeds.sensors.drain():
+            try:
+                self.sensors[_agent_of(key)] = SensorPacket.decode(payload)
+            except (ProtocolError, keys.InvalidIdError) as exc:
+                self.rejected.report("sensor packet", key, exc)
+
+    def world_states(self) -> None:
+        """The map: one row per world tick, in the order they arrived."""
+        for arrived, _key, payload in self.feeds.world.drain():
+            self.stats.received["world_state"] += 1
+            try:
+                state = WorldState.decode(payload)
+            except ProtocolError as exc:
+                self.rejected.report("world state", "world", exc)
+                continue
+            self.log_world_state(state, arrived)
+
+    def log_world_state(self, state: WorldState, arrived: float) -> None:
+        model, recorder = self.model, self.recorder
+        if state.tick < self.last_tick:
+            self.series.reset()  # ticks started over: a new world
+        frame = model.frame(state)
+        recorder.log_series_styles(model.index)
+        recorder.log_frame(frame, model.index.ids)
+        trail = model.trail_step(state)
+        if trail is not None:
+            recorder.log_trail(state.tick, state.t, trail)
+        if self.options.rays and self.sensors:
+            recorder.log_rays(state.tick, state.t, model.rays(self.sensors))
+        if model.goals_version != self.goals_logged:
+            self.goals_logged = model.goals_version
+            recorder.log_goals(state.tick, state.t, *model.goals())
+        self.last_tick, self.last_t = state.tick, state.t
+        self.stats.logged["world_state"] += 1
+        if len(self.stats.world_ticks) < MAX_LATENCY_RECORDS:
+            self.stats.world_ticks.append((state.tick, arrived, self.clock()))
+
+    def cut_series(self, *, flush: bool = False) -> None:
+        """Controller internals, a whole tick at a time."""
+        rows = self.series.pop_ready(self.clock(), flush=flush)
+        if rows is None:
+            return
+        self.recorder.log_series_styles(self.model.index)
+        self.recorder.log_series(rows)
+        self.stats.logged["series_row"] += len(rows)
+        done = self.clock()
+        if len(self.stats.series_ticks) < MAX_LATENCY_RECORDS:
+            self.stats.series_ticks.extend((int(t), done) for t in rows.ticks)
+
+
 def run_monitor(
     session: zenoh.Session,
     recorder: Recorder,
@@ -165,154 +332,30 @@ def run_monitor(
     clock: Callable[[], float] = time.monotonic,
 ) -> MonitorStats:
     """Follow the fleet on ``session`` and log it to ``recorder`` until ``stop`` is set."""
-    model = MapModel()
-    series = SeriesAssembler(model.index, hold_s=options.hold_s)
-    stats = MonitorStats()
-    rejected = _Rejections(stats)
     feeds = _Feeds(session, rays=options.rays)
-    sensors: dict[str, SensorPacket] = {}
-    world_alive = False
-    info_wanted_since: float | None = clock()
+    follower = _Follower(feeds, recorder, options, clock)
     feeds.query_info()
-    last_tick, last_t = 0, 0.0
-    goals_logged = -1
     next_status = clock() + (options.status_every_s or 0.0)
     token = session.liveliness().declare_token(keys.alive_monitor(options.name))
     if on_ready is not None:
         on_ready()
-
-    def note(text: str, level: str = "INFO") -> None:
-        recorder.log_event(last_tick, last_t, "monitor", text, level)
-        log.info("%s", text)
-
     try:
         while not stop.is_set():
-            feeds.world.wait(0.05)
+            feeds.world.wait(0.05)  # wake on the world's tick (or every 50 ms)
             now = clock()
-            # 1. the world's liveliness: (re)query its info when a world appears
-            for kind in feeds.world_alive.drain():
-                if kind == zenoh.SampleKind.PUT:
-                    if not world_alive:
-                        world_alive = True
-                        if stats.worlds > 0:
-                            model.on_world_restart()
-                            series.reset()
-                        feeds.query_info()
-                        info_wanted_since = now
-                else:
-                    if world_alive:
-                        note("the world left", "WARN")
-                    world_alive = False
-            if (
-                info_wanted_since is not None
-                and world_alive
-                and now - info_wanted_since > INFO_RETRY_S
-            ):
-                feeds.query_info()
-                info_wanted_since = now
-            for payload in feeds.info.drain():
-                try:
-                    info = WorldInfo.decode(payload)
-                except ProtocolError as exc:
-                    rejected.report("world info", "world", exc)
-                    continue
-                if info_wanted_since is None:
-                    continue  # a duplicate reply
-                info_wanted_since = None
-                stats.worlds += 1
-                model.on_world_info(info)
-                scene = static_scene(info)
-                for problem in scene.problems:
-                    rejected.report("obstacle", "world", problem)
-                recorder.log_scene(scene)
-                note(
-                    f"world {info.name!r}: {len(info.agents)} slots, {info.mode}, dt={info.dt:g} s"
-                )
-            # 2. agents joining and leaving
-            for key, kind in feeds.agents_alive.drain():
-                try:
-                    agent_id = keys.parse_alive_agent(key)
-                except keys.InvalidIdError as exc:
-                    rejected.report("liveliness token", key, exc)
-                    continue
-                joined = kind == zenoh.SampleKind.PUT
-                note(f"{agent_id} {'joined' if joined else 'left'}", "INFO" if joined else "WARN")
-            # 3. agent states and events
-            for _arrived, key, payload in feeds.states.drain():
-                stats.received["agent_state"] += 1
-                try:
-                    state = AgentState.decode(payload)
-                    if state.id != _agent_of(key):
-                        raise ProtocolError(f"state.id {state.id!r} does not match key {key!r}")
-                except (ProtocolError, keys.InvalidIdError) as exc:
-                    rejected.report("agent state", key, exc)
-                    continue
-                model.on_agent_state(state)
-                series.push(state, now)
-            for _arrived, key, payload in feeds.events.drain():
-                stats.received["agent_event"] += 1
-                try:
-                    agent_id = _agent_of(key)
-                    event = AgentEvent.decode(payload)
-                except (ProtocolError, keys.InvalidIdError) as exc:
-                    rejected.report("agent event", key, exc)
-                    continue
-                text, level = event_line(agent_id, event)
-                recorder.log_event(event.tick, event.t, agent_id, text, level)
-                stats.logged["event"] += 1
-            for _arrived, key, payload in feeds.sensors.drain():
-                try:
-                    sensors[_agent_of(key)] = SensorPacket.decode(payload)
-                except (ProtocolError, keys.InvalidIdError) as exc:
-                    rejected.report("sensor packet", key, exc)
-            # 4. the world's states: the map, one row per tick
-            decoded: list[tuple[float, WorldState]] = []
-            for arrived, _key, payload in feeds.world.drain():
-                stats.received["world_state"] += 1
-                try:
-                    decoded.append((arrived, WorldState.decode(payload)))
-                except ProtocolError as exc:
-                    rejected.report("world state", "world", exc)
-            for arrived, world_state in decoded:
-                if world_state.tick < last_tick:
-                    series.reset()
-                frame = model.frame(world_state)
-                recorder.log_series_styles(model.index)
-                recorder.log_frame(frame, model.index.ids)
-                trail = model.trail_step(world_state)
-                if trail is not None:
-                    recorder.log_trail(world_state.tick, world_state.t, trail)
-                if options.rays and sensors:
-                    recorder.log_rays(world_state.tick, world_state.t, model.rays(sensors))
-                if model.goals_version != goals_logged:
-                    goals_logged = model.goals_version
-                    recorder.log_goals(world_state.tick, world_state.t, *model.goals())
-                last_tick, last_t = world_state.tick, world_state.t
-                stats.logged["world_state"] += 1
-                if len(stats.world_ticks) < MAX_LATENCY_RECORDS:
-                    stats.world_ticks.append((world_state.tick, arrived, clock()))
-            # 5. controller internals, a whole tick at a time
-            rows = series.pop_ready(clock())
-            if rows is not None:
-                recorder.log_series_styles(model.index)
-                recorder.log_series(rows)
-                stats.logged["series_row"] += len(rows)
-                done = clock()
-                if len(stats.series_ticks) < MAX_LATENCY_RECORDS:
-                    stats.series_ticks.extend((int(t), done) for t in rows.ticks)
+            follower.turn(now)
             if options.status_every_s is not None and on_status is not None and now >= next_status:
                 next_status = now + options.status_every_s
-                on_status(stats)
-        rows = series.pop_ready(clock(), flush=True)
-        if rows is not None:
-            recorder.log_series(rows)
-            stats.logged["series_row"] += len(rows)
+                on_status(follower.stats)
+        follower.turn(clock())  # what already arrived still goes into the recording
+        follower.cut_series(flush=True)
     finally:
         token.undeclare()
         feeds.close()
         if options.stats is not None:
             options.stats.parent.mkdir(parents=True, exist_ok=True)
+            late, dropped = follower.series.late, feeds.dropped()
             options.stats.write_text(
-                json.dumps(stats.to_json(late=series.late, dropped=feeds.dropped())) + "\n"
+                json.dumps(follower.stats.to_json(late=late, dropped=dropped)) + "\n"
             )
-    return stats
+    return follower.stats
