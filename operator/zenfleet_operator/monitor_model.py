@@ -22,7 +22,6 @@ import numpy as np
 import numpy.typing as npt
 
 from zenfleet_protocol.messages import (
-    STATUSES,
     AgentEvent,
     AgentState,
     SensorLayout,
@@ -44,7 +43,6 @@ STATUS_COLORS: Final[Mapping[str, tuple[int, int, int, int]]] = {
     "no-world": (170, 80, 220, 255),
 }
 UNKNOWN_STATUS_COLOR: Final = (255, 255, 255, 255)
-assert set(STATUS_COLORS) == set(STATUSES)
 
 #: Controller internals plotted per agent: series name -> display name.
 QUANTITIES: Final[Mapping[str, str]] = {

@@ -22,6 +22,7 @@ from zenfleet_operator.monitor_model import (
     static_scene,
 )
 from zenfleet_protocol.messages import (
+    STATUSES,
     AgentEvent,
     AgentState,
     Arbitration,
@@ -160,6 +161,11 @@ def test_fleet_index_rows_are_stable_and_slots_come_first() -> None:
     assert index.version == version and index.row("a") == 1
     index.row("c")
     assert index.version > version and index.ids == ("b", "a", "c")
+
+
+def test_every_status_has_its_own_colour() -> None:
+    assert set(STATUS_COLORS) == set(STATUSES)
+    assert len(set(STATUS_COLORS.values())) == len(STATUSES)
 
 
 def test_frame_positions_headings_colours_and_measured_speed() -> None:
