@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from debian import ensure_packages
+from apt_install import ensure_packages
 
 # Flags that work as root in a closed network: no sandbox (root), software GL, and no
 # background connections (they would be refused and slow the page down).

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from debian import ensure_packages
+from apt_install import ensure_packages
 from fleet_harness import Fleet, free_port
 from monitor_harness import READY, start_monitor, stop_child, wait_line, world_ticks
 from rrd_reading import assert_complete, read_rrd
