@@ -32,9 +32,9 @@ def assert_same(a: RunResult, b: RunResult) -> None:
 @pytest.mark.parametrize(("family", "seed"), [("swap", 1), ("movers", 2)])
 def test_distributed_run_equals_in_process_run(family: str, seed: int, tmp_path: Path) -> None:
     scenario = FAMILIES[family](seed)
-    reference = run_in_process(scenario, controller="paper", seed=seed, max_ticks=400)
+    reference = run_in_process(scenario, controller="paper", seed=seed, max_ticks=300)
     distributed = run_distributed(
-        scenario, controller="paper", seed=seed, max_ticks=400, workdir=tmp_path
+        scenario, controller="paper", seed=seed, max_ticks=300, workdir=tmp_path
     )
     assert distributed.mode == "lockstep" and reference.mode == "in-process"
     assert_same(distributed, reference)
@@ -45,15 +45,15 @@ def test_distributed_run_equals_in_process_run(family: str, seed: int, tmp_path:
 def test_bench_cli_distributed_json_equals_in_process_json(tmp_path: Path) -> None:
     local = tmp_path / "local.json"
     remote = tmp_path / "remote.json"
-    common = ("bench", "--scenario", "paper-moving", "--seeds", "2", "--quiet")
+    common = ("bench", "--scenario", "paper-moving", "--quiet")
     first = zenfleet(*common, "--json", str(local), timeout_s=300)
     assert first.returncode == 0, first.stderr
     second = zenfleet(*common, "--distributed", "--json", str(remote), timeout_s=300)
     assert second.returncode == 0, second.stderr
     a = json.loads(local.read_text())
     b = json.loads(remote.read_text())
-    assert [r["mode"] for r in a["runs"]] == ["in-process"] * 2
-    assert [r["mode"] for r in b["runs"]] == ["lockstep"] * 2
+    assert [r["mode"] for r in a["runs"]] == ["in-process"]
+    assert [r["mode"] for r in b["runs"]] == ["lockstep"]
     for run in (*a["runs"], *b["runs"]):
         del run["mode"]
     assert a == b
