@@ -224,9 +224,11 @@ class Recorder:
 
     def _spawn_native_viewer(self) -> None:
         """Start the native viewer (the wheel's own binary, whatever PATH says), listening on
-        ``spawn_port``; it outlives the monitor, like ``rr.spawn``, so the user can keep looking."""
+        ``spawn_port``; it outlives the monitor, like ``rr.spawn``, so the user can keep looking,
+        and a later ``--spawn`` streams into the viewer already on that port."""
         port = self.options.spawn_port
-        _free_port_check("127.0.0.1", port)
+        with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), 0.5):
+            return  # a viewer is already listening there (an earlier --spawn): stream into it
         # Its stderr goes to an unlinked file: readable if it fails to start, never a full pipe.
         with tempfile.TemporaryFile() as err:
             viewer = subprocess.Popen(

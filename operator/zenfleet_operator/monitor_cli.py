@@ -158,7 +158,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.save is not None:
                 viewer = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
                 print(f"{PROG}: recording to {args.save}; open it with: {viewer} {args.save}")
-            if args.spawn:
+            if args.spawn and recorder.native_viewer_pid is None:
+                print(f"{PROG}: streaming into the native viewer already on port {args.spawn_port}")
+            elif args.spawn:
                 print(
                     f"{PROG}: native viewer started (pid {recorder.native_viewer_pid}), "
                     f"listening on port {args.spawn_port}"

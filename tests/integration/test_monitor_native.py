@@ -1,6 +1,7 @@
 """``zenfleet monitor --spawn``: the native viewer on a virtual screen (Xvfb, software Vulkan).
 
-The viewer must start, take the live stream while the fleet runs, and outlive the monitor.
+The viewer must start, take the live stream while the fleet runs, outlive the monitor, and
+take the stream of a later ``--spawn`` on the same port.
 (Its pixels are not checked: Xvfb cannot show a Vulkan swapchain; the browser test checks
 what the viewer draws.)
 """
@@ -65,11 +66,9 @@ def test_spawn_streams_into_a_native_viewer_that_outlives_the_monitor(
     probe = fleet.open_probe()
     ticks = world_ticks(probe)
     rrd = fleet.tmp / "spawn.rrd"
+    port = str(free_port())
     fleet.group.env = dict(os.environ, DISPLAY=xdisplay, WGPU_BACKEND="vulkan")
-    monitor = start_monitor(
-        fleet, "monitor", "--spawn", "--spawn-port", str(free_port()), "--save", str(rrd)
-    )
-    fleet.group.env = None
+    monitor = start_monitor(fleet, "monitor", "--spawn", "--spawn-port", port, "--save", str(rrd))
     line = wait_line(monitor, "native viewer started (pid ")
     pid = int(line.split("(pid ", 1)[1].split(")", 1)[0])
     try:
@@ -86,6 +85,16 @@ def test_spawn_streams_into_a_native_viewer_that_outlives_the_monitor(
         assert _alive(pid), "the native viewer should outlive the monitor"
         assert_complete(rrd)  # the file sink ran beside it
         assert len(read_rrd(rrd).ticks("/map/agents")) >= 60
+        # A second --spawn on that port streams into the viewer that is already open.
+        again = start_monitor(fleet, "monitor-again", "--spawn", "--spawn-port", port)
+        wait_line(again, f"streaming into the native viewer already on port {port}")
+        wait_line(again, READY)
+        ticks(20)
+        assert stop_child(again) == 0
+        log = again.log_path.read_text(errors="replace")
+        assert "ERROR" not in log and "transport error" not in log, log
+        assert _alive(pid)
     finally:
+        fleet.group.env = None
         with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGTERM)
