@@ -8,14 +8,15 @@ with 16 sensors x 3 rays (2 m range), among 500 obstacles (80 % circles, 12 % th
 triangles) in a 60 x 60 m arena. A tick is what the world does per control period: every
 sensor reading with faults (``ranges_flat``) plus one physics step with contacts, for random
 wheel commands; "with packets" adds building every agent's reading (``sense()``), the last
-step before encoding. Median over the ticks.
+step before encoding. Median and minimum over the ticks (on a shared machine the minimum is
+the better estimate of the uncontended cost).
 
 Part 2 — the same scene in both simulators: N = 100 differential-drive robots (radius 0.2 m)
 with a 32-beam 360° range sensor (2 m), 30 circular obstacles (radius 0.4 m), 40 x 40 m,
 dt = 0.05 s, collision mode "stop", identical start poses and obstacles. zenfleet: 32 sensors
 x 1 ray of zero cone width; IR-SIM (PyPI ``ir-sim``, headless): ``lidar2d`` with 32 beams,
 each robot driven by its ``dash`` behaviour toward a goal. Reported as robot-steps per second
-and their ratio.
+and their ratio, by median and by minimum step time.
 """
 
 from __future__ import annotations
@@ -46,7 +47,9 @@ COMPARE_OBSTACLES = 30
 COMPARE_SIZE = 40.0
 
 
-def median_ms(fn: Callable[[], object], ticks: int, warmup: int = 3) -> float:
+def timings_ms(fn: Callable[[], object], ticks: int, warmup: int = 3) -> tuple[float, float]:
+    """(median, min) wall time of ``fn`` in ms. On a shared, loaded machine the minimum is
+    the closer estimate of the uncontended cost; both are reported."""
     for _ in range(warmup):
         fn()
     samples = []
@@ -54,7 +57,7 @@ def median_ms(fn: Callable[[], object], ticks: int, warmup: int = 3) -> float:
         t0 = time.perf_counter()
         fn()
         samples.append(time.perf_counter() - t0)
-    return 1000.0 * statistics.median(samples)
+    return 1000.0 * statistics.median(samples), 1000.0 * min(samples)
 
 
 def engine_ticker(engine: WorldEngine, *, packets: bool) -> Callable[[], object]:
@@ -67,7 +70,7 @@ def engine_ticker(engine: WorldEngine, *, packets: bool) -> Callable[[], object]
         else:
             engine.ranges_flat()
         wheels = rng.uniform(-0.1, 0.5, size=(len(ids), 2)).tolist()
-        return engine.step(dict(zip(ids, map(tuple, wheels), strict=True)))  # type: ignore[arg-type]
+        return engine.step(dict(zip(ids, map(tuple, wheels), strict=True)))
 
     return tick
 
@@ -76,10 +79,22 @@ def part1(ticks: int) -> list[dict[str, float]]:
     rows = []
     for n in (10, 100, 1000):
         scenario = tick_scene(n)
-        core = median_ms(engine_ticker(WorldEngine(scenario), packets=False), ticks)
-        full = median_ms(engine_ticker(WorldEngine(scenario), packets=True), ticks)
-        rows.append({"agents": n, "tick_ms": core, "tick_with_packets_ms": full})
-        print(f"  N = {n:4d}: tick {core:7.2f} ms   with packets {full:7.2f} ms", flush=True)
+        core, core_min = timings_ms(engine_ticker(WorldEngine(scenario), packets=False), ticks)
+        full, full_min = timings_ms(engine_ticker(WorldEngine(scenario), packets=True), ticks)
+        rows.append(
+            {
+                "agents": n,
+                "tick_ms_median": core,
+                "tick_ms_min": core_min,
+                "with_packets_ms_median": full,
+                "with_packets_ms_min": full_min,
+            }
+        )
+        print(
+            f"  N = {n:4d}: tick median {core:7.2f} ms (min {core_min:6.2f})   "
+            f"with packets median {full:7.2f} ms (min {full_min:6.2f})",
+            flush=True,
+        )
     return rows
 
 
@@ -156,34 +171,40 @@ obstacle:
 """
 
 
-def part2(ticks: int) -> dict[str, float] | None:
+def part2(ticks: int) -> dict[str, object]:
     engine = WorldEngine(zenfleet_compare_scenario())
-    ours_ms = median_ms(engine_ticker(engine, packets=True), ticks)
-    ours = COMPARE_N / (ours_ms / 1000.0)
-    print(f"  zenfleet: {ours_ms:8.2f} ms/step  {ours:12.0f} robot-steps/s", flush=True)
+    ours_med, ours_min = timings_ms(engine_ticker(engine, packets=True), ticks)
+    print(f"  zenfleet: median {ours_med:8.2f} ms/step (min {ours_min:7.2f})", flush=True)
+    out: dict[str, object] = {"zenfleet_ms_median": ours_med, "zenfleet_ms_min": ours_min}
     try:
-        import irsim
+        import irsim  # type: ignore[import-untyped]
     except ImportError:
         print("  IR-SIM not installed (pip install 'zenfleet[bench]'): no comparison")
-        return {"zenfleet_ms": ours_ms, "zenfleet_robot_steps_per_s": ours}
+        return out
     folder = tempfile.mkdtemp(prefix="irsim-")
     path = os.path.join(folder, "compare.yaml")
     Path(path).write_text(irsim_yaml(), encoding="utf-8")
     env = irsim.make(path, display=False, disable_all_plot=True, log_level="ERROR", seed=1)
     assert len(env.robot_list) == COMPARE_N and len(env.obstacle_list) == COMPARE_OBSTACLES
-    theirs_ms = median_ms(env.step, max(5, ticks // 4))
-    theirs = COMPARE_N / (theirs_ms / 1000.0)
-    env.end(0) if hasattr(env, "end") else None
-    print(f"  IR-SIM {irsim.__version__}: {theirs_ms:8.2f} ms/step  {theirs:12.0f} robot-steps/s")
-    print(f"  ratio: {ours / theirs:.1f}x IR-SIM's robot-steps/s", flush=True)
-    return {
-        "zenfleet_ms": ours_ms,
-        "zenfleet_robot_steps_per_s": ours,
-        "irsim_version": irsim.__version__,
-        "irsim_ms": theirs_ms,
-        "irsim_robot_steps_per_s": theirs,
-        "ratio": ours / theirs,
-    }
+    theirs_med, theirs_min = timings_ms(env.step, max(5, ticks // 2))
+    print(f"  IR-SIM {irsim.__version__}: median {theirs_med:8.2f} ms/step (min {theirs_min:7.2f})")
+    for label, ours, theirs in (("median", ours_med, theirs_med), ("min", ours_min, theirs_min)):
+        rate_ours = COMPARE_N / (ours / 1000.0)
+        rate_theirs = COMPARE_N / (theirs / 1000.0)
+        print(
+            f"  robot-steps/s by {label}: zenfleet {rate_ours:9.0f}, IR-SIM {rate_theirs:7.0f}, "
+            f"ratio {rate_ours / rate_theirs:5.1f}x",
+            flush=True,
+        )
+        out[f"ratio_{label}"] = rate_ours / rate_theirs
+    out.update(
+        {
+            "irsim_version": irsim.__version__,
+            "irsim_ms_median": theirs_med,
+            "irsim_ms_min": theirs_min,
+        }
+    )
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -192,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
     args = parser.parse_args(argv)
     ticks = 10 if args.quick else 40
-    print(f"world tick: 16 sensors x 3 rays, 500 obstacles ({ticks} ticks, median)")
+    print(f"world tick: 16 sensors x 3 rays, 500 obstacles ({ticks} ticks)")
     rows = part1(ticks)
     print(
         f"zenfleet vs IR-SIM: {COMPARE_N} robots, {COMPARE_BEAMS} beams, "
