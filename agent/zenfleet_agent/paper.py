@@ -60,7 +60,7 @@ class PaperParams:
     min_speed_fraction: float = 0.25
     heading_smoothing: float = 0.4  # α of the φ_ref low-pass, per tick
     arrive_hysteresis: float = 2.0  # stay arrived until distance > this * tolerance
-    stuck_after_s: float = 20.0
+    stuck_after_s: float = 30.0
     progress_m: float = 0.25
 
 
