@@ -269,6 +269,13 @@ def _start_monitor(
     return None
 
 
+def _stop_fleet_before_monitor(group: ChildGroup) -> None:
+    """Stop the world and the agents first, so the monitor still records their last states and
+    events; ``group.running`` then stops the monitor (closing the recording) and the router."""
+    fleet = [c for c in group.children if c.name not in ("monitor", "router")]
+    ChildGroup(log_dir=group.log_dir, children=fleet).stop_all()
+
+
 def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
     group = ChildGroup(log_dir=plan.out / "logs")
     bus = ["--connect", plan.endpoint]
@@ -331,6 +338,8 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         except RuntimeFailure as exc:
             failure = str(exc)
             outcome = f"failed: {failure}"
+        if args.rerun != "off":
+            _stop_fleet_before_monitor(group)
     summary = progress.summary() | {"outcome": outcome, "scenario": plan.scenario.name}
     (plan.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     console.print(_table(progress, plan))

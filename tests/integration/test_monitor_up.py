@@ -38,8 +38,11 @@ def test_up_saves_a_recording_of_the_whole_run_and_says_how_to_open_it(tmp_path:
     ticks = rec.ticks("/map/agents")
     assert ticks[0] == 0 and ticks == list(range(ticks[-1] + 1))  # from the first tick, once each
     assert rec.is_static("/map/obstacles/discs")
-    for agent_id in ids:  # the monitor outlived the agents: it saw every arrival
-        assert any("→ arrived" in line for line in rec.flat(f"/events/{agent_id}", "TextLog:text"))
+    for agent_id in ids:
+        lines = rec.flat(f"/events/{agent_id}", "TextLog:text")
+        assert any("→ arrived" in line for line in lines), lines
+        # up stops the agents before the monitor: their last words are in the recording
+        assert lines[-1].endswith(f"{agent_id}: arrived → stopped"), lines
     assert (out / "logs" / "monitor.log").is_file()
 
 
