@@ -128,39 +128,6 @@ class RingTable:
         )
 
 
-def _ray_circle(origin: FloatArray, direction: FloatArray, circles: FloatArray) -> FloatArray:
-    """Distance along each ray to its circle, elementwise: origin, direction (P, 2), circles
-    (P, 3) ``[x, y, r]`` -> (P,); inf on a miss, 0 when the origin is inside or on the circle.
-    """
-    mx = origin[:, 0] - circles[:, 0]
-    my = origin[:, 1] - circles[:, 1]
-    b = mx * direction[:, 0] + my * direction[:, 1]
-    c = mx * mx + my * my - circles[:, 2] * circles[:, 2]
-    disc = b * b - c
-    t_near = -b - np.sqrt(np.maximum(disc, 0.0))
-    hit = (disc >= 0.0) & (t_near >= 0.0)
-    out: FloatArray = np.where(c <= 0.0, 0.0, np.where(hit, t_near, np.inf))
-    return out
-
-
-def _ray_segment(origin: FloatArray, direction: FloatArray, segments: FloatArray) -> FloatArray:
-    """Distance along each ray to its segment, elementwise: origin, direction (P, 2),
-    segments (P, 4) -> (P,); inf on a miss. A ray parallel to its segment misses it."""
-    ax = segments[:, 0] - origin[:, 0]
-    ay = segments[:, 1] - origin[:, 1]
-    sx = segments[:, 2] - segments[:, 0]
-    sy = segments[:, 3] - segments[:, 1]
-    dx, dy = direction[:, 0], direction[:, 1]
-    denom = dx * sy - dy * sx
-    parallel = denom == 0.0
-    safe = np.where(parallel, 1.0, denom)
-    t = (ax * sy - ay * sx) / safe
-    u = (ax * dy - ay * dx) / safe
-    hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
-    out: FloatArray = np.where(hit, t, np.inf)
-    return out
-
-
 def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
     """Elementwise distance (P,) from points (P, 2) to segments (P, 4)."""
     dx = segments[:, 2] - segments[:, 0]
@@ -248,7 +215,6 @@ def cast_flat(
     direction = np.stack(
         [cr * table.ray_cos - sr * table.ray_sin, sr * table.ray_cos + cr * table.ray_sin], axis=1
     )
-    origin = rim[table.ray_sensor]
     dist = np.full(len(table.ray_sensor), np.inf)
     reach = radius_m + table.body_range
     centre = pose[:, :2]
@@ -280,9 +246,23 @@ def cast_flat(
     if exclude_self:
         keep &= c != b + n_static
     s, c = _to_sensors(table, pose, b[keep], c[keep], circles)
-    ray, c = _to_rays(table, s, c)
+    # Per (sensor, disc) pair what all its rays share — the rim-to-centre vector and
+    # |m|² − r² — then per ray only b = m·d; the nearest root -b - sqrt(b² − c), 0 inside.
+    disc_ = circles[c]
+    mx = rim[s, 0] - disc_[:, 0]
+    my = rim[s, 1] - disc_[:, 1]
+    cterm = mx * mx + my * my - disc_[:, 2] * disc_[:, 2]
+    reach_s = table.sensor_range[s] + disc_[:, 2]
+    near = mx * mx + my * my <= reach_s * reach_s + _EPS
+    s, mx, my, cterm = s[near], mx[near], my[near], cterm[near]
+    k, ray = expand(table.sensor_first_ray[s], table.sensor_rays[s])
     if len(ray):
-        np.minimum.at(dist, ray, _ray_circle(origin[ray], direction[ray], circles[c]))
+        bk = mx[k] * direction[ray, 0] + my[k] * direction[ray, 1]
+        ck = cterm[k]
+        root = bk * bk - ck
+        t_near = -bk - np.sqrt(np.maximum(root, 0.0))
+        hit = (root >= 0.0) & (t_near >= 0.0)
+        np.minimum.at(dist, ray, np.where(ck <= 0.0, 0.0, np.where(hit, t_near, np.inf)))
 
     # Segments: walls, thin walls and polygon edges.
     segments = geometry.segments
@@ -293,9 +273,27 @@ def cast_flat(
     keep = _point_segment(centre[b], segments[g]) <= reach[b] + _EPS
     s, g = _to_sensors(table, pose, b[keep], g[keep], geometry.segment_discs)
     keep = _point_segment(rim[s], segments[g]) <= table.sensor_range[s] + _EPS
-    ray, g = _to_rays(table, s[keep], g[keep])
+    s, g = s[keep], g[keep]
+    # Per (sensor, segment) pair: the segment from the rim and its numerator of t; per ray
+    # only the determinant and u (solving rim + t·d = a + u·(b − a) by Cramer's rule). A ray
+    # parallel to its segment misses it.
+    seg = segments[g]
+    ax = seg[:, 0] - rim[s, 0]
+    ay = seg[:, 1] - rim[s, 1]
+    sx = seg[:, 2] - seg[:, 0]
+    sy = seg[:, 3] - seg[:, 1]
+    num_t = ax * sy - ay * sx
+    k, ray = expand(table.sensor_first_ray[s], table.sensor_rays[s])
     if len(ray):
-        np.minimum.at(dist, ray, _ray_segment(origin[ray], direction[ray], segments[g]))
+        dx, dy = direction[ray, 0], direction[ray, 1]
+        sxk, syk, axk, ayk = sx[k], sy[k], ax[k], ay[k]
+        denom = dx * syk - dy * sxk
+        parallel = denom == 0.0
+        safe = np.where(parallel, 1.0, denom)
+        t = num_t[k] / safe
+        u = (axk * dy - ayk * dx) / safe
+        hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+        np.minimum.at(dist, ray, np.where(hit, t, np.inf))
 
     per_sensor = np.minimum(np.minimum.reduceat(dist, table.sensor_first_ray), table.sensor_range)
     # A rim point inside a polygon reads 0 (even-odd rule over the polygon's edges).
