@@ -22,6 +22,7 @@ import os
 import shutil
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 import uuid
@@ -55,6 +56,8 @@ _MOVER_COLOR: Final = (255, 120, 0, 255)
 _GOAL_COLOR: Final = (40, 200, 80, 200)
 _RAY_HIT: Final = (255, 80, 80, 200)
 _RAY_FREE: Final = (200, 200, 200, 60)
+VIEWER_GRACE_S: Final = 1.5
+_DETACHED: list[subprocess.Popen[bytes]] = []
 
 
 class SinkError(RuntimeError):
@@ -229,6 +232,13 @@ class Recorder:
         port = self.options.spawn_port
         with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), 0.5):
             return  # a viewer is already listening there (an earlier --spawn): stream into it
+        if sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
+            raise SinkError(
+                "the native viewer cannot start: no DISPLAY "
+                "(use --save or --serve on a machine without a screen)"
+            )
         # Its stderr goes to an unlinked file: readable if it fails to start, never a full pipe.
         with tempfile.TemporaryFile() as err:
             viewer = subprocess.Popen(
@@ -241,16 +251,21 @@ class Recorder:
             )
             try:
                 _wait_port("127.0.0.1", port, viewer, timeout_s=30.0, what="the native viewer")
+                # Its gRPC port opens before its window: a missing GPU feature ends it just after.
+                try:
+                    viewer.wait(timeout=VIEWER_GRACE_S)
+                    raise SinkError(f"the native viewer exited with code {viewer.returncode}")
+                except subprocess.TimeoutExpired:
+                    pass
             except SinkError:
                 if viewer.poll() is None:
                     viewer.kill()
                 viewer.wait()
                 err.seek(0)
                 lines = err.read().decode(errors="replace").strip().splitlines()
-                display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-                hint = "" if display else " (no DISPLAY: use --save or --serve without a screen)"
                 detail = f": {lines[-1][:160]}" if lines else ""
-                raise SinkError(f"the native viewer did not start{hint}{detail}") from None
+                raise SinkError(f"the native viewer did not start{detail}") from None
+        _DETACHED.append(viewer)  # it outlives us; never reaped (or warned about) by GC
         self.native_viewer_pid = viewer.pid
 
     def _start_web_viewer(self) -> None:

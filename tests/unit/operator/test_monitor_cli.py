@@ -107,4 +107,4 @@ def test_spawn_without_a_display_is_exit_1(
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["--spawn", "--spawn-port", str(free_port()), *DEAD]) == 1
     line = one_line(capsys.readouterr().err)
-    assert "the native viewer did not start (no DISPLAY" in line
+    assert "the native viewer cannot start: no DISPLAY" in line
