@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -17,7 +18,7 @@ finite = st.floats(-5.0, 5.0, allow_nan=False)
 
 
 @pytest.mark.parametrize(("gain", "plant"), [(8.0, 2.0), (8.0, L), (4.0, 1.0)])
-def test_eq9_drives_sigma_to_zero_at_rate_D(gain: float, plant: float) -> None:
+def test_eq9_drives_sigma_to_zero_at_rate_d(gain: float, plant: float) -> None:
     # Plant of eq. 7 in discrete time: sigma^(k+1) = sigma^k - (dt / plant_gain) u^k.
     sigma, sigma_prev, u = 1.0, 0.0, 0.0
     ratios = []
@@ -83,7 +84,7 @@ def test_l0_lyapunov_function_does_not_increase_nominally(heading_error: float) 
     phi, wheels = 0.0, (0.0, 0.0)
     gammas = []
     for _ in range(60):
-        state, (u1, u2) = l0_motion.motion_step(
+        state, (_u1, u2) = l0_motion.motion_step(
             state,
             pose=(0.0, 0.0, phi),
             applied_wheels_mps=wheels,
@@ -96,7 +97,7 @@ def test_l0_lyapunov_function_does_not_increase_nominally(heading_error: float) 
         gammas.append(state.sigma_phi_prev**2 / 2)
         wheels = l0_motion.wheels_from_controls(0.0, u2)
         phi += (wheels[0] - wheels[1]) / L * DT
-    assert all(b <= a + 1e-12 for a, b in zip(gammas, gammas[1:], strict=False))
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(gammas))
     assert gammas[-1] < 1e-6
 
 
@@ -156,7 +157,7 @@ def _oa(
     return out
 
 
-def test_an_obstacle_dead_ahead_gives_A_1_and_turns_the_robot_away() -> None:
+def test_an_obstacle_dead_ahead_gives_a_1_and_turns_the_robot_away() -> None:
     out = _oa(0.0)
     assert out.engaged and out.theta == pytest.approx(0.0)
     assert arbitration.obstacle_weight(out.theta, threat=out.threat, floor=out.floor) == 1.0
@@ -164,7 +165,7 @@ def test_an_obstacle_dead_ahead_gives_A_1_and_turns_the_robot_away() -> None:
     assert math.copysign(1.0, out.dphi) == out.side
 
 
-def test_an_obstacle_abeam_gives_A_0() -> None:
+def test_an_obstacle_abeam_gives_a_0() -> None:
     out = _oa(math.pi / 2, distance=0.5)
     weight = arbitration.obstacle_weight(out.theta, threat=out.threat, floor=out.floor)
     assert weight == 0.0
@@ -188,7 +189,7 @@ def test_eq26_fuses_by_squared_weights() -> None:
     assert arbitration.arbitrate(0.5, 0.25, 1.0, -1.0) == pytest.approx(0.5 + 0.0625 - 0.5625)
 
 
-def test_eq19_attractive_force_is_B_d_squared_toward_the_goal() -> None:
+def test_eq19_attractive_force_is_b_d_squared_toward_the_goal() -> None:
     f = l2_goal.attractive_force(0.0, 0.0, (3.0, 4.0), k_att=2.0)
     assert f == pytest.approx((2.0 * 5.0 * 3.0, 2.0 * 5.0 * 4.0))
     assert math.hypot(*f) == pytest.approx(2.0 * 25.0)
@@ -213,14 +214,14 @@ def test_phi_ref_smoothing_goes_the_short_way() -> None:
 
 
 def test_speed_reference_slows_near_obstacles_and_stops_inside_the_stop_distance() -> None:
-    kw = dict(
-        cruise_mps=0.4,
-        goal_distance_m=None,
-        goal_gain_per_s=1.0,
-        slow_m=0.6,
-        stop_m=0.04,
-        min_fraction=0.25,
-    )
+    kw = {
+        "cruise_mps": 0.4,
+        "goal_distance_m": None,
+        "goal_gain_per_s": 1.0,
+        "slow_m": 0.6,
+        "stop_m": 0.04,
+        "min_fraction": 0.25,
+    }
     assert arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=math.inf, **kw) == 0.4
     assert arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=0.03, **kw) == 0.0
     assert 0.1 <= arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=0.3, **kw) < 0.4
