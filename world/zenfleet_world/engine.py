@@ -252,8 +252,9 @@ class WorldEngine:
         """
         n = len(self._ids)
         command = np.zeros((n, 2))
-        for agent_id, (v_right, v_left) in wheels.items():
-            command[self._require(agent_id)] = (v_right, v_left)
+        if wheels:
+            rows = [self._require(agent_id) for agent_id in wheels]
+            command[rows] = np.array(list(wheels.values()), dtype=np.float64).reshape(-1, 2)
         mask = np.zeros(n, dtype=np.bool_)
         for agent_id in frozen:
             mask[self._require(agent_id)] = True

@@ -382,13 +382,14 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         pair_gap0 = _pair_gaps(cur, radius, body_pairs)
         body_stopped = np.zeros(n, dtype=np.bool_)
 
-        def poses_at(stops: FloatArray, idx: IntArray = idx) -> FloatArray:
-            out = cur.copy()
-            out[idx] = at(idx, stops[idx])
-            return out
+        # Poses at each body's stop time; after a round only the bodies whose stop changed
+        # are integrated again (the arc is elementwise, so this equals a full recompute).
+        now = cur.copy()
+        now[idx] = at(idx, stop_all[idx])
+        in_idx = np.zeros(n, dtype=np.bool_)
+        in_idx[idx] = True
 
         for _round in range(4 * n + 4):
-            now = poses_at(stop_all)
             bad_mask = _blocked(_pair_gaps(now, radius, body_pairs), pair_gap0)
             bad_pairs = body_pairs[bad_mask]
             if len(bad_pairs) == 0:
@@ -399,6 +400,8 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
             if _round >= 2 * n + 2 or len(movable) == 0:
                 # Fallback that always terminates: put the offenders back where they started.
                 stop_all[members] = t0
+                changed = members[in_idx[members]]
+                now[changed] = at(changed, stop_all[changed])
             else:
                 lo_s, hi_s = float(t0), float(t1)
                 frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
@@ -426,6 +429,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                     else:
                         lo_s = float(times[-1])
                 stop_all[movable] = np.minimum(stop_all[movable], lo_s)
+                now[movable] = at(movable, stop_all[movable])
             body_stopped[members] = True
             for i, j in bad_pairs:
                 pair = (int(i), int(j))
@@ -435,7 +439,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
 
         # --- commit the substep --------------------------------------------------------------
         t_final = stop_all[idx]
-        cur[idx] = at(idx, t_final)
+        cur[idx] = now[idx]
         for k, i in enumerate(idx):
             label = static_label[i]
             if label >= 0 and t_final[k] >= t_stop[i]:
