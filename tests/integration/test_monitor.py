@@ -11,14 +11,16 @@ import math
 import subprocess
 import sys
 import uuid
+from collections import Counter
 from pathlib import Path
 
 import pytest
+import zenoh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rerun.chunk import RrdReader
 
-from fleet_harness import Fleet
+from fleet_harness import Fleet, wait_until
 from monitor_harness import READY, start_monitor, stop_child, wait_line, world_ticks
 from rrd_reading import Recording, assert_complete, read_rrd
 from zenfleet_protocol import keys
@@ -69,8 +71,16 @@ def test_monitor_started_before_the_fleet_records_the_whole_run(fleet: Fleet) ->
     stats = fleet.tmp / "stats.json"
     monitor = start_monitor(fleet, "monitor", "--save", str(rrd), "--stats", str(stats), "--rays")
     wait_line(monitor, READY)
+    states = probe.watch(keys.ALL_AGENT_STATES)
     start_fleet(fleet)
     ticks(80)  # 4 s of a 20 Hz world
+    heard: Counter[str] = Counter()
+
+    def each_agent_reported(samples: list[zenoh.Sample]) -> bool:
+        heard.update(keys.parse_agent_key(str(s.key_expr)).agent_id for s in samples)
+        return all(heard[a] >= 40 for a in IDS)
+
+    wait_until(states, each_agent_reported, timeout_s=120, what="40 states from every agent")
     assert stop_child(monitor) == 0
     assert "received SIGTERM" in monitor.last_line()
 
@@ -80,13 +90,15 @@ def test_monitor_started_before_the_fleet_records_the_whole_run(fleet: Fleet) ->
     assert_scene_is_static(rec)
     assert_every_agent_present(rec)
     map_ticks = assert_one_row_per_tick(rec, "/map/agents")
-    assert map_ticks[0] == 0, map_ticks[:5]  # there from the world's first tick
+    # There from the world's first ticks (a Zenoh publisher may drop what it puts before it
+    # has learnt of its subscribers, so tick 0 itself is not guaranteed).
+    assert map_ticks[0] <= 5, map_ticks[:5]
     assert len(map_ticks) >= 60, len(map_ticks)  # the probe saw 80; the monitor may trail it
     assert assert_one_row_per_tick(rec, "/map/headings") == map_ticks
     assert assert_one_row_per_tick(rec, "/series/speed") == map_ticks
     for name in ("A2", "phi_ref", "wheel_ref_left"):
         series = assert_one_row_per_tick(rec, f"/series/{name}")
-        assert len(series) >= 40
+        assert len(series) >= 30  # the probe heard 40 from each; the monitor may trail it
     # sim_time is tick * dt on every row
     sim = rec.column("/map/agents", "sim_time", static=False)
     tick = rec.column("/map/agents", "tick", static=False)
