@@ -253,7 +253,11 @@ class WorldEngine:
         n = len(self._ids)
         command = np.zeros((n, 2))
         if wheels:
-            rows = [self._require(agent_id) for agent_id in wheels]
+            index = self._index
+            try:
+                rows = [index[agent_id] for agent_id in wheels]
+            except KeyError as exc:
+                raise KeyError(f"unknown agent id {exc.args[0]!r}") from None
             command[rows] = np.array(list(wheels.values()), dtype=np.float64).reshape(-1, 2)
         mask = np.zeros(n, dtype=np.bool_)
         for agent_id in frozen:

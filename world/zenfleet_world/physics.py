@@ -164,16 +164,17 @@ class _StaticPairs:
         g_s = _point_segment(xy[self.sb], self.segments[self.sg]) - radius[self.sb]
         return np.concatenate([g_c, g_s])
 
-    def gaps_k(self, xy_k: FloatArray, radius: FloatArray) -> FloatArray:
-        """Gaps (P, K) of every pair with body b at the K positions ``xy_k[b]`` (N, K, 2)."""
+    def gaps_k(self, xy_k: FloatArray, row_of: IntArray, radius: FloatArray) -> FloatArray:
+        """Gaps (P, K) of every pair with body b at the K positions ``xy_k[row_of[b]]``
+        (``xy_k`` (H, K, 2) holds the sample positions of the H bodies in the pairs)."""
         d = self.discs[self.cc]
-        pc = xy_k[self.cb]
+        pc = xy_k[row_of[self.cb]]
         g_c = (
             np.hypot(pc[..., 0] - d[:, None, 0], pc[..., 1] - d[:, None, 1])
             - (radius[self.cb] + d[:, 2])[:, None]
         )
         seg = self.segments[self.sg][:, None, :]
-        ps = xy_k[self.sb]
+        ps = xy_k[row_of[self.sb]]
         dx = seg[..., 2] - seg[..., 0]
         dy = seg[..., 3] - seg[..., 1]
         rx = ps[..., 0] - seg[..., 0]
@@ -347,20 +348,21 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
             hi_t = np.full(n, t1)
             frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
             rep = np.repeat(hidx, _SEARCH_SAMPLES)
+            row_of = np.zeros(n, dtype=np.intp)
+            row_of[hidx] = np.arange(len(hidx))
+            pair_rows = row_of[hpairs.body]
             for _ in range(_SEARCH_ROUNDS):
                 # K sample times per hit body in one vectorized evaluation; the first blocked
                 # sample brackets the contact (the same monotone assumption as bisection).
                 lo_h, hi_h = lo_t[hidx], hi_t[hidx]
                 times = lo_h[:, None] + (hi_h - lo_h)[:, None] * frac[None, :]
-                xy_k = np.repeat(cur[:, None, :2], _SEARCH_SAMPLES, axis=1)
-                xy_k[hidx] = _integrate(pose[rep], wheels[rep], base[rep], times.ravel())[
-                    :, :2
-                ].reshape(len(hidx), _SEARCH_SAMPLES, 2)
-                bad_pk = _blocked(hpairs.gaps_k(xy_k, radius), hgap0[:, None])
+                xy_k = _integrate(pose[rep], wheels[rep], base[rep], times.ravel())[:, :2].reshape(
+                    len(hidx), _SEARCH_SAMPLES, 2
+                )
+                bad_pk = _blocked(hpairs.gaps_k(xy_k, row_of, radius), hgap0[:, None])
                 rows, cols = np.nonzero(bad_pk)
-                bad_bk = np.zeros((n, _SEARCH_SAMPLES), dtype=np.bool_)
-                bad_bk[hpairs.body[rows], cols] = True
-                bad_h = bad_bk[hidx]
+                bad_h = np.zeros((len(hidx), _SEARCH_SAMPLES), dtype=np.bool_)
+                bad_h[pair_rows[rows], cols] = True
                 any_bad = bad_h.any(axis=1)
                 first = np.where(any_bad, bad_h.argmax(axis=1), _SEARCH_SAMPLES)
                 hk = np.arange(len(hidx))
@@ -406,20 +408,23 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                 lo_s, hi_s = float(t0), float(t1)
                 frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
                 mrep = np.repeat(movable, _SEARCH_SAMPLES)
+                mrow = np.zeros(n, dtype=np.intp)
+                mrow[members] = np.arange(len(members))
+                pi, pj = mrow[bad_pairs[:, 0]], mrow[bad_pairs[:, 1]]
+                r_sum = (radius[bad_pairs[:, 0]] + radius[bad_pairs[:, 1]])[:, None]
                 for _ in range(_SEARCH_ROUNDS):
                     # K common stop times at once: movable bodies at min(own stop, sample).
                     times = lo_s + (hi_s - lo_s) * frac
                     stops = np.minimum(stop_all[movable][:, None], times[None, :])
-                    pos_k = np.repeat(now[:, None, :2], _SEARCH_SAMPLES, axis=1)
-                    pos_k[movable] = _integrate(
+                    pos_k = np.repeat(now[members, None, :2], _SEARCH_SAMPLES, axis=1)
+                    pos_k[mrow[movable]] = _integrate(
                         pose[mrep], wheels[mrep], base[mrep], stops.ravel()
                     )[:, :2].reshape(len(movable), _SEARCH_SAMPLES, 2)
-                    pi, pj = bad_pairs[:, 0], bad_pairs[:, 1]
                     gaps = (
                         np.hypot(
                             pos_k[pi, :, 0] - pos_k[pj, :, 0], pos_k[pi, :, 1] - pos_k[pj, :, 1]
                         )
-                        - (radius[pi] + radius[pj])[:, None]
+                        - r_sum
                     )
                     bad_k = _blocked(gaps, bad_gap0[:, None]).any(axis=0)
                     if bad_k.any():
