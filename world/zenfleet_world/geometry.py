@@ -79,6 +79,9 @@ class Geometry:
     polygon_grid: Grid = field(init=False, repr=False)
     polygon_edge_counts: IntArray = field(init=False, repr=False)
     segment_discs: FloatArray = field(init=False, repr=False)
+    #: (M,) +1 / −1 for an edge of a convex polygon whose interior lies left / right of the
+    #: edge's direction, 0 for a two-sided segment (walls, thin walls, non-convex polygons).
+    segment_side: FloatArray = field(init=False, repr=False)
     #: Grids of circles and segments dilated by ``sense_reach_m`` (see Grid.query_points).
     sense_reach_m: float = 0.0
     circle_sense_grid: Grid = field(init=False, repr=False)
@@ -111,6 +114,13 @@ class Geometry:
         mid = 0.5 * (s[:, 0:2] + s[:, 2:4])
         half = 0.5 * np.hypot(s[:, 2] - s[:, 0], s[:, 3] - s[:, 1])
         object.__setattr__(self, "segment_discs", np.column_stack([mid, half]).reshape(-1, 3))
+        side = np.zeros(len(s))
+        offset = len(s) - len(self.polygon_edges)
+        for start, poly in zip(self.polygon_edge_starts.tolist(), self.polygons, strict=True):
+            sign = _convex_orientation(poly)
+            side[offset + start : offset + start + len(poly)] = sign
+        side.flags.writeable = False
+        object.__setattr__(self, "segment_side", side)
         r = self.sense_reach_m
         object.__setattr__(
             self,
@@ -185,6 +195,17 @@ def build_geometry(scenario: Scenario) -> Geometry:
         cell_m=_cell_size(scenario),
         sense_reach_m=_sense_reach(scenario),
     )
+
+
+def _convex_orientation(points: FloatArray) -> float:
+    """+1 for a strictly convex counter-clockwise polygon, −1 clockwise, 0 if not convex."""
+    d = np.roll(points, -1, axis=0) - points
+    turn = d[:, 0] * np.roll(d, -1, axis=0)[:, 1] - d[:, 1] * np.roll(d, -1, axis=0)[:, 0]
+    if np.all(turn > 0.0):
+        return 1.0
+    if np.all(turn < 0.0):
+        return -1.0
+    return 0.0
 
 
 def _sense_reach(scenario: Scenario) -> float:

@@ -273,6 +273,16 @@ def cast_flat(
     keep = _point_segment(centre[b], segments[g]) <= reach[b] + _EPS
     s, g = _to_sensors(table, pose, b[keep], g[keep], geometry.segment_discs)
     keep = _point_segment(rim[s], segments[g]) <= table.sensor_range[s] + _EPS
+    # A ray from outside enters a convex polygon through an edge that faces it: an edge whose
+    # line has the rim point strictly on the polygon's side is never the nearest hit (a rim
+    # point inside the polygon reads 0 anyway, below).
+    if geometry.polygons:
+        side = geometry.segment_side[g]
+        seg = segments[g]
+        facing = (seg[:, 2] - seg[:, 0]) * (rim[s, 1] - seg[:, 1]) - (seg[:, 3] - seg[:, 1]) * (
+            rim[s, 0] - seg[:, 0]
+        )
+        keep &= side * facing <= 0.0
     s, g = s[keep], g[keep]
     # Per (sensor, segment) pair: the segment from the rim and its numerator of t; per ray
     # only the determinant and u (solving rim + t·d = a + u·(b − a) by Cramer's rule). A ray

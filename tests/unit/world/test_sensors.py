@@ -189,9 +189,13 @@ def test_culled_cast_matches_brute_force_in_a_crowded_scene(seed: int) -> None:
         x1, y1 = rng.uniform(0.5, 23.5), rng.uniform(0.5, 17.5)
         x2, y2 = x1 + rng.uniform(-6, 6), y1 + rng.uniform(-6, 6)
         obstacles.append(f'type = "segment"\nstart = [{x1}, {y1}]\nend = [{x2}, {y2}]')
-    for _ in range(8):
+    for i in range(12):
         px, py = rng.uniform(1, 22), rng.uniform(1, 16)
         pts = [[px, py], [px + rng.uniform(0.3, 3), py], [px + 0.5, py + rng.uniform(0.3, 3)]]
+        if i % 3 == 1:
+            pts = pts[::-1]  # clockwise
+        elif i % 3 == 2:  # non-convex (an arrow head), both sides kept
+            pts = [[px, py], [px + 2.0, py + 1.0], [px, py + 2.0], [px + 0.8, py + 1.0]]
         obstacles.append(f'type = "polygon"\npoints = {pts}')
     scenario = scene(obstacles, size=size)
     n = 40
