@@ -89,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--namespace", metavar="NS", help="Zenoh namespace of this run")
     parser.add_argument("--zenoh-config", metavar="FILE", help="json5 config for the router")
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="the world waits for every agent each tick (reproducible runs; needs every slot)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no live table, plain lines")
     parser.add_argument(
         "--rerun",
@@ -122,6 +127,11 @@ def _plan(args: argparse.Namespace) -> Plan:
         )
     if count == 0:
         raise UsageError(f"scenario {scenario.name!r} has no agents")
+    if args.lockstep and count < len(slots):
+        raise UsageError(
+            f"--lockstep starts only when every slot joined: drop --agents {count} "
+            f"(scenario {scenario.name!r} has {len(slots)} slots)"
+        )
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = args.out or Path("out") / f"up-{scenario.name}-{stamp}"
     return Plan(
@@ -314,10 +324,14 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         world_args = ["world", "--scenario", scenario_ref, *bus]
         if args.rate:
             world_args += ["--rate", str(args.rate)]
+        if args.lockstep:
+            world_args.append("--lockstep")
         group.start("world", world_args)
         _wait_live(watch, {keys.ALIVE_WORLD}, group, stop, "the world")
         for agent_id in plan.agent_ids:
-            agent_args = ["agent", "--id", agent_id, *bus]
+            # Each run keeps its agents' Layer-4 memory in its own folder, so a new run never
+            # resumes the goals of an old one.
+            agent_args = ["agent", "--id", agent_id, "--log-dir", str(plan.out / "memory"), *bus]
             if args.controller:
                 agent_args += ["--controller", args.controller]
             group.start(f"agent-{agent_id}", agent_args)

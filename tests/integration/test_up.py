@@ -136,3 +136,37 @@ def test_up_stops_every_child_and_says_why(tmp_path: Path, how: str) -> None:
     assert _pids_with(namespace) == []
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["success"] is False
+
+
+def test_up_lockstep_runs_are_identical(tmp_path: Path) -> None:
+    summaries = []
+    for run in ("first", "second"):
+        out = tmp_path / run
+        result = zenfleet(
+            "up",
+            "--lockstep",
+            "--listen", f"tcp/127.0.0.1:{free_port()}",
+            "--namespace", f"test-{uuid.uuid4().hex[:12]}",
+            "--out", str(out),
+            "--no-progress",
+            "--rerun", "off",
+            timeout_s=180,
+        )  # fmt: skip
+        assert result.returncode == 0, result.stdout + result.stderr
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["success"] is True
+        assert (out / "memory" / "a1.sqlite").is_file()
+        summaries.append(summary)
+    first, second = summaries
+    # What the agents report is reproducible to the bit in lockstep; the launcher's own view
+    # (path length from the world states it happened to receive) only approximately.
+    exact = ("id", "status", "pose", "goal", "time_s", "contacts", "success")
+    for a, b in zip(first["agents"], second["agents"], strict=True):
+        assert {k: a[k] for k in exact} == {k: b[k] for k in exact}
+        assert a["path_m"] == pytest.approx(b["path_m"], rel=1e-2)
+
+
+def test_up_lockstep_needs_every_slot() -> None:
+    result = zenfleet("up", "--lockstep", "--agents", "2")
+    assert result.returncode == 2
+    assert "--lockstep" in result.stderr and "Traceback" not in result.stderr
