@@ -445,11 +445,11 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         # --- commit the substep --------------------------------------------------------------
         t_final = stop_all[idx]
         cur[idx] = now[idx]
-        for k, i in enumerate(idx):
-            label = static_label[i]
-            if label >= 0 and t_final[k] >= t_stop[i]:
-                contacts.append((int(i), labels[label]))
-                contact[i] = True
+        # Only the bodies that hit something static and kept that stop time get a contact.
+        touched = idx[(static_label[idx] >= 0) & (t_final >= t_stop[idx])]
+        for i, label in zip(touched.tolist(), static_label[touched].tolist(), strict=True):
+            contacts.append((i, labels[label]))
+        contact[touched] = True
         contact |= body_stopped
         active[idx] = (t_final >= t1) & ~body_stopped[idx]
 

@@ -33,8 +33,9 @@ def expand(starts: IntArray, counts: IntArray) -> tuple[IntArray, IntArray]:
     row = np.repeat(np.arange(len(counts), dtype=np.intp), counts)
     if total == 0:
         return row, np.zeros(0, dtype=np.intp)
-    first = np.cumsum(counts) - counts
-    pos = np.arange(total, dtype=np.intp) - first[row] + np.asarray(starts, dtype=np.intp)[row]
+    # One repeat of the per-row shift instead of two gathers through ``row``.
+    shift = np.asarray(starts, dtype=np.intp) - (np.cumsum(counts) - counts)
+    pos = np.arange(total, dtype=np.intp) + np.repeat(shift, counts)
     return row, pos
 
 
