@@ -68,30 +68,41 @@ def predict(
     dt_s: float,
     params: PredictionParams,
 ) -> tuple[Tracks, FloatArray]:
-    """Update the tracks with this tick's points; return them and the predicted points (P, 2)."""
-    groups = [g for g in clusters(pts, valid, params.join_m) if len(g)]
-    centroids = np.zeros((len(groups), 2))
-    velocities = np.zeros((len(groups), 2))
-    predicted: list[FloatArray] = []
-    for k, g in enumerate(groups):
-        member = pts[g]
-        centroids[k] = member.mean(axis=0)
-        if float(np.hypot(*(member[-1] - member[0]))) > params.max_width_m:
+    """Update the tracks with this tick's points; return them and the predicted points (P, 2).
+
+    Plain Python floats: a ring has at most a few dozen echoes, where numpy's per-call cost
+    dominates (this keeps the controller step short).
+    """
+    xy = pts.tolist()
+    groups = clusters(pts, valid, params.join_m)
+    prev_c = tracks.centroids.tolist() if tracks is not None else []
+    prev_v = tracks.velocities.tolist() if tracks is not None else []
+    centroids: list[list[float]] = []
+    velocities: list[list[float]] = []
+    predicted: list[list[float]] = []
+    for g in groups:
+        member = [xy[int(i)] for i in g]
+        n = len(member)
+        cx = sum(p[0] for p in member) / n
+        cy = sum(p[1] for p in member) / n
+        centroids.append([cx, cy])
+        velocities.append([0.0, 0.0])
+        if math.dist(member[0], member[-1]) > params.max_width_m or not prev_c:
             continue
-        if tracks is None or len(tracks.centroids) == 0:
+        j = min(range(len(prev_c)), key=lambda k: math.dist(prev_c[k], (cx, cy)))
+        if math.dist(prev_c[j], (cx, cy)) > params.match_m:
             continue
-        gap = np.hypot(*(tracks.centroids - centroids[k]).T)
-        j = int(np.argmin(gap))
-        if gap[j] > params.match_m:
-            continue
-        sample = (centroids[k] - tracks.centroids[j]) / dt_s
-        v = params.smoothing * sample + (1.0 - params.smoothing) * tracks.velocities[j]
-        speed = float(np.hypot(*v))
+        a = params.smoothing
+        vx = a * (cx - prev_c[j][0]) / dt_s + (1.0 - a) * prev_v[j][0]
+        vy = a * (cy - prev_c[j][1]) / dt_s + (1.0 - a) * prev_v[j][1]
+        speed = math.hypot(vx, vy)
         if speed > params.max_speed_mps:
-            v = v * (params.max_speed_mps / speed)
+            vx, vy = vx * params.max_speed_mps / speed, vy * params.max_speed_mps / speed
             speed = params.max_speed_mps
-        velocities[k] = v
+        velocities[-1] = [vx, vy]
         if speed >= params.min_speed_mps:
-            predicted.extend(member + v * h for h in params.horizons_s)
-    out = np.concatenate(predicted, axis=0) if predicted else np.zeros((0, 2))
-    return Tracks(centroids, velocities), out
+            predicted += [[p[0] + vx * h, p[1] + vy * h] for h in params.horizons_s for p in member]
+    out = np.array(predicted, dtype=np.float64).reshape(-1, 2)
+    c = np.array(centroids, dtype=np.float64).reshape(-1, 2)
+    v = np.array(velocities, dtype=np.float64).reshape(-1, 2)
+    return Tracks(c, v), out
