@@ -6,9 +6,14 @@ import json
 from pathlib import Path
 
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from zenfleet.bench.cli import main
+from zenfleet.bench.suites import suite_names
 from zenfleet.cli import VERBS
+from zenfleet_agent.controllers import controller_names
+from zenfleet_world.scenario import builtin_scenarios
 
 
 def run(argv: list[str]) -> int:
@@ -85,3 +90,19 @@ def test_bad_input_is_one_line_and_exit_2(
     assert run(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) >= 1 and message in err[-1], err
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    option=st.sampled_from(["--suite", "--controller", "--scenario", "--seeds"]),
+    value=st.text(min_size=1, max_size=20).filter(lambda v: not v.startswith("-")),
+)
+def test_any_bad_value_is_a_usage_error_not_a_crash(option: str, value: str) -> None:
+    valid = {
+        "--suite": set(suite_names()),
+        "--controller": set(controller_names()),
+        "--scenario": {name for name, _ in builtin_scenarios()},
+        "--seeds": set(),
+    }[option]
+    assume(value not in valid and not (option == "--seeds" and value.strip().isdigit()))
+    assert run([option, value, "--quiet"]) == 2
