@@ -7,6 +7,7 @@ array is read-only. Lengths in metres.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
@@ -31,6 +32,11 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: Label of the four arena border walls.
 WALL_LABEL = "wall"
+
+
+#: Extra dilation (m) of the sense grids beyond their reach, so that a candidate the culling
+#: tests keep (they allow a 1e-9 m rounding margin) is always in the looked-up cell.
+SENSE_GRID_SLACK_M: Final = 1e-6
 
 
 def _obstacle_label(index: int) -> str:
@@ -82,10 +88,15 @@ class Geometry:
     #: (M,) +1 / −1 for an edge of a convex polygon whose interior lies left / right of the
     #: edge's direction, 0 for a two-sided segment (walls, thin walls, non-convex polygons).
     segment_side: FloatArray = field(init=False, repr=False)
-    #: Grids of circles and segments dilated by ``sense_reach_m`` (see Grid.query_points).
+    #: Grids of circles and segments dilated by ``sense_reach_m`` (plus a slack far above the
+    #: culling tests' rounding margin), and of polygons dilated by ``body_radius_m`` (the
+    #: largest body radius): one cell lookup per body centre finds every candidate within that
+    #: reach (see Grid.query_points).
     sense_reach_m: float = 0.0
+    body_radius_m: float = 0.0
     circle_sense_grid: Grid = field(init=False, repr=False)
     segment_sense_grid: Grid = field(init=False, repr=False)
+    polygon_rim_grid: Grid = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Culling grids, built once per scenario (see zenfleet_world.spatial).
@@ -121,7 +132,9 @@ class Geometry:
             side[offset + start : offset + start + len(poly)] = sign
         side.flags.writeable = False
         object.__setattr__(self, "segment_side", side)
-        r = self.sense_reach_m
+        r = self.sense_reach_m + SENSE_GRID_SLACK_M
+        rp = self.body_radius_m + SENSE_GRID_SLACK_M
+        object.__setattr__(self, "polygon_rim_grid", Grid(lo - rp, hi + rp, cell_m=self.cell_m))
         object.__setattr__(
             self,
             "circle_sense_grid",
@@ -194,6 +207,7 @@ def build_geometry(scenario: Scenario) -> Geometry:
         n_walls=len(walls),
         cell_m=_cell_size(scenario),
         sense_reach_m=_sense_reach(scenario),
+        body_radius_m=max([scenario.body.radius_m] + [a.body.radius_m for a in scenario.agents]),
     )
 
 

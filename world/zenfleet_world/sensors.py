@@ -71,6 +71,9 @@ class RingTable:
     sensor_sin: FloatArray
     ray_cos: FloatArray
     ray_sin: FloatArray
+    #: Rays per cone when every sensor has the same number (readings are then a row minimum
+    #: of a (S, R) view), else 0.
+    uniform_rays: int = 0
 
     @classmethod
     def build(cls, layouts: Sequence[SensorSpec]) -> RingTable:
@@ -125,6 +128,7 @@ class RingTable:
             sensor_sin=np.sin(angle),
             ray_cos=np.cos(ray_angle),
             ray_sin=np.sin(ray_angle),
+            uniform_rays=int(rays[0]) if len(rays) and bool((rays == rays[0]).all()) else 0,
         )
 
 
@@ -231,7 +235,7 @@ def cast_flat(
         dynamic[:, :2] + dynamic[:, 2:3] + far,
         cell_m=geometry.cell_m,
     )
-    static_ok = far <= geometry.sense_reach_m
+    static_ok = float(reach.max()) <= geometry.sense_reach_m
     # One pass over both kinds of disc: static (index < K) and dynamic (index >= K).
     n_static = len(geometry.circles)
     circles = np.concatenate([geometry.circles, dynamic], axis=0)
@@ -242,7 +246,11 @@ def cast_flat(
     b_d, c_d = dyn_grid.query_points(centre)
     b = np.concatenate([b_s, b_d])
     c = np.concatenate([c_s, c_d + n_static])
-    keep = np.hypot(*(centre[b] - circles[c, :2]).T) - circles[c, 2] <= reach[b] + _EPS
+    # Squared distances against (reach + r + ε)²: no square root per candidate.
+    cx = centre[b, 0] - circles[c, 0]
+    cy = centre[b, 1] - circles[c, 1]
+    lim = reach[b] + circles[c, 2] + _EPS
+    keep = cx * cx + cy * cy <= lim * lim
     if exclude_self:
         keep &= c != b + n_static
     s, c = _to_sensors(table, pose, b[keep], c[keep], circles)
@@ -305,11 +313,22 @@ def cast_flat(
         hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
         np.minimum.at(dist, ray, np.where(hit, t, np.inf))
 
-    per_sensor = np.minimum(np.minimum.reduceat(dist, table.sensor_first_ray), table.sensor_range)
+    if table.uniform_rays:
+        # Same left-to-right minimum as reduceat, as R − 1 elementwise calls on a (S, R) view.
+        rows = dist.reshape(-1, table.uniform_rays)
+        nearest = rows[:, 0]
+        for j in range(1, table.uniform_rays):
+            nearest = np.minimum(nearest, rows[:, j])
+    else:
+        nearest = np.minimum.reduceat(dist, table.sensor_first_ray)
+    per_sensor = np.minimum(nearest, table.sensor_range)
     # A rim point inside a polygon reads 0 (even-odd rule over the polygon's edges).
-    b, pg = geometry.polygon_grid.query(
-        centre - radius_m[:, None] - _EPS, centre + radius_m[:, None] + _EPS
-    )
+    if float(radius_m.max()) <= geometry.body_radius_m:
+        b, pg = geometry.polygon_rim_grid.query_points(centre)
+    else:
+        b, pg = geometry.polygon_grid.query(
+            centre - radius_m[:, None] - _EPS, centre + radius_m[:, None] + _EPS
+        )
     if len(b):
         k, s = expand(table.body_first[b], table.body_count[b])
         pg = pg[k]
