@@ -58,6 +58,21 @@ class BodyReading:
     fields: dict[str, float] = field(default_factory=dict)
 
 
+def _reading(
+    pose: tuple[float, ...],
+    wheels: tuple[float, ...],
+    ranges: tuple[float, ...],
+    contact: bool,
+    fields: dict[str, float],
+) -> BodyReading:
+    """A :class:`BodyReading` without the frozen dataclass ``__init__`` (five guarded
+    ``object.__setattr__`` calls, ~2 µs, a thousand times a tick): the same fields, set at
+    once. The caller guarantees the types (tuples of Python floats, a bool, a fresh dict)."""
+    reading = object.__new__(BodyReading)
+    reading.__dict__.update(pose=pose, wheels=wheels, ranges=ranges, contact=contact, fields=fields)
+    return reading
+
+
 class WorldEngine:
     """Deterministic world of one scenario: same scenario and commands -> same run, bit for bit.
 
@@ -212,27 +227,37 @@ class WorldEngine:
     def sense(self) -> dict[str, BodyReading]:
         """Readings of every body for the current tick (computed once per tick, then cached)."""
         if self._readings is None:
-            flat = self.ranges_flat().tolist()
-            ends = np.cumsum(self._rings.body_count).tolist()
-            starts = [0, *ends[:-1]]
-            values = [
-                (spec.name, sample_field(spec, self._pose[:, :2]).tolist())
-                for spec in self.scenario.fields
+            flat = self.ranges_flat()
+            counts = self._rings.body_count
+            n = len(self._ids)
+            if n and bool((counts == counts[0]).all()):
+                # Same ring on every body: one (N, S) view, one tolist, a tuple per row.
+                ranges = list(map(tuple, flat.reshape(n, int(counts[0])).tolist()))
+            else:
+                values = flat.tolist()
+                ends = np.cumsum(counts).tolist()
+                ranges = [tuple(values[a:b]) for a, b in zip([0, *ends[:-1]], ends, strict=True)]
+            names = [spec.name for spec in self.scenario.fields]
+            per_field = [
+                sample_field(spec, self._pose[:, :2]).tolist() for spec in self.scenario.fields
             ]
-            poses = self._pose.tolist()
-            wheels = self._wheels.tolist()
-            contact = self._contact.tolist()
-            readings = {
-                agent_id: BodyReading(
-                    pose=(poses[i][0], poses[i][1], poses[i][2]),
-                    wheels=(wheels[i][0], wheels[i][1]),
-                    ranges=tuple(flat[starts[i] : ends[i]]),
-                    contact=contact[i],
-                    fields={name: vals[i] for name, vals in values},
+            fields = (
+                [dict(zip(names, row, strict=True)) for row in zip(*per_field, strict=True)]
+                if names
+                else [{} for _ in range(n)]
+            )
+            self._readings = {
+                agent_id: _reading(pose, wheels, rng, contact, values)
+                for agent_id, pose, wheels, rng, contact, values in zip(
+                    self._ids,
+                    map(tuple, self._pose.tolist()),
+                    map(tuple, self._wheels.tolist()),
+                    ranges,
+                    self._contact.tolist(),
+                    fields,
+                    strict=True,
                 )
-                for i, agent_id in enumerate(self._ids)
             }
-            self._readings = readings
         return dict(self._readings)
 
     # ---- step ------------------------------------------------------------------------------
