@@ -17,7 +17,7 @@ sensor's rays intersected with them.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -71,6 +71,8 @@ class RingTable:
     sensor_sin: FloatArray
     ray_cos: FloatArray
     ray_sin: FloatArray
+    #: (N,) rays of each body (all its sensors').
+    body_rays: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
     #: Rays per cone when every sensor has the same number (readings are then a row minimum
     #: of a (S, R) view), else 0.
     uniform_rays: int = 0
@@ -128,6 +130,7 @@ class RingTable:
             sensor_sin=np.sin(angle),
             ray_cos=np.cos(ray_angle),
             ray_sin=np.sin(ray_angle),
+            body_rays=np.bincount(sensor_body, weights=rays, minlength=n).astype(np.intp),
             uniform_rays=int(rays[0]) if len(rays) and bool((rays == rays[0]).all()) else 0,
         )
 
@@ -200,12 +203,13 @@ def cast_flat(
     n_sensors = len(table.sensor_body)
     if n_sensors == 0:
         return np.zeros(0)
-    sb = table.sensor_body
     # Directions by rotating the body-relative unit vectors (built once) by each heading:
-    # two trig calls per body instead of per sensor and per ray.
+    # two trig calls per body instead of per sensor and per ray. A body's sensors and rays are
+    # contiguous, so per-body values are spread with repeat (much cheaper than a gather).
+    counts = table.body_count
     cos_b = np.cos(pose[:, 2])
     sin_b = np.sin(pose[:, 2])
-    cs, ss = cos_b[sb], sin_b[sb]
+    cs, ss = np.repeat(cos_b, counts), np.repeat(sin_b, counts)
     axis = np.stack(
         [
             cs * table.sensor_cos - ss * table.sensor_sin,
@@ -213,9 +217,8 @@ def cast_flat(
         ],
         axis=1,
     )
-    rim = pose[sb, :2] + radius_m[sb, None] * axis
-    rb = sb[table.ray_sensor]
-    cr, sr = cos_b[rb], sin_b[rb]
+    rim = np.repeat(pose[:, :2], counts, axis=0) + np.repeat(radius_m, counts)[:, None] * axis
+    cr, sr = np.repeat(cos_b, table.body_rays), np.repeat(sin_b, table.body_rays)
     direction = np.stack(
         [cr * table.ray_cos - sr * table.ray_sin, sr * table.ray_cos + cr * table.ray_sin], axis=1
     )
