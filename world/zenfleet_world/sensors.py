@@ -71,6 +71,9 @@ class RingTable:
     sensor_sin: FloatArray
     ray_cos: FloatArray
     ray_sin: FloatArray
+    #: When every body has the same non-empty ring: its doubled sorted mounting angles (2S,),
+    #: searched instead of ``ring_key`` (a tiny table, and no 4π·body offsets), else empty.
+    ring_one_key: FloatArray = field(default_factory=lambda: np.zeros(0))
     #: (N,) rays of each body (all its sensors').
     body_rays: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
     #: Rays per cone when every sensor has the same number (readings are then a row minimum
@@ -107,6 +110,9 @@ class RingTable:
             doubled = np.concatenate([wrapped[order], wrapped[order] + 2.0 * np.pi])
             keys.append(doubled + 4.0 * np.pi * b)
             owners.append(np.tile(body_first[b] + order, 2).astype(np.intp))
+        same_ring = n > 0 and all(
+            spec.count > 0 and spec.angles_rad == layouts[0].angles_rad for spec in layouts
+        )
         return cls(
             sensor_body=sensor_body,
             sensor_angle=angle,
@@ -130,6 +136,7 @@ class RingTable:
             sensor_sin=np.sin(angle),
             ray_cos=np.cos(ray_angle),
             ray_sin=np.sin(ray_angle),
+            ring_one_key=keys[0] if same_ring else np.zeros(0),
             body_rays=np.bincount(sensor_body, weights=rays, minlength=n).astype(np.intp),
             uniform_rays=int(rays[0]) if len(rays) and bool((rays == rays[0]).all()) else 0,
         )
@@ -164,15 +171,21 @@ def _to_sensors(
     d = discs[item]
     vx = d[:, 0] - pose[body, 0]
     vy = d[:, 1] - pose[body, 1]
-    dist = np.hypot(vx, vy)
+    dist = np.sqrt(vx * vx + vy * vy)
     half = np.arcsin(np.minimum(d[:, 2] / np.maximum(dist, 1e-300), 1.0))
     fov = table.body_half_fov[body]
     width = 2.0 * (fov + half) + 4.0 * _EPS
     everything = (dist <= d[:, 2]) | (fov >= 0.5 * np.pi) | (width >= 2.0 * np.pi)
     lo = np.mod(np.arctan2(vy, vx) - pose[body, 2] - fov - half - 2.0 * _EPS, 2.0 * np.pi)
-    base = 4.0 * np.pi * body
-    start = np.searchsorted(table.ring_key, base + lo, side="left")
-    stop = np.searchsorted(table.ring_key, base + lo + width, side="right")
+    if len(table.ring_one_key):
+        # Body b's block of ``ring_key`` starts at 2·body_first[b] and equals the shared ring.
+        block = 2 * table.body_first[body]
+        start = block + np.searchsorted(table.ring_one_key, lo, side="left")
+        stop = block + np.searchsorted(table.ring_one_key, lo + width, side="right")
+    else:
+        base = 4.0 * np.pi * body
+        start = np.searchsorted(table.ring_key, base + lo, side="left")
+        stop = np.searchsorted(table.ring_key, base + lo + width, side="right")
     start = np.where(everything, 2 * table.body_first[body], start)
     count = np.where(everything, table.body_count[body], stop - start)
     k, pos = expand(start, count)

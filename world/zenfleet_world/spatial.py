@@ -67,7 +67,9 @@ class Grid:
         cx = c0[item, 0] + local % width[item]
         cy = c0[item, 1] + local // width[item]
         cell = cy * nx + cx
-        order = np.argsort(cell, kind="stable")
+        # A stable sort of small cell codes as uint16 is numpy's radix sort: same order,
+        # several times faster than the merge sort of intp.
+        order = np.argsort(cell.astype(np.uint16) if nx * ny <= 1 << 16 else cell, kind="stable")
         self.items = item[order]
         self.starts = np.searchsorted(cell[order], np.arange(nx * ny + 1)).astype(np.intp)
 
@@ -107,7 +109,12 @@ class Grid:
         limit = np.array([nx - 1, ny - 1], dtype=np.float64)
         c0f = np.minimum(np.maximum(np.floor((lo - self.origin) / self.cell_m), 0.0), limit)
         c1f = np.minimum(np.maximum(np.floor((hi - self.origin) / self.cell_m), -1.0), limit)
-        outside = np.any(hi < self.origin, axis=1) | np.any(c1f < c0f, axis=1)
+        outside = (
+            (hi[:, 0] < self.origin[0])
+            | (hi[:, 1] < self.origin[1])
+            | (c1f[:, 0] < c0f[:, 0])
+            | (c1f[:, 1] < c0f[:, 1])
+        )
         c0 = c0f.astype(np.intp)
         c1 = c1f.astype(np.intp)
         width = np.where(outside, 0, c1[:, 0] - c0[:, 0] + 1)
