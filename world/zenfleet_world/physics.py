@@ -38,6 +38,8 @@ _SEARCH_SAMPLES: Final = 16
 _SUBSTEP_FRACTION: Final = 0.5
 
 _TWO_PI: Final = 2.0 * math.pi
+#: Up to this many bodies, candidate body pairs come from a dense distance table, not a grid.
+_DENSE_PAIRS_MAX: Final = 256
 
 
 def wrap_angle(angle_rad: FloatArray) -> FloatArray:
@@ -218,6 +220,15 @@ def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray, cell_m: 
     if n < 2:
         return np.zeros((0, 2), dtype=np.intp)
     xy = pose[:, :2]
+    if n <= _DENSE_PAIRS_MAX:
+        # Few bodies: one (N, N) distance table is cheaper than building and querying a grid,
+        # and gives the same pairs (the grid only pre-selects what this test decides).
+        dx = xy[:, None, 0] - xy[None, :, 0]
+        dy = xy[:, None, 1] - xy[None, :, 1]
+        close = np.hypot(dx, dy) <= reach[:, None] + reach[None, :]
+        close &= moving[:, None] | moving[None, :]
+        i, j = np.nonzero(np.triu(close, 1))
+        return np.column_stack([i, j]).astype(np.intp)
     grid = Grid(xy - reach[:, None], xy + reach[:, None], cell_m=cell_m)
     mi = np.flatnonzero(moving)
     q, j = grid.query(xy[mi] - reach[mi, None], xy[mi] + reach[mi, None])
