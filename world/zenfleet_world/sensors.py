@@ -30,6 +30,8 @@ __all__ = ["FaultTable", "RingTable", "apply_faults", "cast_flat", "cast_ranges"
 
 #: Slack (rad / m) on culling tests so that rounding never drops a true candidate.
 _EPS = 1e-9
+#: Up to this many (body, body-or-mover) pairs, candidates come from a dense distance table.
+_DENSE_DISCS_MAX = 256 * 256
 
 
 def ray_offsets(spec: SensorSpec) -> FloatArray:
@@ -246,11 +248,6 @@ def cast_flat(
     dynamic = np.concatenate([np.column_stack([centre, radius_m]), extra], axis=0)
     # Grids dilated by the sensing reach: one cell lookup per body finds its candidates.
     far = float(reach.max()) + _EPS
-    dyn_grid = Grid(
-        dynamic[:, :2] - dynamic[:, 2:3] - far,
-        dynamic[:, :2] + dynamic[:, 2:3] + far,
-        cell_m=geometry.cell_m,
-    )
     static_ok = float(reach.max()) <= geometry.sense_reach_m
     # One pass over both kinds of disc: static (index < K) and dynamic (index >= K).
     n_static = len(geometry.circles)
@@ -259,7 +256,20 @@ def cast_flat(
         b_s, c_s = geometry.circle_sense_grid.query_points(centre)
     else:
         b_s, c_s = geometry.circle_grid.query(qlo, qhi)
-    b_d, c_d = dyn_grid.query_points(centre)
+    if len(centre) * len(dynamic) <= _DENSE_DISCS_MAX:
+        # Few bodies: a dense (N, N + movers) table beats building and querying a grid; the
+        # distance test below decides either way.
+        dx = centre[:, None, 0] - dynamic[None, :, 0]
+        dy = centre[:, None, 1] - dynamic[None, :, 1]
+        lim = reach[:, None] + dynamic[None, :, 2] + _EPS
+        b_d, c_d = np.nonzero(dx * dx + dy * dy <= lim * lim)
+    else:
+        dyn_grid = Grid(
+            dynamic[:, :2] - dynamic[:, 2:3] - far,
+            dynamic[:, :2] + dynamic[:, 2:3] + far,
+            cell_m=geometry.cell_m,
+        )
+        b_d, c_d = dyn_grid.query_points(centre)
     b = np.concatenate([b_s, b_d])
     c = np.concatenate([c_s, c_d + n_static])
     # Squared distances against (reach + r + ε)²: no square root per candidate.
