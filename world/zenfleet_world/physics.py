@@ -59,16 +59,22 @@ def _integrate(
     theta = omega * dt_s
     phi = pose[:, 2]
     straight = np.abs(theta) < _STRAIGHT_EPS
-    safe_theta = np.where(straight, 1.0, theta)
+    any_straight = bool(straight.any())
+    safe_theta = np.where(straight, 1.0, theta) if any_straight else theta
     # Exact arc: R·(sin(φ+θ) − sin φ), −R·(cos(φ+θ) − cos φ) with R = v/ω, θ = ω·dt.
-    arc_x = (v * dt_s) * (np.sin(phi + theta) - np.sin(phi)) / safe_theta
-    arc_y = (v * dt_s) * (np.cos(phi) - np.cos(phi + theta)) / safe_theta
-    dx = np.where(straight, v * dt_s * np.cos(phi), arc_x)
-    dy = np.where(straight, v * dt_s * np.sin(phi), arc_y)
+    # sin φ and cos φ serve both branches (same values as computing them again).
+    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+    head = phi + theta
+    vdt = v * dt_s
+    dx = vdt * (np.sin(head) - sin_phi) / safe_theta
+    dy = vdt * (cos_phi - np.cos(head)) / safe_theta
+    if any_straight:
+        dx = np.where(straight, vdt * cos_phi, dx)
+        dy = np.where(straight, vdt * sin_phi, dy)
     out = np.empty_like(pose, dtype=np.float64)
     out[:, 0] = pose[:, 0] + dx
     out[:, 1] = pose[:, 1] + dy
-    out[:, 2] = wrap_angle(phi + theta)
+    out[:, 2] = wrap_angle(head)
     return out
 
 
