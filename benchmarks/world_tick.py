@@ -213,6 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
     args = parser.parse_args(argv)
     ticks = 10 if args.quick else 40
+    load_start = os.getloadavg()[0]
+    print(f"load average (1 min) at start: {load_start:.2f}")
     print(f"world tick: 16 sensors x 3 rays, 500 obstacles ({ticks} ticks)")
     rows = part1(ticks)
     print(
@@ -220,8 +222,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{COMPARE_OBSTACLES} circles"
     )
     compare = part2(ticks)
+    load_end = os.getloadavg()[0]
+    print(f"load average (1 min) at end: {load_end:.2f}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"tick": rows, "compare": compare}, indent=2))
+        result = {"tick": rows, "compare": compare, "load_avg_1min": [load_start, load_end]}
+        Path(args.json).write_text(json.dumps(result, indent=2))
     return 0
 
 
