@@ -17,7 +17,13 @@ from typing import Final
 
 import numpy as np
 
-from zenfleet_world.geometry import BoolArray, FloatArray, Geometry, IntArray
+from zenfleet_world.geometry import (
+    BoolArray,
+    FloatArray,
+    Geometry,
+    IntArray,
+    point_segment_distances,
+)
 from zenfleet_world.spatial import Grid
 
 __all__ = [
@@ -38,7 +44,8 @@ _SEARCH_SAMPLES: Final = 16
 _SUBSTEP_FRACTION: Final = 0.5
 
 _TWO_PI: Final = 2.0 * math.pi
-#: Up to this many bodies, candidate body pairs come from a dense distance table, not a grid.
+#: Up to this many bodies, candidate body pairs come from a dense distance table, not a grid
+#: (and static pairs too, up to this many squared moving-body x object pairs).
 _DENSE_PAIRS_MAX: Final = 256
 
 
@@ -319,8 +326,18 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     mi = np.flatnonzero(moving)
     lo = pose[mi, :2] - reach[mi, None]
     hi = pose[mi, :2] + reach[mi, None]
-    q_c, cc = geometry.circle_grid.query(lo, hi)
-    q_s, sg = geometry.segment_grid.query(lo, hi)
+    if len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_PAIRS_MAX**2:
+        # Small scenes: dense distance tables instead of two grid queries. Any superset of the
+        # pairs within reach gives the same step (a pair out of reach is never blocked).
+        dxc = pose[mi, None, 0] - geometry.circles[None, :, 0]
+        dyc = pose[mi, None, 1] - geometry.circles[None, :, 1]
+        lim = reach[mi, None] + geometry.circles[None, :, 2] + 1e-9
+        q_c, cc = np.nonzero(dxc * dxc + dyc * dyc <= lim * lim)
+        near_s = point_segment_distances(pose[mi, :2], geometry.segments)
+        q_s, sg = np.nonzero(near_s <= reach[mi, None] + 1e-9)
+    else:
+        q_c, cc = geometry.circle_grid.query(lo, hi)
+        q_s, sg = geometry.segment_grid.query(lo, hi)
     cb = mi[q_c]
     if len(extra):
         near = (
