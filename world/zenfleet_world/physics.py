@@ -238,7 +238,10 @@ def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray, cell_m: 
         # and gives the same pairs (the grid only pre-selects what this test decides).
         dx = xy[:, None, 0] - xy[None, :, 0]
         dy = xy[:, None, 1] - xy[None, :, 1]
-        close = np.hypot(dx, dy) <= reach[:, None] + reach[None, :]
+        # Squared, with a slack far above rounding: a superset of the grid path's pairs, and a
+        # pair out of reach is never blocked, so the step is the same.
+        lim = reach[:, None] + reach[None, :] + 1e-9
+        close = dx * dx + dy * dy <= lim * lim
         close &= moving[:, None] | moving[None, :]
         i, j = np.nonzero(np.triu(close, 1))
         return np.column_stack([i, j]).astype(np.intp)
