@@ -144,8 +144,9 @@ class RingTable:
         )
 
 
-def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
-    """Elementwise distance (P,) from points (P, 2) to segments (P, 4)."""
+def _point_segment_sq(points: FloatArray, segments: FloatArray) -> FloatArray:
+    """Elementwise squared distance (P,) m² from points (P, 2) to segments (P, 4) (for culling
+    against a squared limit: no square root)."""
     dx = segments[:, 2] - segments[:, 0]
     dy = segments[:, 3] - segments[:, 1]
     rx = points[:, 0] - segments[:, 0]
@@ -154,7 +155,9 @@ def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
     u = np.minimum(
         np.maximum((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0), 1.0
     )
-    out: FloatArray = np.hypot(rx - u * dx, ry - u * dy)
+    ex = rx - u * dx
+    ey = ry - u * dy
+    out: FloatArray = ex * ex + ey * ey
     return out
 
 
@@ -304,9 +307,11 @@ def cast_flat(
         b, g = geometry.segment_sense_grid.query_points(centre)
     else:
         b, g = geometry.segment_grid.query(qlo, qhi)
-    keep = _point_segment(centre[b], segments[g]) <= reach[b] + _EPS
+    lim = reach[b] + _EPS
+    keep = _point_segment_sq(centre[b], segments[g]) <= lim * lim
     s, g = _to_sensors(table, pose, b[keep], g[keep], geometry.segment_discs)
-    keep = _point_segment(rim[s], segments[g]) <= table.sensor_range[s] + _EPS
+    lim = table.sensor_range[s] + _EPS
+    keep = _point_segment_sq(rim[s], segments[g]) <= lim * lim
     # A ray from outside enters a convex polygon through an edge that faces it: an edge whose
     # line has the rim point strictly on the polygon's side is never the nearest hit (a rim
     # point inside the polygon reads 0 anyway, below).
