@@ -352,7 +352,7 @@ def cast_flat(
             nearest = np.minimum(nearest, rows[:, j])
     else:
         nearest = np.minimum.reduceat(dist, table.sensor_first_ray)
-    per_sensor = np.minimum(nearest, table.sensor_range)
+    per_sensor: FloatArray = np.minimum(nearest, table.sensor_range)
     # A rim point inside a polygon reads 0 (even-odd rule over the polygon's edges).
     if float(radius_m.max()) <= geometry.body_radius_m:
         b, pg = geometry.polygon_rim_grid.query_points(centre)
