@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped
+from zenfleet_agent.controller import ControlOutput, Observation, Platform, pursue_goal
 from zenfleet_agent.paper_layers.l1_avoidance import sensed_points
 from zenfleet_agent.straight import head_for
 from zenfleet_protocol.messages import Arbitration
@@ -51,16 +51,12 @@ class Apf:
         return ApfState()
 
     def step(self, state: ApfState, obs: Observation) -> tuple[ApfState, ControlOutput]:
-        if not obs.enables.drive:
-            return state, stopped("stopped")
-        if obs.goal is None or not obs.enables.dtg:
-            return state, stopped("idle")
+        target = pursue_goal(obs)
+        if isinstance(target, ControlOutput):
+            return state, target
         p, pf = self.params, self.platform
         x, y, phi = obs.pose
-        dx, dy = obs.goal[0] - x, obs.goal[1] - y
-        distance = math.hypot(dx, dy)
-        if distance <= obs.goal_tolerance_m:
-            return state, stopped("arrived")
+        dx, dy, distance = target.dx_m, target.dy_m, target.distance_m
         att = p.k_att / max(1.0, distance)
         fx, fy = att * dx, att * dy
         d_ahead = math.inf

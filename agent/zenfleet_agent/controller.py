@@ -114,3 +114,33 @@ STOPPED_OUTPUT_ARB = Arbitration()
 def stopped(status: str) -> ControlOutput:
     """Wheels at rest with the given status."""
     return ControlOutput(wheels_ref_mps=(0.0, 0.0), arb=STOPPED_OUTPUT_ARB, status=status)
+
+
+@dataclass(frozen=True, slots=True)
+class GoalOffset:
+    """From the robot to its goal, in the world frame (m)."""
+
+    dx_m: float
+    dy_m: float
+    distance_m: float
+
+    @property
+    def bearing_rad(self) -> float:
+        return math.atan2(self.dy_m, self.dx_m)
+
+
+def pursue_goal(obs: Observation) -> GoalOffset | ControlOutput:
+    """The common start of a go-to-goal baseline: the offset to pursue, or the stop to make.
+
+    Drive disabled → ``stopped``; no goal, or drive-toward-goal disabled → ``idle`` (a baseline
+    has nothing else to do); within the goal tolerance → ``arrived``.
+    """
+    if not obs.enables.drive:
+        return stopped("stopped")
+    if obs.goal is None or not obs.enables.dtg:
+        return stopped("idle")
+    dx, dy = obs.goal[0] - obs.pose[0], obs.goal[1] - obs.pose[1]
+    distance = math.hypot(dx, dy)
+    if distance <= obs.goal_tolerance_m:
+        return stopped("arrived")
+    return GoalOffset(dx, dy, distance)

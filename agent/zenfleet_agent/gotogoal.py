@@ -18,7 +18,7 @@ from zenfleet_agent.controller import (
     ControlOutput,
     Observation,
     Platform,
-    stopped,
+    pursue_goal,
     unicycle_to_wheels,
     wrap_angle,
 )
@@ -55,18 +55,10 @@ class GoToGoal:
         return GoToGoalState()
 
     def step(self, state: GoToGoalState, obs: Observation) -> tuple[GoToGoalState, ControlOutput]:
-        if not obs.enables.drive:
-            return state, stopped("stopped")
-        if obs.goal is None:
-            return state, stopped("idle")
-        x, y, heading = obs.pose
-        dx, dy = obs.goal[0] - x, obs.goal[1] - y
-        distance = math.hypot(dx, dy)
-        if distance <= obs.goal_tolerance_m:
-            return state, stopped("arrived")
-        if not obs.enables.dtg:
-            return state, stopped("stopped")
-        bearing = math.atan2(dy, dx)
+        target = pursue_goal(obs)
+        if isinstance(target, ControlOutput):
+            return state, target
+        distance, bearing, heading = target.distance_m, target.bearing_rad, obs.pose[2]
         error = wrap_angle(bearing - heading)
         v_ref = min(self.platform.max_wheel_speed_mps, self.params.speed_gain_per_s * distance)
         v_ref *= max(0.0, math.cos(error))

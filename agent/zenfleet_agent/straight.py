@@ -14,7 +14,7 @@ from zenfleet_agent.controller import (
     ControlOutput,
     Observation,
     Platform,
-    stopped,
+    pursue_goal,
     unicycle_to_wheels,
     wrap_angle,
 )
@@ -64,15 +64,10 @@ class Straight:
         return StraightState()
 
     def step(self, state: StraightState, obs: Observation) -> tuple[StraightState, ControlOutput]:
-        if not obs.enables.drive:
-            return state, stopped("stopped")
-        if obs.goal is None or not obs.enables.dtg:
-            return state, stopped("idle")
-        x, y, _ = obs.pose
-        dx, dy = obs.goal[0] - x, obs.goal[1] - y
-        distance = math.hypot(dx, dy)
-        if distance <= obs.goal_tolerance_m:
-            return state, stopped("arrived")
+        target = pursue_goal(obs)
+        if isinstance(target, ControlOutput):
+            return state, target
+        dx, dy, distance = target.dx_m, target.dy_m, target.distance_m
         p = self.params
         speed = min(
             p.cruise_fraction * self.platform.max_wheel_speed_mps, p.speed_gain_per_s * distance

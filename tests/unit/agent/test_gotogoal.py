@@ -63,7 +63,7 @@ def test_arrived_idle_and_stopped_give_zero_wheels() -> None:
     assert _step(_obs(goal=(0.05, 0.0))) == ((0.0, 0.0), "arrived")
     assert _step(_obs(goal=None)) == ((0.0, 0.0), "idle")
     assert _step(_obs(enables=Enables(drive=False))) == ((0.0, 0.0), "stopped")
-    assert _step(_obs(enables=Enables(dtg=False))) == ((0.0, 0.0), "stopped")
+    assert _step(_obs(enables=Enables(dtg=False))) == ((0.0, 0.0), "idle")
 
 
 def test_stops_for_something_close_ahead_unless_avoidance_is_disabled() -> None:
