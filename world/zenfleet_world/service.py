@@ -38,19 +38,14 @@ import zenoh
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import (
-    BodyInfo,
     CommandReply,
-    Enables,
-    SensorLayout,
     SensorPacket,
-    SlotInfo,
-    WorldInfo,
     WorldState,
 )
 from zenfleet_protocol.process import RuntimeFailure, StopFlag
 from zenfleet_world.admission import Accepted, WheelGate
 from zenfleet_world.engine import NoFreeSpotError, WorldEngine
-from zenfleet_world.scenario import AgentSpec, Scenario
+from zenfleet_world.info import world_info
 
 __all__ = ["CTL_VERBS", "WorldOptions", "run_world", "world_info"]
 
@@ -79,49 +74,6 @@ class WorldOptions:
     step_timeout_s: float = 5.0
     join_timeout_s: float = 60.0
     max_ticks: int | None = None
-
-
-def _slot(agent: AgentSpec) -> SlotInfo:
-    return SlotInfo(
-        start=agent.start,
-        goal=agent.goal,
-        enable=Enables(drive=agent.enable.drive, dtg=agent.enable.dtg, oa=agent.enable.oa),
-        body=BodyInfo(
-            radius=agent.body.radius_m,
-            wheel_base=agent.body.wheel_base_m,
-            max_wheel_speed=agent.body.max_wheel_speed_mps,
-        ),
-        sensors=SensorLayout(
-            angles=agent.sensors.angles_rad, range=agent.sensors.range_m, fov=agent.sensors.fov_rad
-        ),
-    )
-
-
-def world_info(
-    scenario: Scenario, *, mode: str, slots: tuple[AgentSpec, ...] | None = None
-) -> WorldInfo:
-    """The ``zenfleet/world/info`` message of ``scenario`` (``slots``: every body, scenario
-    slots and dynamic joiners; default the scenario's agents)."""
-    body, sensors = scenario.body, scenario.sensors
-    return WorldInfo(
-        name=scenario.name,
-        size=scenario.world.size_m,
-        dt=scenario.world.dt_s,
-        mode=mode,
-        obstacles=tuple(obstacle.to_dict() for obstacle in scenario.obstacles),
-        movers=tuple(mover.to_dict() for mover in scenario.movers),
-        fields=tuple(spec.name for spec in scenario.fields),
-        defaults={
-            "body": body.to_dict(),
-            "sensors": {
-                "angles": list(sensors.angles_rad),
-                "range": sensors.range_m,
-                "fov": sensors.fov_rad,
-            },
-            "border": scenario.world.border,
-        },
-        agents={agent.id: _slot(agent) for agent in (scenario.agents if slots is None else slots)},
-    )
 
 
 @dataclass(slots=True)

@@ -29,8 +29,8 @@ from zenfleet_agent.controllers import make_controller
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
 from zenfleet_protocol.messages import SensorPacket, WheelCommand, WorldInfo
 from zenfleet_world.engine import WorldEngine
+from zenfleet_world.info import world_info
 from zenfleet_world.scenario import Scenario
-from zenfleet_world.service import world_info
 
 FloatArray = npt.NDArray[np.float64]
 
