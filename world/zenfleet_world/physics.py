@@ -44,9 +44,11 @@ _SEARCH_SAMPLES: Final = 16
 _SUBSTEP_FRACTION: Final = 0.5
 
 _TWO_PI: Final = 2.0 * math.pi
-#: Up to this many bodies, candidate body pairs come from a dense distance table, not a grid
-#: (and static pairs too, up to this many squared moving-body x object pairs).
+#: Up to this many bodies, candidate body pairs come from a dense distance table, not a grid.
 _DENSE_PAIRS_MAX: Final = 256
+#: Up to this many (moving body, static object) pairs, static candidates come from dense
+#: distance tables instead of two grid queries (measured: beyond ~10 000 the grid wins).
+_DENSE_STATIC_MAX: Final = 8192
 
 
 def wrap_angle(angle_rad: FloatArray) -> FloatArray:
@@ -329,7 +331,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     mi = np.flatnonzero(moving)
     lo = pose[mi, :2] - reach[mi, None]
     hi = pose[mi, :2] + reach[mi, None]
-    if len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_PAIRS_MAX**2:
+    if len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_STATIC_MAX:
         # Small scenes: dense distance tables instead of two grid queries. Any superset of the
         # pairs within reach gives the same step (a pair out of reach is never blocked).
         dxc = pose[mi, None, 0] - geometry.circles[None, :, 0]
