@@ -59,6 +59,11 @@ class PaperParams:
     stop_m: float = 0.04
     min_speed_fraction: float = 0.25
     heading_smoothing: float = 0.4  # α of the φ_ref low-pass, per tick
+    # Anti-oscillation (docs/controller.md "Oscillation"): A rises at once (safety) but falls
+    # by at most this much per tick, and φ_ref moves by at most this rate. 1.0 / inf = off.
+    weight_release_per_tick: float = 1.0
+    heading_rate_rad_per_s: float = math.inf
+    urgent_floor: float = 2.0  # floor depth above which neither limit applies (>1: never)
     arrive_hysteresis: float = 2.0  # stay arrived until distance > this * tolerance
     stuck_after_s: float = 30.0
     progress_m: float = 0.25
@@ -72,6 +77,7 @@ class PaperState:
     avoidance: AvoidanceState = field(default_factory=AvoidanceState)
     goal: GoalState = field(default_factory=GoalState)
     phi_ref: float | None = None
+    weight: float = 0.0  # A of the last tick (its release is rate-limited)
     target: tuple[float, float] | None = None  # the goal the latches below refer to
     arrived: bool = False
     blocked: bool = False
@@ -153,6 +159,9 @@ class PaperController:
                 params=p.avoidance,
             )
         A = obstacle_weight(oa.theta, threat=oa.threat, floor=oa.floor) if oa.engaged else 0.0
+        urgent = oa.floor > p.urgent_floor
+        if not urgent:
+            A = max(A, state.weight - p.weight_release_per_tick)
         goal_memory, dphi_dtg = state.goal, 0.0
         if layers.dtg and obs.goal is not None:
             goal_memory, dphi_dtg, _ = goal_step(
@@ -163,6 +172,10 @@ class PaperController:
         B = 1.0 - A
         raw = arbitrate(phi, A, oa.dphi, dphi_dtg if layers.dtg else 0.0) + oa.dphi_centre
         phi_ref = smooth_heading(state.phi_ref, raw, p.heading_smoothing)
+        if state.phi_ref is not None and math.isfinite(p.heading_rate_rad_per_s) and not urgent:
+            step = p.heading_rate_rad_per_s * pf.dt_s
+            turn = min(step, max(-step, wrap_angle(phi_ref - state.phi_ref)))
+            phi_ref = wrap_angle(state.phi_ref + turn)
         heading_error = wrap_angle(phi_ref - phi)
         cruise = p.cruise_fraction * pf.max_wheel_speed_mps
         d_ahead = oa.d_ahead_m if layers.oa else math.inf
@@ -204,7 +217,12 @@ class PaperController:
             *wheels_from_controls(u1, u2), max_wheel_speed_mps=pf.max_wheel_speed_mps
         )
         new_state = dataclasses.replace(
-            state, motion=motion, avoidance=avoidance, goal=goal_memory, phi_ref=phi_ref
+            state,
+            motion=motion,
+            avoidance=avoidance,
+            goal=goal_memory,
+            phi_ref=phi_ref,
+            weight=A,
         )
         arb = Arbitration(
             A=A, B=B, dphi_oa=oa.dphi, dphi_dtg=dphi_dtg, phi_ref=phi_ref, v_ref=v_ref

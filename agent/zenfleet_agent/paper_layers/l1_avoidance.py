@@ -48,6 +48,7 @@ class AvoidanceParams:
     centre_m: float = 0.3  # both sides nearer than this: a corridor, centre in it
     centre_gain_per_m: float = 1.5  # Δφ_centre per metre of imbalance
     centre_max_rad: float = 0.35
+    centre_deadband_m: float = 0.0  # |imbalance| below this does not steer (soft threshold)
     corridor_ahead_m: float = 0.3
     centre_window_m: float = 0.8
     floor_bias_rad: float = math.radians(35.0)  # β at contact
@@ -286,6 +287,10 @@ def avoidance_step(
             imbalance = d_left - d_right
             if np.any(wl) and np.any(wr):
                 imbalance += float(np.mean(d[wl])) - float(np.mean(d[wr]))
+            # Soft threshold: continuous, but a nearly centred robot is not nudged each tick.
+            imbalance = math.copysign(
+                max(0.0, abs(imbalance) - params.centre_deadband_m), imbalance
+            )
             dphi_centre = float(
                 np.clip(
                     params.centre_gain_per_m * imbalance,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -182,3 +183,18 @@ def test_baselines_head_for_the_goal_in_free_space(name: str) -> None:
     v_right, v_left = out.wheels_ref_mps
     assert (v_right + v_left) / 2 > 0.2 and abs(v_right - v_left) < 0.05
     assert out.status == "driving"
+
+
+def test_anti_oscillation_limits_bound_the_fall_of_a_and_the_rate_of_phi_ref() -> None:
+    seq = [obs(tick=k, ranges=_wall_ahead(0.4), wheels=(0.3, 0.3)) for k in range(5)]
+    seq += [obs(tick=k, wheels=(0.3, 0.3)) for k in range(5, 30)]
+    default = [out.arb.A for out in run(PaperController(PLATFORM), seq)]
+    assert max(a - b for a, b in itertools.pairwise(default)) > 0.5  # A jumps
+    params = PaperParams(weight_release_per_tick=0.1, heading_rate_rad_per_s=1.0)
+    limited = run(PaperController(PLATFORM, params), seq)
+    weights = [out.arb.A for out in limited]
+    assert weights[4] == 1.0 and weights[-1] == 0.0
+    assert all(a - b <= 0.1 + 1e-12 for a, b in itertools.pairwise(weights))
+    refs = [out.arb.phi_ref for out in limited]
+    step = 1.0 * PLATFORM.dt_s
+    assert all(abs(b - a) <= step + 1e-12 for a, b in itertools.pairwise(refs))

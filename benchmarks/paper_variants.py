@@ -1,0 +1,85 @@
+"""Side-by-side A/B of ``paper`` parameter variants on the bench families (issue 8 tuning).
+
+    .venv/bin/python benchmarks/paper_variants.py FAMILIES SEEDS NAME=KEY:VALUE,... ...
+
+FAMILIES is a comma list of bench suites (``corridor,gap``, ``families``, ``paper``); every
+variant runs on seeds 0..SEEDS-1 of every case in one process, so rows are comparable. A KEY is
+a field of ``PaperParams`` or, prefixed ``av_``, of ``AvoidanceParams``; ``old=`` (no keys) is
+the default controller. Printed per case and variant: success (within the goal tolerance at
+some tick, zero contacts, within the scenario's duration — as ``zenfleet bench``), robots with
+contact, and the median turn-rate sign changes per metre (|ω| > 0.05 rad/s, as the bench).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from typing import Any
+
+import numpy as np
+
+from zenfleet.bench.runner import run_in_process
+from zenfleet.bench.suites import suite
+from zenfleet_agent import controllers
+from zenfleet_agent.controller import Platform
+from zenfleet_agent.paper import PaperController, PaperParams
+
+
+def params(overrides: dict[str, float]) -> PaperParams:
+    base = PaperParams()
+    av = {k[3:]: v for k, v in overrides.items() if k.startswith("av_")}
+    top = {k: v for k, v in overrides.items() if not k.startswith("av_")}
+    return dataclasses.replace(base, avoidance=dataclasses.replace(base.avoidance, **av), **top)
+
+
+def register(name: str, overrides: dict[str, float]) -> None:
+    chosen = params(overrides)
+
+    def factory(platform: Platform) -> Any:
+        return PaperController(platform, chosen, name="paper")
+
+    controllers._FACTORIES[name] = factory  # bench-only variant, never in the CLI
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) < 3:
+        print(__doc__)
+        return 2
+    variants: list[str] = []
+    for spec in argv[2:]:
+        name, _, kv = spec.partition("=")
+        overrides = {}
+        for item in filter(None, kv.split(",")):
+            key, value = item.split(":")
+            overrides[key] = float(value)
+        register(name, overrides)
+        variants.append(name)
+    seeds = int(argv[1])
+    for case in [c for f in argv[0].split(",") for c in suite(f)]:
+        for name in variants:
+            ok = n = contact = 0
+            flips: list[float] = []
+            for seed in range(seeds):
+                result = run_in_process(case.make(seed), controller=name, seed=seed)
+                for t in result.agents.values():
+                    if t.goal is None or not t.oa_enabled:
+                        continue
+                    n += 1
+                    omega = (t.wheels[:, 0] - t.wheels[:, 1]) / t.wheel_base_m
+                    path = float(np.sum(np.hypot(*np.diff(t.poses[:, :2], axis=0).T)))
+                    signs = np.sign(omega[np.abs(omega) > 0.05])
+                    flips.append(np.count_nonzero(signs[1:] != signs[:-1]) / max(path, 1e-9))
+                    d = np.hypot(t.poses[:, 0] - t.goal[0], t.poses[:, 1] - t.goal[1])
+                    reached = bool(np.any(d <= result.goal_tolerance_m + 1e-9))
+                    ok += reached and not t.contacts
+                    contact += bool(t.contacts)
+            print(
+                f"{case.label:16s} {name:8s} success {ok}/{n} contacts {contact} "
+                f"flips/m median {float(np.median(flips)):.1f}",
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
