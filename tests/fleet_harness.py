@@ -12,6 +12,7 @@ import socket
 import subprocess
 import sys
 import time
+import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -140,6 +141,22 @@ def zenfleet(
         cwd=cwd or REPO,
         stdin=subprocess.DEVNULL,
         check=False,
+    )
+
+
+def run_up(out: Path, *extra: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess[str]:
+    """``zenfleet up`` on a free port, in a fresh namespace, writing to ``out``, plain output."""
+    return zenfleet(
+        "up",
+        "--listen",
+        f"tcp/127.0.0.1:{free_port()}",
+        "--namespace",
+        f"test-{uuid.uuid4().hex[:12]}",
+        "--out",
+        str(out),
+        "--no-progress",
+        *extra,
+        timeout_s=timeout_s,
     )
 
 

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import uuid
 from pathlib import Path
 
 import pytest
 
-from fleet_harness import free_port, zenfleet
+from fleet_harness import run_up
 from rrd_reading import read_rrd
 from zenfleet_world.scenario import load_scenario
 
@@ -16,19 +15,7 @@ pytestmark = pytest.mark.integration
 
 def test_up_saves_a_recording_of_the_whole_run_and_says_how_to_open_it(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    result = zenfleet(
-        "up",
-        "--listen",
-        f"tcp/127.0.0.1:{free_port()}",
-        "--namespace",
-        f"test-{uuid.uuid4().hex[:12]}",
-        "--out",
-        str(out),
-        "--rate",
-        "60",
-        "--no-progress",
-        timeout_s=180,
-    )
+    result = run_up(out, "--rate", "60", timeout_s=180)
     assert result.returncode == 0, result.stdout + result.stderr
     recording = out / "fleet.rrd"
     assert "replay it with: " in result.stdout and f"rerun {recording}" in result.stdout
@@ -49,20 +36,6 @@ def test_up_saves_a_recording_of_the_whole_run_and_says_how_to_open_it(tmp_path:
 
 def test_up_without_rerun_starts_no_monitor(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    result = zenfleet(
-        "up",
-        "--listen",
-        f"tcp/127.0.0.1:{free_port()}",
-        "--namespace",
-        f"test-{uuid.uuid4().hex[:12]}",
-        "--out",
-        str(out),
-        "--duration",
-        "1",
-        "--rerun",
-        "off",
-        "--no-progress",
-        timeout_s=120,
-    )
+    result = run_up(out, "--duration", "1", "--rerun", "off", timeout_s=120)
     assert "duration of 1 s reached" in result.stdout, result.stdout + result.stderr
     assert not (out / "fleet.rrd").exists() and not (out / "logs" / "monitor.log").exists()

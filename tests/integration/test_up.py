@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from fleet_harness import free_port, zenfleet
+from fleet_harness import free_port, run_up, zenfleet
 from zenfleet_world.scenario import load_scenario
 
 pytestmark = pytest.mark.integration
@@ -20,19 +20,7 @@ pytestmark = pytest.mark.integration
 
 def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    result = zenfleet(
-        "up",
-        "--listen",
-        f"tcp/127.0.0.1:{free_port()}",
-        "--namespace",
-        f"test-{uuid.uuid4().hex[:12]}",
-        "--out",
-        str(out),
-        "--rate",
-        "60",
-        "--no-progress",
-        timeout_s=180,
-    )
+    result = run_up(out, "--rate", "60", timeout_s=180)
     assert result.returncode == 0, result.stdout + result.stderr
     summary = json.loads((out / "summary.json").read_text())
     ids = {a.id for a in load_scenario("default").agents}
@@ -50,19 +38,7 @@ def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
 
 def test_up_ends_at_the_duration_and_says_so(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    result = zenfleet(
-        "up",
-        "--listen",
-        f"tcp/127.0.0.1:{free_port()}",
-        "--namespace",
-        f"test-{uuid.uuid4().hex[:12]}",
-        "--out",
-        str(out),
-        "--duration",
-        "1",
-        "--no-progress",
-        timeout_s=120,
-    )
+    result = run_up(out, "--duration", "1", timeout_s=120)
     assert result.returncode == 1, result.stdout + result.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "duration of 1 s reached"
@@ -142,16 +118,7 @@ def test_up_lockstep_runs_are_identical(tmp_path: Path) -> None:
     summaries = []
     for run in ("first", "second"):
         out = tmp_path / run
-        result = zenfleet(
-            "up",
-            "--lockstep",
-            "--listen", f"tcp/127.0.0.1:{free_port()}",
-            "--namespace", f"test-{uuid.uuid4().hex[:12]}",
-            "--out", str(out),
-            "--no-progress",
-            "--rerun", "off",
-            timeout_s=180,
-        )  # fmt: skip
+        result = run_up(out, "--lockstep", "--rerun", "off", timeout_s=180)
         assert result.returncode == 0, result.stdout + result.stderr
         summary = json.loads((out / "summary.json").read_text())
         assert summary["success"] is True
