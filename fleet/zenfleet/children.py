@@ -12,12 +12,15 @@ import contextlib
 import ctypes
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from zenfleet_protocol.process import RuntimeFailure, UsageError
 
 PARENT_PID_ENV = "ZENFLEET_PARENT_PID"
 _PR_SET_PDEATHSIG = 1
@@ -112,3 +115,21 @@ class ChildGroup:
             yield self
         finally:
             self.stop_all()
+
+
+def wait_for_port(endpoint: str, *, alive: Callable[[], bool], timeout_s: float) -> None:
+    """Wait until ``tcp/HOST:PORT`` accepts connections, while ``alive()`` holds."""
+    proto, _, address = endpoint.partition("/")
+    host, _, port = address.rpartition(":")
+    if proto != "tcp" or not port.isdigit():
+        raise UsageError(f"{endpoint!r}: only tcp/HOST:PORT router endpoints can be waited on")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if not alive():
+            raise RuntimeFailure("the router exited during startup")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)  # polling a socket: the router has no other readiness signal
+    raise RuntimeFailure(f"the router did not open {endpoint} within {timeout_s:.0f} s")

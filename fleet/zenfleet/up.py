@@ -12,10 +12,9 @@ import argparse
 import json
 import math
 import shutil
-import socket
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass
 from datetime import datetime
@@ -26,7 +25,7 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
-from zenfleet.children import ChildGroup
+from zenfleet.children import ChildGroup, wait_for_port
 from zenfleet.progress import FleetProgress
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import DEFAULT_ENDPOINT, BusError, BusOptions, open_session
@@ -132,6 +131,10 @@ def _plan(args: argparse.Namespace) -> Plan:
             f"--lockstep starts only when every slot joined: drop --agents {count} "
             f"(scenario {scenario.name!r} has {len(slots)} slots)"
         )
+    proto, _, address = args.listen.partition("/")
+    if proto != "tcp" or not address.rpartition(":")[2].isdigit():
+        # Checked before anything starts: up waits for its router's TCP port.
+        raise UsageError(f"--listen {args.listen!r}: up supports tcp/HOST:PORT endpoints")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = args.out or Path("out") / f"up-{scenario.name}-{stamp}"
     return Plan(
@@ -141,24 +144,6 @@ def _plan(args: argparse.Namespace) -> Plan:
         out=out,
         endpoint=args.listen,
     )
-
-
-def wait_for_port(endpoint: str, *, alive: Callable[[], bool], timeout_s: float) -> None:
-    """Wait until ``tcp/HOST:PORT`` accepts connections, while ``alive()`` holds."""
-    proto, _, address = endpoint.partition("/")
-    host, _, port = address.rpartition(":")
-    if proto != "tcp" or not port.isdigit():
-        raise UsageError(f"--listen {endpoint!r}: up supports tcp/HOST:PORT endpoints")
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if not alive():
-            raise RuntimeFailure("the router exited during startup")
-        try:
-            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)  # polling a socket: the router has no other readiness signal
-    raise RuntimeFailure(f"the router did not open {endpoint} within {timeout_s:.0f} s")
 
 
 def _table(progress: FleetProgress, plan: Plan) -> Table:

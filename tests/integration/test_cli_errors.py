@@ -113,3 +113,9 @@ def test_scenarios_lists_the_default() -> None:
     result = zenfleet("scenarios")
     assert result.returncode == 0
     assert any(line.startswith("default ") for line in result.stdout.splitlines())
+
+
+def test_up_refuses_a_non_tcp_listen_endpoint_before_starting_anything() -> None:
+    result = zenfleet("up", "--listen", "udp/127.0.0.1:7447")
+    assert result.returncode == 2
+    assert "udp/127.0.0.1:7447" in _one_line_error(result.stderr)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from zenfleet.bench.runner import TERMINAL, AgentTrace, RunResult
-from zenfleet.children import ChildGroup
+from zenfleet.children import ChildGroup, wait_for_port
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusOptions, open_session
@@ -92,18 +92,6 @@ def _free_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def _wait_port(port: int, group: ChildGroup, timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        _check(group)
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)  # polling a socket: the router has no other readiness signal
-    raise RuntimeFailure(f"the router did not open port {port} within {timeout_s:.0f} s")
-
-
 def _check(group: ChildGroup) -> None:
     child = group.first_exited()
     if child is not None:
@@ -145,7 +133,11 @@ def run_distributed(
         record = _Record()
         with group.running():
             group.start("router", ["router", "--listen", endpoint])
-            _wait_port(port, group, 30.0)
+            wait_for_port(
+                f"tcp/127.0.0.1:{port}",
+                alive=lambda: group.first_exited() is None,
+                timeout_s=30.0,
+            )
             options = BusOptions(connect=(endpoint,), namespace=namespace)
             with open_session(options) as session:
                 subs = [
