@@ -15,8 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, pursue_goal
-from zenfleet_agent.paper_layers.l1_avoidance import sensed_points
-from zenfleet_agent.straight import head_for
+from zenfleet_agent.straight import echo_points, head_for
 from zenfleet_protocol.messages import Arbitration
 
 
@@ -45,7 +44,6 @@ class Apf:
     def __init__(self, platform: Platform, params: ApfParams | None = None) -> None:
         self.platform = platform
         self.params = params or ApfParams()
-        self._angles = np.asarray(platform.sensor_angles_rad, dtype=np.float64)
 
     def initial_state(self) -> ApfState:
         return ApfState()
@@ -62,14 +60,8 @@ class Apf:
         d_ahead = math.inf
         rep_x = rep_y = 0.0
         if obs.enables.oa:
-            pts, valid = sensed_points(
-                obs.ranges_m,
-                self._angles,
-                pose=obs.pose,
-                radius_m=pf.radius_m,
-                range_m=pf.sensor_range_m,
-            )
-            rel = pts[valid] - np.array([x, y])
+            echoes = echo_points(obs, pf)
+            rel = echoes - np.array([x, y])
             dist = np.hypot(rel[:, 0], rel[:, 1])
             d = np.maximum(dist - pf.radius_m, 0.01)
             close = d < p.influence_m

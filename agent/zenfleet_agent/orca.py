@@ -17,11 +17,8 @@ import importlib.util
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, pursue_goal
-from zenfleet_agent.paper_layers.l1_avoidance import sensed_points
-from zenfleet_agent.straight import head_for
+from zenfleet_agent.straight import echo_points, head_for
 from zenfleet_protocol.messages import Arbitration
 
 
@@ -58,7 +55,6 @@ class Orca:
         self._rvo = pyrvo
         self.platform = platform
         self.params = params or OrcaParams()
-        self._angles = np.asarray(platform.sensor_angles_rad, dtype=np.float64)
 
     def initial_state(self) -> OrcaState:
         return OrcaState()
@@ -85,15 +81,9 @@ class Orca:
         sim.set_agent_velocity(0, (v_now * math.cos(phi), v_now * math.sin(phi)))
         sim.set_agent_pref_velocity(0, (speed * dx / distance, speed * dy / distance))
         if obs.enables.oa:
-            pts, valid = sensed_points(
-                obs.ranges_m,
-                self._angles,
-                pose=obs.pose,
-                radius_m=pf.radius_m,
-                range_m=pf.sensor_range_m,
-            )
+            echoes = echo_points(obs, pf)
             h = p.point_half_size_m
-            for px, py in pts[valid]:
+            for px, py in echoes:
                 # Counter-clockwise square around the echo, as RVO2 expects.
                 sim.add_obstacle(
                     [(px - h, py - h), (px + h, py - h), (px + h, py + h), (px - h, py + h)]

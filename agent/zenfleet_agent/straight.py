@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from zenfleet_agent.controller import (
     ControlOutput,
     Observation,
@@ -18,6 +20,7 @@ from zenfleet_agent.controller import (
     unicycle_to_wheels,
     wrap_angle,
 )
+from zenfleet_agent.paper_layers.l1_avoidance import FloatArray, sensed_points
 from zenfleet_protocol.messages import Arbitration
 
 
@@ -31,6 +34,20 @@ class StraightParams:
 @dataclass(frozen=True, slots=True)
 class StraightState:
     """Stateless."""
+
+
+def echo_points(obs: Observation, platform: Platform) -> FloatArray:
+    """World points (K, 2) of the echoes the baselines avoid: eq. 11's obstacle points, valid
+    readings only (a reading at the sensor range sees nothing)."""
+    pts, valid = sensed_points(
+        obs.ranges_m,
+        np.asarray(platform.sensor_angles_rad, dtype=np.float64),
+        pose=obs.pose,
+        radius_m=platform.radius_m,
+        range_m=platform.sensor_range_m,
+    )
+    echoes: FloatArray = pts[valid]
+    return echoes
 
 
 def head_for(
