@@ -97,7 +97,12 @@ def test_monitor_started_before_the_fleet_records_the_whole_run(fleet: Fleet) ->
     assert assert_one_row_per_tick(rec, "/map/headings") == map_ticks
     assert assert_one_row_per_tick(rec, "/series/speed") == map_ticks
     for name in ("A2", "phi_ref", "wheel_ref_left"):
-        series = assert_one_row_per_tick(rec, f"/series/{name}")
+        # Agent states come from the agents, which act on the newest sensor packet only: a
+        # starved agent skips a tick by design. So each tick at most once, never repeated,
+        # and only ticks the world had.
+        series = rec.ticks(f"/series/{name}")
+        assert series == sorted(set(series)), f"/series/{name}: ticks repeat"
+        assert set(series) <= set(map_ticks)
         assert len(series) >= 30  # the probe heard 40 from each; the monitor may trail it
     # sim_time is tick * dt on every row
     sim = rec.column("/map/agents", "sim_time", static=False)

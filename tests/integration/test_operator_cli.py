@@ -265,7 +265,9 @@ def test_logs_prints_and_tails_records(fleet: Fleet) -> None:
             assert seen == list(range(seen[0], seen[0] + len(seen)))
             assert seen[-1] > seqs[-1]  # records logged after the first fetch arrived too
             tail.send_signal(signal.SIGINT)
-            assert tail.wait(timeout=30) == 0
+            # Keep draining its output: a full pipe would block the printing process.
+            tail.communicate(timeout=30)
+            assert tail.returncode == 0
         finally:
             if tail.poll() is None:
                 tail.kill()
