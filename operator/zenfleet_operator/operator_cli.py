@@ -263,6 +263,8 @@ def _logs(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
                 else:
                     print(log_line(record), flush=True)
             since = page.next
+            if stop.is_set():  # Ctrl-C while the log grows as fast as we page through it
+                return EXIT_OK
         if not args.tail or stop.wait(0.5):
             return EXIT_OK
 
