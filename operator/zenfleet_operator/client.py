@@ -171,7 +171,10 @@ class FleetClient:
         *,
         name: str | None = None,
         clock: Callable[[], float] = time.monotonic,
+        follow: bool = True,
     ) -> None:
+        """``follow=False`` declares no fleet subscribers (:meth:`poll` then sees nothing): for
+        commands that only query, so no callbacks run while the command works or exits."""
         self.session = session
         self.name = keys.validate_agent_id(name or default_name())
         self.view = FleetView()
@@ -185,7 +188,14 @@ class FleetClient:
         self._states: Inbox[bytes] = Inbox(65_536)
         self._events: Inbox[tuple[str, bytes]] = Inbox(65_536)
         liveliness = session.liveliness()
-        self._handles: list[Any] = [
+        self._handles: list[Any] = []
+        if follow:
+            self._follow(liveliness)
+        self._token = liveliness.declare_token(keys.alive_operator(self.name))
+
+    def _follow(self, liveliness: zenoh.Liveliness) -> None:
+        session = self.session
+        self._handles = [
             liveliness.declare_subscriber(
                 keys.ALL_ALIVE_AGENTS,
                 lambda s: self._alive.put((str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
@@ -199,7 +209,6 @@ class FleetClient:
                 lambda s: self._events.put((str(s.key_expr), s.payload.to_bytes())),
             ),
         ]
-        self._token = liveliness.declare_token(keys.alive_operator(self.name))
 
     @classmethod
     @contextmanager
@@ -210,6 +219,7 @@ class FleetClient:
         zenoh_config: Path | None = None,
         name: str | None = None,
         options: BusOptions | None = None,
+        follow: bool = True,
     ) -> Iterator[FleetClient]:
         """Open a session (client of the routers at ``endpoints``, default
         ``tcp/127.0.0.1:7447``) and a client on it; close both on exit. Raises
@@ -219,7 +229,7 @@ class FleetClient:
                 connect=tuple(endpoints), namespace=namespace, zenoh_config=zenoh_config
             )
         with open_session(options) as session:
-            client = cls(session, name=name)
+            client = cls(session, name=name, follow=follow)
             try:
                 yield client
             finally:

@@ -344,6 +344,9 @@ _VERBS: Final[dict[str, Verb]] = {
     "collect": _collect,
 }
 
+#: Verbs that only query: their client declares no fleet subscribers.
+_QUERY_ONLY_VERBS: Final = frozenset({"world", "logs"})
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
@@ -360,7 +363,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     raise UsageError(
                         "the console needs a terminal; for scripts give a VERB (see --help)"
                     )
-                with FleetClient.connect(options=options, name=name) as client:
+                follow = args.verb not in _QUERY_ONLY_VERBS
+                with FleetClient.connect(options=options, name=name, follow=follow) as client:
                     verb = _console if args.verb is None else _VERBS[args.verb]
                     return verb(client, args, stop)
         except InvalidIdError as exc:

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import select
 import signal
 import sys
-import threading
+import weakref
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from types import FrameType
 from typing import NoReturn, TextIO
 
@@ -72,22 +74,46 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
 
 
 class StopFlag:
-    """Set by SIGINT/SIGTERM (or by hand); the main loop polls it or waits on it."""
+    """Set by SIGINT/SIGTERM (or by hand, from any thread); the main loop polls it or waits on it.
+
+    Signal-safe by construction: :meth:`set` takes no lock. A ``threading.Event`` is not: its
+    ``set()`` takes the lock that ``wait()`` briefly holds while waking, so a signal handler that
+    lands in that window blocks on its own thread forever (seen in CI as a hung
+    ``operator logs --tail`` after Ctrl-C). Wake-ups go through a self-pipe instead.
+    """
 
     def __init__(self) -> None:
-        self._event = threading.Event()
+        self._set = False
         self.reason = ""
+        read_fd, write_fd = os.pipe()
+        os.set_blocking(write_fd, False)
+        self._read_fd, self._write_fd = read_fd, write_fd
+        weakref.finalize(self, _close_fds, read_fd, write_fd)
 
     def set(self, reason: str = "stopped") -> None:
-        if not self._event.is_set():
-            self.reason = reason
-        self._event.set()
+        if self._set:
+            return
+        self.reason = reason
+        self._set = True
+        with suppress(OSError):  # pipe full (already woken) or closed at exit
+            os.write(self._write_fd, b"\0")
 
     def is_set(self) -> bool:
-        return self._event.is_set()
+        return self._set
 
     def wait(self, timeout_s: float | None = None) -> bool:
-        return self._event.wait(timeout_s)
+        """Block until set or ``timeout_s`` passes; return whether it is set."""
+        if not self._set:
+            # select() resumes after a signal handler ran (PEP 475); the handler's write wakes it.
+            timeout = None if timeout_s is None else max(0.0, timeout_s)
+            select.select([self._read_fd], [], [], timeout)
+        return self._set
+
+
+def _close_fds(*fds: int) -> None:
+    for fd in fds:
+        with suppress(OSError):
+            os.close(fd)
 
 
 @contextmanager

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -252,9 +253,10 @@ def test_logs_prints_and_tails_records(fleet: Fleet) -> None:
     with subprocess.Popen(
         [sys.executable, "-m", "zenfleet", "operator", "logs", "a1", "--tail", *fleet.bus],
         stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
         text=True,
         cwd=REPO,
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
     ) as tail:
         try:
             assert tail.stdout is not None
@@ -266,8 +268,13 @@ def test_logs_prints_and_tails_records(fleet: Fleet) -> None:
             assert seen[-1] > seqs[-1]  # records logged after the first fetch arrived too
             tail.send_signal(signal.SIGINT)
             # Keep draining its output: a full pipe would block the printing process.
-            tail.communicate(timeout=30)
-            assert tail.returncode == 0
+            try:
+                _, stderr = tail.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                tail.send_signal(signal.SIGABRT)  # faulthandler prints where it is stuck
+                _, stderr = tail.communicate(timeout=10)
+                pytest.fail(f"logs --tail did not stop on SIGINT; its threads:\n{stderr}")
+            assert tail.returncode == 0, stderr
         finally:
             if tail.poll() is None:
                 tail.kill()
