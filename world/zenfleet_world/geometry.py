@@ -21,6 +21,8 @@ __all__ = [
     "Geometry",
     "IntArray",
     "build_geometry",
+    "close_discs",
+    "close_segments",
     "inside_polygons",
     "point_segment_distances",
     "polygon_signed_distances",
@@ -233,6 +235,51 @@ def _cell_size(scenario: Scenario) -> float:
     """Culling cell edge: the longest sensor range (what a query spans), at least 0.5 m."""
     ranges = [scenario.sensors.range_m] + [a.sensors.range_m for a in scenario.agents]
     return max(0.5, *ranges)
+
+
+def close_discs(
+    x: FloatArray, y: FloatArray, reach: FloatArray, discs: FloatArray
+) -> tuple[IntArray, IntArray]:
+    """Index pairs ``(p, d)`` (row-major order) of every point ``(x[p], y[p])`` within
+    ``reach[p]`` + 1e-9 m of the edge of disc ``d`` (``discs`` (D, 3) ``[x, y, r]``), compared
+    squared. One dense (P, D) table: for small P·D."""
+    d2 = np.subtract.outer(x, discs[:, 0])
+    d2 *= d2
+    dy = np.subtract.outer(y, discs[:, 1])
+    dy *= dy
+    d2 += dy
+    lim = np.add.outer(reach, discs[:, 2])
+    lim += 1e-9
+    lim *= lim
+    flat = np.flatnonzero(d2 <= lim)
+    p = flat // len(discs)
+    return p, flat - p * len(discs)
+
+
+def close_segments(
+    x: FloatArray, y: FloatArray, reach: FloatArray, segments: FloatArray
+) -> tuple[IntArray, IntArray]:
+    """Index pairs ``(p, g)`` (row-major order) of points ``(x[p], y[p])`` near segment ``g``
+    (``segments`` (M, 4)): every pair within ``reach[p]`` + 1e-9 m, and possibly a few a
+    rounding's width further (compared squared, 2e-9 m slack). One dense (P, M) table."""
+    sx = segments[:, 2] - segments[:, 0]
+    sy = segments[:, 3] - segments[:, 1]
+    rx = np.subtract.outer(x, segments[:, 0])
+    ry = np.subtract.outer(y, segments[:, 1])
+    length2 = sx * sx + sy * sy
+    u = rx * sx
+    u += ry * sy
+    u /= np.where(length2 > 0.0, length2, 1.0)
+    np.clip(u, 0.0, 1.0, out=u)
+    rx -= u * sx
+    ry -= u * sy
+    rx *= rx
+    ry *= ry
+    rx += ry
+    lim = reach + 2e-9
+    flat = np.flatnonzero(rx <= (lim * lim)[:, None])
+    p = flat // len(segments)
+    return p, flat - p * len(segments)
 
 
 def point_segment_distances(points: FloatArray, segments: FloatArray) -> FloatArray:

@@ -22,7 +22,8 @@ from zenfleet_world.geometry import (
     FloatArray,
     Geometry,
     IntArray,
-    point_segment_distances,
+    close_discs,
+    close_segments,
 )
 from zenfleet_world.spatial import Grid
 
@@ -103,6 +104,54 @@ def integrate_unicycle(
         np.asarray(wheel_base_m, dtype=np.float64),
         float(dt_s),
     )
+
+
+class _Arcs:
+    """The eq. 1 arcs of one step's bodies: the per-body terms of :func:`_integrate` computed
+    once (speed, turn rate, sin and cos of the start heading), so that each evaluation at new
+    times only gathers them. Elementwise the same arithmetic as :func:`_integrate`, so the
+    same values, bit for bit."""
+
+    def __init__(self, pose: FloatArray, wheels: FloatArray, wheel_base_m: FloatArray) -> None:
+        self.x = np.ascontiguousarray(pose[:, 0])
+        self.y = np.ascontiguousarray(pose[:, 1])
+        self.phi = np.ascontiguousarray(pose[:, 2])
+        self.v = 0.5 * (wheels[:, 0] + wheels[:, 1])
+        self.omega = (wheels[:, 0] - wheels[:, 1]) / wheel_base_m
+        self.sin_phi = np.sin(self.phi)
+        self.cos_phi = np.cos(self.phi)
+
+    def _at(self, idx: IntArray, t: float | FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(M, 2) positions of bodies ``idx`` at times ``t`` (scalar or (M,)), and headings
+        (not wrapped)."""
+        theta = self.omega[idx] * t
+        straight = np.abs(theta) < _STRAIGHT_EPS
+        any_straight = bool(straight.any())
+        safe_theta = np.where(straight, 1.0, theta) if any_straight else theta
+        sin_phi, cos_phi = self.sin_phi[idx], self.cos_phi[idx]
+        head = self.phi[idx] + theta
+        vdt = self.v[idx] * t
+        dx = vdt * (np.sin(head) - sin_phi) / safe_theta
+        dy = vdt * (cos_phi - np.cos(head)) / safe_theta
+        if any_straight:
+            dx = np.where(straight, vdt * cos_phi, dx)
+            dy = np.where(straight, vdt * sin_phi, dy)
+        out = np.empty((len(idx), 2))
+        out[:, 0] = self.x[idx] + dx
+        out[:, 1] = self.y[idx] + dy
+        return out, head
+
+    def xy(self, idx: IntArray, t: float | FloatArray) -> FloatArray:
+        """(M, 2) positions of bodies ``idx`` at times ``t``."""
+        return self._at(idx, t)[0]
+
+    def pose(self, idx: IntArray, t: float | FloatArray) -> FloatArray:
+        """(M, 3) poses of bodies ``idx`` at times ``t``, heading wrapped to [−π, π)."""
+        xy, head = self._at(idx, t)
+        out = np.empty((len(idx), 3))
+        out[:, :2] = xy
+        out[:, 2] = wrap_angle(head)
+        return out
 
 
 def clamp_wheels(wheels: FloatArray, max_wheel_speed_mps: FloatArray) -> FloatArray:
@@ -238,15 +287,26 @@ def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray, cell_m: 
     if n <= _DENSE_PAIRS_MAX:
         # Few bodies: one (N, N) distance table is cheaper than building and querying a grid,
         # and gives the same pairs (the grid only pre-selects what this test decides).
-        dx = xy[:, None, 0] - xy[None, :, 0]
-        dy = xy[:, None, 1] - xy[None, :, 1]
         # Squared, with a slack far above rounding: a superset of the grid path's pairs, and a
-        # pair out of reach is never blocked, so the step is the same.
-        lim = reach[:, None] + reach[None, :] + 1e-9
-        close = dx * dx + dy * dy <= lim * lim
-        close &= moving[:, None] | moving[None, :]
-        i, j = np.nonzero(np.triu(close, 1))
-        return np.column_stack([i, j]).astype(np.intp)
+        # pair out of reach is never blocked, so the step is the same. Outer operations on
+        # contiguous columns (several times faster than broadcasting strided views).
+        x = np.ascontiguousarray(xy[:, 0])
+        y = np.ascontiguousarray(xy[:, 1])
+        d2 = np.subtract.outer(x, x)
+        d2 *= d2
+        dy = np.subtract.outer(y, y)
+        dy *= dy
+        d2 += dy
+        lim = np.add.outer(reach, reach)
+        lim += 1e-9
+        lim *= lim
+        close = d2 <= lim
+        close &= np.logical_or.outer(moving, moving)
+        flat = np.flatnonzero(close)
+        i = flat // n
+        j = flat - i * n
+        upper = i < j
+        return np.column_stack([i[upper], j[upper]])
     grid = Grid(xy - reach[:, None], xy + reach[:, None], cell_m=cell_m)
     mi = np.flatnonzero(moving)
     q, j = grid.query(xy[mi] - reach[mi, None], xy[mi] + reach[mi, None])
@@ -334,12 +394,8 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     if len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_STATIC_MAX:
         # Small scenes: dense distance tables instead of two grid queries. Any superset of the
         # pairs within reach gives the same step (a pair out of reach is never blocked).
-        dxc = pose[mi, None, 0] - geometry.circles[None, :, 0]
-        dyc = pose[mi, None, 1] - geometry.circles[None, :, 1]
-        lim = reach[mi, None] + geometry.circles[None, :, 2] + 1e-9
-        q_c, cc = np.nonzero(dxc * dxc + dyc * dyc <= lim * lim)
-        near_s = point_segment_distances(pose[mi, :2], geometry.segments)
-        q_s, sg = np.nonzero(near_s <= reach[mi, None] + 1e-9)
+        q_c, cc = close_discs(pose[mi, 0], pose[mi, 1], reach[mi], geometry.circles)
+        q_s, sg = close_segments(pose[mi, 0], pose[mi, 1], reach[mi], geometry.segments)
     else:
         q_c, cc = geometry.circle_grid.query(lo, hi)
         q_s, sg = geometry.segment_grid.query(lo, hi)
@@ -358,8 +414,8 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     ratio = np.where(moving, path_m / (_SUBSTEP_FRACTION * radius), 0.0)
     n_sub = max(1, math.ceil(float(ratio.max())))
 
-    def at(idx: IntArray, t: float | FloatArray) -> FloatArray:
-        return _integrate(pose[idx], wheels[idx], base[idx], t)
+    arcs = _Arcs(pose, wheels, base)
+    at = arcs.pose
 
     cur = pose.copy()
     active = moving.copy()
@@ -376,7 +432,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         gap0 = pairs.gaps(cur[:, :2], radius)
         t_stop = np.full(n, t1)
         xy = cur[:, :2].copy()
-        xy[idx] = at(idx, t1)[:, :2]
+        xy[idx] = arcs.xy(idx, t1)
         hit = pairs.blocked_bodies(n, _blocked(pairs.gaps(xy, radius), gap0))
         static_label = np.full(n, -1, dtype=np.intp)
         if hit.any():
@@ -395,9 +451,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                 # sample brackets the contact (the same monotone assumption as bisection).
                 lo_h, hi_h = lo_t[hidx], hi_t[hidx]
                 times = lo_h[:, None] + (hi_h - lo_h)[:, None] * frac[None, :]
-                xy_k = _integrate(pose[rep], wheels[rep], base[rep], times.ravel())[:, :2].reshape(
-                    len(hidx), _SEARCH_SAMPLES, 2
-                )
+                xy_k = arcs.xy(rep, times.ravel()).reshape(len(hidx), _SEARCH_SAMPLES, 2)
                 bad_pk = _blocked(hpairs.gaps_k(xy_k, row_of, radius), hgap0[:, None])
                 rows, cols = np.nonzero(bad_pk)
                 bad_h = np.zeros((len(hidx), _SEARCH_SAMPLES), dtype=np.bool_)
@@ -409,7 +463,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                 new_hi = np.where(any_bad, times[hk, np.minimum(first, _SEARCH_SAMPLES - 1)], hi_h)
                 lo_t[hidx], hi_t[hidx] = new_lo, new_hi
             xy = cur[:, :2].copy()
-            xy[hidx] = at(hidx, hi_t[hidx])[:, :2]
+            xy[hidx] = arcs.xy(hidx, hi_t[hidx])
             g = hpairs.gaps(xy, radius)
             bad = _blocked(g, hgap0)
             bodies, rows_first = _first_per_body(hpairs.body[bad], g[bad], hpairs.obj[bad])
@@ -436,7 +490,10 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
             if len(bad_pairs) == 0:
                 break
             bad_gap0 = pair_gap0[bad_mask]
-            members = np.unique(bad_pairs)
+            # Sorted distinct bodies of the bad pairs (np.unique, without its sort).
+            member_mask = np.zeros(n, dtype=np.bool_)
+            member_mask[bad_pairs.reshape(-1)] = True
+            members = np.flatnonzero(member_mask)
             movable = members[stop_all[members] > t0]
             if _round >= 2 * n + 2 or len(movable) == 0:
                 # Fallback that always terminates: put the offenders back where they started.
@@ -456,9 +513,9 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                     times = lo_s + (hi_s - lo_s) * frac
                     stops = np.minimum(stop_all[movable][:, None], times[None, :])
                     pos_k = np.repeat(now[members, None, :2], _SEARCH_SAMPLES, axis=1)
-                    pos_k[mrow[movable]] = _integrate(
-                        pose[mrep], wheels[mrep], base[mrep], stops.ravel()
-                    )[:, :2].reshape(len(movable), _SEARCH_SAMPLES, 2)
+                    pos_k[mrow[movable]] = arcs.xy(mrep, stops.ravel()).reshape(
+                        len(movable), _SEARCH_SAMPLES, 2
+                    )
                     gaps = (
                         np.hypot(
                             pos_k[pi, :, 0] - pos_k[pj, :, 0], pos_k[pi, :, 1] - pos_k[pj, :, 1]

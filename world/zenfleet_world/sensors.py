@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from zenfleet_world.geometry import BoolArray, FloatArray, Geometry, IntArray
+from zenfleet_world.geometry import BoolArray, FloatArray, Geometry, IntArray, close_segments
 from zenfleet_world.noise import normals, uniforms
 from zenfleet_world.scenario import SensorSpec
 from zenfleet_world.spatial import Grid, expand
@@ -32,6 +32,10 @@ __all__ = ["FaultTable", "RingTable", "apply_faults", "cast_flat", "cast_ranges"
 _EPS = 1e-9
 #: Up to this many (body, body-or-mover) pairs, candidates come from a dense distance table.
 _DENSE_DISCS_MAX = 256 * 256
+#: Up to this many (body, object) pairs (objects: circles, bodies, movers, segments), a scene
+#: whose bodies share one ring shape is cast by :func:`_cast_dense` (few large numpy calls)
+#: instead of the culled path (many small ones).
+_DENSE_CAST_MAX = 32768
 
 
 def ray_offsets(spec: SensorSpec) -> FloatArray:
@@ -81,6 +85,9 @@ class RingTable:
     #: Rays per cone when every sensor has the same number (readings are then a row minimum
     #: of a (S, R) view), else 0.
     uniform_rays: int = 0
+    #: Sensors per body when every body has the same number (> 0) and ``uniform_rays`` is
+    #: set (rays then form an (N, S, R) block), else 0.
+    uniform_sensors: int = 0
 
     @classmethod
     def build(cls, layouts: Sequence[SensorSpec]) -> RingTable:
@@ -115,6 +122,7 @@ class RingTable:
         same_ring = n > 0 and all(
             spec.count > 0 and spec.angles_rad == layouts[0].angles_rad for spec in layouts
         )
+        uniform = int(rays[0]) if len(rays) and bool((rays == rays[0]).all()) else 0
         return cls(
             sensor_body=sensor_body,
             sensor_angle=angle,
@@ -140,7 +148,10 @@ class RingTable:
             ray_sin=np.sin(ray_angle),
             ring_one_key=keys[0] if same_ring else np.zeros(0),
             body_rays=np.bincount(sensor_body, weights=rays, minlength=n).astype(np.intp),
-            uniform_rays=int(rays[0]) if len(rays) and bool((rays == rays[0]).all()) else 0,
+            uniform_rays=uniform,
+            uniform_sensors=(
+                int(counts[0]) if uniform and n and bool((counts == counts[0]).all()) else 0
+            ),
         )
 
 
@@ -197,10 +208,147 @@ def _to_sensors(
     return table.ring_sensor[pos], item[k]
 
 
+def _rim_points(table: RingTable, pose: FloatArray, radius_m: FloatArray) -> FloatArray:
+    """(S, 2) rim point of every sensor (the same arithmetic as :func:`cast_flat`)."""
+    counts = table.body_count
+    cs = np.repeat(np.cos(pose[:, 2]), counts)
+    ss = np.repeat(np.sin(pose[:, 2]), counts)
+    axis = np.stack(
+        [
+            cs * table.sensor_cos - ss * table.sensor_sin,
+            ss * table.sensor_cos + cs * table.sensor_sin,
+        ],
+        axis=1,
+    )
+    out: FloatArray = (
+        np.repeat(pose[:, :2], counts, axis=0) + np.repeat(radius_m, counts)[:, None] * axis
+    )
+    return out
+
+
 def _to_rays(table: RingTable, sensor: IntArray, item: IntArray) -> tuple[IntArray, IntArray]:
     """Expand (sensor, item) pairs to (ray, item) pairs over each sensor's rays."""
     k, ray = expand(table.sensor_first_ray[sensor], table.sensor_rays[sensor])
     return ray, item[k]
+
+
+def _cast_dense(
+    geometry: Geometry,
+    table: RingTable,
+    pose: FloatArray,
+    radius_m: FloatArray,
+    extra: FloatArray,
+    *,
+    exclude_self: bool,
+) -> FloatArray:
+    """:func:`cast_flat` for small scenes whose bodies all have S sensors of R rays each.
+
+    The same per-(ray, object) arithmetic as the culled path, on every (body, object) pair
+    within the body's reach (one dense distance table per kind of object), each pair against
+    all the body's rays at once as an (P, S, R) block; the minimum over a body's pairs is one
+    ``minimum.reduceat``. Objects the culled path drops (outside a cone or out of range) only
+    add misses or hits beyond the range, so the readings are the same, bit for bit. Returns
+    the (N·S·R,) nearest hit per ray (``inf`` when nothing is hit), not yet capped at the range.
+    """
+    n = len(pose)
+    n_s = int(table.body_count[0])
+    n_r = table.uniform_rays
+    # Contiguous columns: numpy broadcasts them several times faster than strided views.
+    x, y, phi = (np.ascontiguousarray(pose[:, k]) for k in range(3))
+    cos_b = np.cos(phi)[:, None]
+    sin_b = np.sin(phi)[:, None]
+    scos = table.sensor_cos.reshape(n, n_s)
+    ssin = table.sensor_sin.reshape(n, n_s)
+    rad = radius_m[:, None]
+    rim_x = x[:, None] + rad * (cos_b * scos - sin_b * ssin)
+    rim_y = y[:, None] + rad * (sin_b * scos + cos_b * ssin)
+    rcos = table.ray_cos.reshape(n, n_s, n_r)
+    rsin = table.ray_sin.reshape(n, n_s, n_r)
+    cos_r = cos_b[:, :, None]
+    sin_r = sin_b[:, :, None]
+    dir_x = cos_r * rcos - sin_r * rsin
+    dir_y = sin_r * rcos + cos_r * rsin
+    reach = radius_m + table.body_range
+    dist = np.full((n, n_s, n_r), np.inf)
+
+    # Discs: static circles, then the bodies themselves and the movers.
+    cx = np.concatenate([geometry.circles[:, 0], x, extra[:, 0]])
+    cy = np.concatenate([geometry.circles[:, 1], y, extra[:, 1]])
+    cr = np.concatenate([geometry.circles[:, 2], radius_m, extra[:, 2]])
+    # One limit for all pairs (the largest reach plus the largest radius): a superset of the
+    # pairs within reach, at two (N, discs) temporaries instead of four.
+    d2 = np.subtract.outer(x, cx)
+    d2 *= d2
+    dy = np.subtract.outer(y, cy)
+    dy *= dy
+    d2 += dy
+    lim = float(reach.max()) + float(cr.max()) + _EPS
+    close = d2 <= lim * lim
+    if exclude_self:
+        own = np.arange(n)
+        close[own, len(geometry.circles) + own] = False
+    flat = np.flatnonzero(close)
+    if len(flat):
+        b = flat // len(cx)
+        c = flat - b * len(cx)
+        mx = rim_x[b] - cx[c][:, None]
+        my = rim_y[b] - cy[c][:, None]
+        r_c = cr[c]
+        cterm = mx * mx + my * my - (r_c * r_c)[:, None]
+        bk = mx[:, :, None] * dir_x[b] + my[:, :, None] * dir_y[b]
+        root = bk * bk - cterm[:, :, None]
+        # Most rays miss: the root (and the hit distance) only where the ray meets the circle.
+        meets = np.flatnonzero(root >= 0.0)
+        if len(meets):
+            t_near = -bk.reshape(-1)[meets] - np.sqrt(root.reshape(-1)[meets])
+            ahead = t_near >= 0.0
+            per_body = n_s * n_r
+            pair = meets // per_body
+            ray = b[pair] * per_body + (meets - pair * per_body)
+            np.minimum.at(dist.reshape(-1), ray[ahead], t_near[ahead])
+        # A rim point inside (or on) a circle reads 0 on all its rays.
+        inside = np.flatnonzero(cterm <= 0.0)
+        if len(inside):
+            pair = inside // n_s
+            dist[b[pair], inside - pair * n_s, :] = 0.0
+
+    # Segments: walls, thin walls and polygon edges.
+    segments = geometry.segments
+    if len(segments):
+        sx = segments[:, 2] - segments[:, 0]
+        sy = segments[:, 3] - segments[:, 1]
+        b, g = close_segments(x, y, reach + _EPS, segments)
+        if len(b):
+            seg = segments[g]
+            ax = seg[:, 0:1] - rim_x[b]
+            ay = seg[:, 1:2] - rim_y[b]
+            sxg = sx[g][:, None]
+            syg = sy[g][:, None]
+            num_t = (ax * syg - ay * sxg)[:, :, None]
+            dxb, dyb = dir_x[b], dir_y[b]
+            syk = syg[:, :, None]
+            sxk = sxg[:, :, None]
+            denom = dxb * syk - dyb * sxk
+            parallel = denom == 0.0
+            safe = np.where(parallel, 1.0, denom)
+            t = num_t / safe
+            uu = (ax[:, :, None] * dyb - ay[:, :, None] * dxb) / safe
+            hit = ~parallel & (t >= 0.0) & (uu >= 0.0) & (uu <= 1.0)
+            if geometry.polygons:
+                # Back-facing polygon edges are skipped, as in the culled path.
+                side = geometry.segment_side[g][:, None]
+                facing = sxg * (rim_y[b] - seg[:, 1:2]) - syg * (rim_x[b] - seg[:, 0:1])
+                hit &= (side * facing <= 0.0)[:, :, None]
+            _min_per_body(dist, b, np.where(hit, t, np.inf))
+    out: FloatArray = dist.reshape(-1)
+    return out
+
+
+def _min_per_body(dist: FloatArray, body: IntArray, value: FloatArray) -> None:
+    """``dist[b] = min(dist[b], value[rows of b])`` for rows sorted by ``body`` (in place)."""
+    starts = np.flatnonzero(np.concatenate([[True], body[1:] != body[:-1]]))
+    rows = body[starts]
+    dist[rows] = np.minimum(dist[rows], np.minimum.reduceat(value, starts, axis=0))
 
 
 def cast_flat(
@@ -221,6 +369,11 @@ def cast_flat(
     n_sensors = len(table.sensor_body)
     if n_sensors == 0:
         return np.zeros(0)
+    extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
+    n_objects = len(geometry.circles) + len(pose) + len(extra) + len(geometry.segments)
+    if table.uniform_sensors and len(pose) * n_objects <= _DENSE_CAST_MAX:
+        dist = _cast_dense(geometry, table, pose, radius_m, extra, exclude_self=exclude_self)
+        return _finish(geometry, table, pose, radius_m, dist)
     # Directions by rotating the body-relative unit vectors (built once) by each heading:
     # two trig calls per body instead of per sensor and per ray. A body's sensors and rays are
     # contiguous, so per-body values are spread with repeat (much cheaper than a gather).
@@ -247,7 +400,6 @@ def cast_flat(
     qhi = centre + reach[:, None]
 
     # Discs: static circles, then bodies and movers (gridded afresh, they move).
-    extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
     dynamic = np.concatenate([np.column_stack([centre, radius_m]), extra], axis=0)
     # Grids dilated by the sensing reach: one cell lookup per body finds its candidates.
     far = float(reach.max()) + _EPS
@@ -343,7 +495,21 @@ def cast_flat(
         u = (axk * dy - ayk * dx) / safe
         hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
         np.minimum.at(dist, ray, np.where(hit, t, np.inf))
+    return _finish(geometry, table, pose, radius_m, dist, rim=rim)
 
+
+def _finish(
+    geometry: Geometry,
+    table: RingTable,
+    pose: FloatArray,
+    radius_m: FloatArray,
+    dist: FloatArray,
+    *,
+    rim: FloatArray | None = None,
+) -> FloatArray:
+    """Readings (S,) from the nearest hit of every ray ``dist`` (T,): the minimum over each
+    sensor's rays capped at its range, and 0 for a rim point inside a polygon. ``rim`` (S, 2)
+    the sensors' rim points (computed here if not given)."""
     if table.uniform_rays:
         # Same left-to-right minimum as reduceat, as R − 1 elementwise calls on a (S, R) view.
         rows = dist.reshape(-1, table.uniform_rays)
@@ -353,6 +519,11 @@ def cast_flat(
     else:
         nearest = np.minimum.reduceat(dist, table.sensor_first_ray)
     per_sensor: FloatArray = np.minimum(nearest, table.sensor_range)
+    if not geometry.polygons:
+        return per_sensor
+    centre = pose[:, :2]
+    if rim is None:
+        rim = _rim_points(table, pose, radius_m)
     # A rim point inside a polygon reads 0 (even-odd rule over the polygon's edges).
     if float(radius_m.max()) <= geometry.body_radius_m:
         b, pg = geometry.polygon_rim_grid.query_points(centre)

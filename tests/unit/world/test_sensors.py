@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from zenfleet_world import sensors
 from zenfleet_world.geometry import build_geometry
 from zenfleet_world.scenario import (
     CircleObstacle,
@@ -222,6 +223,71 @@ def test_culled_cast_matches_brute_force_in_a_crowded_scene(seed: int) -> None:
         assert g.tolist() == pytest.approx(w, abs=1e-9)
         hits += sum(1 for r in w if r < spec.range_m)
     assert hits > 50  # the scene is crowded enough to test the culling
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_dense_and_culled_casts_agree_bit_for_bit_and_match_brute_force(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Bodies sharing one ring shape (S sensors of R rays; ranges, cones and angles differ)
+    take the small-scene dense path; forced through the culled path they read the same bytes,
+    and both match the brute force (circles, segments, convex and non-convex polygons, bodies
+    touching each other and obstacles, movers)."""
+    rng = np.random.default_rng(300 + seed)
+    size = (12.0, 9.0)
+    obstacles = []
+    for _ in range(25):
+        cx, cy = rng.uniform(0.5, 11.5), rng.uniform(0.5, 8.5)
+        obstacles.append(
+            f'type = "circle"\ncenter = [{cx}, {cy}]\nradius = {rng.uniform(0.05, 1.0)}'
+        )
+    for _ in range(8):
+        x1, y1 = rng.uniform(0.5, 11.5), rng.uniform(0.5, 8.5)
+        x2, y2 = x1 + rng.uniform(-3, 3), y1 + rng.uniform(-3, 3)
+        obstacles.append(f'type = "segment"\nstart = [{x1}, {y1}]\nend = [{x2}, {y2}]')
+    for i in range(6):
+        px, py = rng.uniform(1, 10), rng.uniform(1, 7)
+        pts = [[px, py], [px + rng.uniform(0.3, 2), py], [px + 0.5, py + rng.uniform(0.3, 2)]]
+        if i % 3 == 1:
+            pts = pts[::-1]
+        elif i % 3 == 2:
+            pts = [[px, py], [px + 2.0, py + 1.0], [px, py + 2.0], [px + 0.8, py + 1.0]]
+        obstacles.append(f'type = "polygon"\npoints = {pts}')
+    scenario = scene(obstacles, size=size)
+    geometry = build_geometry(scenario)
+    n = 30
+    pose = np.column_stack(
+        [rng.uniform(0.3, 11.7, n), rng.uniform(0.3, 8.7, n), rng.uniform(-4, 4, n)]
+    )
+    pose[1, :2] = pose[0, :2] + (0.45, 0.0)  # bodies 0 and 1 touch (radius 0.25 and 0.2)
+    radius = rng.uniform(0.1, 0.3, n)
+    radius[:2] = (0.25, 0.2)
+    count, rays = int(rng.integers(3, 12)), int(rng.integers(1, 4))
+    layouts = [
+        layout(
+            count,
+            range_m=float(rng.uniform(0.3, 3.0)),
+            fov_deg=float(rng.uniform(0.0, 120.0)),
+            rays=rays,
+            angles=tuple(float(a) for a in rng.uniform(-math.pi, math.pi, count))
+            if b % 2
+            else None,
+        )
+        for b in range(n)
+    ]
+    movers = np.array([[float(rng.uniform(0, 12)), float(rng.uniform(0, 9)), 0.3]] * 3)
+    monkeypatch.setattr(sensors, "_DENSE_CAST_MAX", 10**9)
+    dense = cast_ranges(geometry, pose, radius, layouts, extra_circles=movers)
+    monkeypatch.setattr(sensors, "_DENSE_CAST_MAX", 0)
+    culled = cast_ranges(geometry, pose, radius, layouts, extra_circles=movers)
+    assert [d.tobytes() for d in dense] == [c.tobytes() for c in culled]
+    want = brute_force(scenario, pose.tolist(), radius.tolist(), layouts, movers.tolist())
+    hits = 0
+    for d, w, spec in zip(dense, want, layouts, strict=True):
+        assert d.tolist() == pytest.approx(w, abs=1e-9)
+        hits += sum(1 for r in w if r < spec.range_m)
+    assert hits > 10
+    assert dense[0][0] >= 0.0 and min(min(d) for d in dense) == 0.0  # someone touches
 
 
 def test_nothing_seen_reads_exactly_range_and_touching_reads_zero() -> None:
