@@ -20,7 +20,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from zenfleet_world.fields import sample_field
-from zenfleet_world.geometry import FloatArray, Geometry, build_geometry
+from zenfleet_world.geometry import (
+    FloatArray,
+    Geometry,
+    Proximity,
+    build_geometry,
+    is_small,
+    proximity,
+)
 from zenfleet_world.movers import MoverTrack, build_tracks
 from zenfleet_world.physics import clamp_wheels, step_bodies, wrap_angle
 from zenfleet_world.scenario import AgentSpec, EnableFlags, Placement, Scenario
@@ -94,6 +101,7 @@ class WorldEngine:
         self._wheels: FloatArray = np.zeros((0, 2))
         self._contact: np.ndarray = np.zeros(0, dtype=np.bool_)
         self._readings: dict[str, BodyReading] | None = None
+        self._near: Proximity | None = None
         self._rebuild()
         self.reset()
 
@@ -160,6 +168,7 @@ class WorldEngine:
         self._wheels = np.vstack([self._wheels, np.zeros((1, 2))])
         self._contact = np.append(self._contact, False)
         self._readings = None
+        self._near = None
         return spec
 
     def _rebuild(self) -> None:
@@ -191,6 +200,7 @@ class WorldEngine:
         self._contact = np.zeros(len(self._specs), dtype=np.bool_)
         self._mover_s = np.zeros(len(self._tracks))
         self._readings = None
+        self._near = None
 
     # ---- state -----------------------------------------------------------------------------
 
@@ -213,8 +223,14 @@ class WorldEngine:
 
     def ranges_flat(self) -> FloatArray:
         """Readings (S,) m of every sensor of every body (bodies in order), faults applied."""
+        movers = self._mover_array()
         clean = cast_flat(
-            self.geometry, self._rings, self._pose, self._radius, extra_circles=self._mover_array()
+            self.geometry,
+            self._rings,
+            self._pose,
+            self._radius,
+            extra_circles=movers,
+            near=self._proximity(movers),
         )
         return apply_faults(
             clean,
@@ -223,6 +239,13 @@ class WorldEngine:
             seed=self.scenario.seed,
             tick=self.tick,
         )
+
+    def _proximity(self, movers: FloatArray) -> Proximity | None:
+        """The current tick's proximity tables (small scenes only; computed once per tick and
+        shared by the sensors and the step: neither result depends on whether they are)."""
+        if self._near is None and is_small(self.geometry, len(self._pose), len(movers)):
+            self._near = proximity(self.geometry, self._pose[:, :2], self._radius, movers)
+        return self._near
 
     def sense(self) -> dict[str, BodyReading]:
         """Readings of every body for the current tick (computed once per tick, then cached)."""
@@ -289,6 +312,7 @@ class WorldEngine:
             mask[self._require(agent_id)] = True
         command = clamp_wheels(command, self._max_speed)
         command[mask] = 0.0
+        movers = self._mover_array()
         result = step_bodies(
             self.geometry,
             self._pose,
@@ -297,10 +321,12 @@ class WorldEngine:
             self._wheel_base,
             self.scenario.world.dt_s,
             frozen=mask,
-            extra_circles=self._mover_array(),
+            extra_circles=movers,
             extra_labels=self._mover_labels,
+            near=self._proximity(movers),
         )
         self._pose = result.pose
+        self._near = None
         self._wheels = command
         contact = result.contact.copy()
         named = [

@@ -16,16 +16,21 @@ from zenfleet_world.scenario import CircleObstacle, PolygonObstacle, Scenario, S
 from zenfleet_world.spatial import Grid
 
 __all__ = [
+    "DENSE_PAIRS_MAX",
     "WALL_LABEL",
     "FloatArray",
     "Geometry",
     "IntArray",
+    "Proximity",
     "build_geometry",
     "close_discs",
     "close_segments",
     "inside_polygons",
+    "is_small",
+    "pairs_within",
     "point_segment_distances",
     "polygon_signed_distances",
+    "proximity",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -237,6 +242,90 @@ def _cell_size(scenario: Scenario) -> float:
     return max(0.5, *ranges)
 
 
+#: Up to this many (body, object) pairs (objects: static circles, bodies, extra discs,
+#: segments) a scene is "small": its :class:`Proximity` tables are cheaper than grid queries.
+DENSE_PAIRS_MAX: Final = 32768
+
+
+def is_small(geometry: Geometry, n_bodies: int, n_extra: int) -> bool:
+    """Whether N bodies and ``n_extra`` extra discs make a small scene (see
+    :data:`DENSE_PAIRS_MAX`)."""
+    objects = len(geometry.circles) + n_bodies + n_extra + len(geometry.segments)
+    return n_bodies * objects <= DENSE_PAIRS_MAX
+
+
+@dataclass(frozen=True, eq=False)
+class Proximity:
+    """Squared distances (m²) at one instant from N body centres to everything they could
+    meet, for small scenes (dense tables; see :func:`proximity`).
+
+    ``disc_d2`` (N, K + N + X): to the centres of the K static circles, then the N bodies
+    themselves (the diagonal is 0), then X extra discs (movers); ``disc_x``, ``disc_y``,
+    ``disc_r`` (K + N + X,) the centres and radii of those discs; ``segment_d2`` (N, M) to the
+    geometry's segments (within rounding of the true squared distance); ``n_static`` = K.
+    Sensors and physics of the same instant each pick from them the pairs within their own
+    reach, as supersets.
+    """
+
+    disc_d2: FloatArray
+    disc_x: FloatArray
+    disc_y: FloatArray
+    disc_r: FloatArray
+    segment_d2: FloatArray
+    n_static: int
+
+
+def proximity(
+    geometry: Geometry, xy: FloatArray, radius_m: FloatArray, extra: FloatArray
+) -> Proximity:
+    """:class:`Proximity` of bodies at ``xy`` (N, 2) with radii ``radius_m`` (N,) among the
+    static geometry and the ``extra`` discs (X, 3) ``[x, y, r]``."""
+    x = np.ascontiguousarray(xy[:, 0])
+    y = np.ascontiguousarray(xy[:, 1])
+    cx = np.concatenate([geometry.circles[:, 0], x, extra[:, 0]])
+    cy = np.concatenate([geometry.circles[:, 1], y, extra[:, 1]])
+    d2 = np.subtract.outer(x, cx)
+    d2 *= d2
+    dy = np.subtract.outer(y, cy)
+    dy *= dy
+    d2 += dy
+    return Proximity(
+        disc_d2=d2,
+        disc_x=cx,
+        disc_y=cy,
+        disc_r=np.concatenate([geometry.circles[:, 2], radius_m, extra[:, 2]]),
+        segment_d2=_segment_d2(x, y, geometry.segments),
+        n_static=len(geometry.circles),
+    )
+
+
+def _segment_d2(x: FloatArray, y: FloatArray, segments: FloatArray) -> FloatArray:
+    """(P, M) squared distances from points ``(x, y)`` to ``segments`` (M, 4)."""
+    sx = segments[:, 2] - segments[:, 0]
+    sy = segments[:, 3] - segments[:, 1]
+    rx = np.subtract.outer(x, segments[:, 0])
+    ry = np.subtract.outer(y, segments[:, 1])
+    length2 = sx * sx + sy * sy
+    u = rx * sx
+    u += ry * sy
+    u /= np.where(length2 > 0.0, length2, 1.0)
+    np.clip(u, 0.0, 1.0, out=u)
+    rx -= u * sx
+    ry -= u * sy
+    rx *= rx
+    ry *= ry
+    rx += ry
+    return rx
+
+
+def pairs_within(d2: FloatArray, limit_m: float) -> tuple[IntArray, IntArray]:
+    """Index pairs ``(row, column)`` (row-major order) of the entries of ``d2`` (R, C) m²
+    that are <= ``limit_m``²."""
+    flat = np.flatnonzero(d2 <= limit_m * limit_m)
+    row = flat // d2.shape[1]
+    return row, flat - row * d2.shape[1]
+
+
 def close_discs(
     x: FloatArray, y: FloatArray, reach: FloatArray, discs: FloatArray
 ) -> tuple[IntArray, IntArray]:
@@ -262,20 +351,7 @@ def close_segments(
     """Index pairs ``(p, g)`` (row-major order) of points ``(x[p], y[p])`` near segment ``g``
     (``segments`` (M, 4)): every pair within ``reach[p]`` + 1e-9 m, and possibly a few a
     rounding's width further (compared squared, 2e-9 m slack). One dense (P, M) table."""
-    sx = segments[:, 2] - segments[:, 0]
-    sy = segments[:, 3] - segments[:, 1]
-    rx = np.subtract.outer(x, segments[:, 0])
-    ry = np.subtract.outer(y, segments[:, 1])
-    length2 = sx * sx + sy * sy
-    u = rx * sx
-    u += ry * sy
-    u /= np.where(length2 > 0.0, length2, 1.0)
-    np.clip(u, 0.0, 1.0, out=u)
-    rx -= u * sx
-    ry -= u * sy
-    rx *= rx
-    ry *= ry
-    rx += ry
+    rx = _segment_d2(x, y, segments)
     lim = reach + 2e-9
     flat = np.flatnonzero(rx <= (lim * lim)[:, None])
     p = flat // len(segments)

@@ -22,8 +22,10 @@ from zenfleet_world.geometry import (
     FloatArray,
     Geometry,
     IntArray,
+    Proximity,
     close_discs,
     close_segments,
+    pairs_within,
 )
 from zenfleet_world.spatial import Grid
 
@@ -353,13 +355,17 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     frozen: BoolArray | None = None,
     extra_circles: FloatArray | None = None,
     extra_labels: tuple[str, ...] = (),
+    near: Proximity | None = None,
 ) -> StepResult:
     """Move N bodies for ``dt_s`` along their eq. 1 arcs, stopping each at contact.
 
     pose (N, 3), wheels (N, 2) ``[vR, vL]`` m/s (already clamped), radius_m (N,), wheel_base_m
     (N,); ``frozen`` (N,) bool marks bodies that do not move (obstacles for the others);
     ``extra_circles`` (K, 3) ``[x, y, r]`` further static discs for this step (the movers at
-    this tick), named by ``extra_labels`` in contacts.
+    this tick), named by ``extra_labels`` in contacts. ``near``: the
+    :func:`~zenfleet_world.geometry.proximity` of these bodies (at ``pose``) and extra discs,
+    if the caller has it (small scenes: candidate pairs come from it; the step is the same
+    with or without it).
 
     The step is split into equal substeps so that no body moves more than half its radius in
     one (no tunnelling through zero-thickness walls). Within a substep, a body whose arc would
@@ -391,7 +397,31 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     mi = np.flatnonzero(moving)
     lo = pose[mi, :2] - reach[mi, None]
     hi = pose[mi, :2] + reach[mi, None]
-    if len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_STATIC_MAX:
+    if near is not None and len(near.disc_d2) == n:
+        # The instant's proximity tables (shared with the sensors): static circles, movers
+        # and segments with one limit each, a superset of the pairs within reach (any
+        # superset gives the same step: a pair out of reach is never blocked).
+        k_static = near.n_static
+        q_all, c_all = pairs_within(
+            near.disc_d2, float(reach.max()) + float(near.disc_r.max()) + 1e-9
+        )
+        keep = moving[q_all]
+        static_col = keep & ((c_all < k_static) | (c_all >= k_static + n))
+        cb = q_all[static_col]
+        c_sel = c_all[static_col]
+        # Columns: static circles, then (skipping the bodies) the movers, as in ``discs``.
+        cc = np.where(c_sel < k_static, c_sel, c_sel - n)
+        q_s, sg = pairs_within(near.segment_d2, float(reach.max()) + 2e-9)
+        seg_keep = moving[q_s]
+        pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, q_s[seg_keep], sg[seg_keep])
+        # Body pairs i < j, either moving (row-major, so sorted as _body_pairs'), from the
+        # table's (symmetric) body block with a limit of twice the largest reach.
+        bi, bj = pairs_within(
+            near.disc_d2[:, k_static : k_static + n], 2.0 * float(reach.max()) + 1e-9
+        )
+        keep_b = (bi < bj) & (moving[bi] | moving[bj])
+        body_pairs = np.column_stack([bi[keep_b], bj[keep_b]])
+    elif len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_STATIC_MAX:
         # Small scenes: dense distance tables instead of two grid queries. Any superset of the
         # pairs within reach gives the same step (a pair out of reach is never blocked).
         q_c, cc = close_discs(pose[mi, 0], pose[mi, 1], reach[mi], geometry.circles)
@@ -399,17 +429,17 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     else:
         q_c, cc = geometry.circle_grid.query(lo, hi)
         q_s, sg = geometry.segment_grid.query(lo, hi)
-    cb = mi[q_c]
-    if len(extra):
-        near = (
-            np.hypot(pose[mi, None, 0] - extra[None, :, 0], pose[mi, None, 1] - extra[None, :, 1])
-            <= reach[mi, None] + extra[None, :, 2]
-        )
-        eb, ek = np.nonzero(near)
-        cb = np.concatenate([cb, mi[eb]])
-        cc = np.concatenate([cc, len(geometry.circles) + ek])
-    pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, mi[q_s], sg)
-    body_pairs = _body_pairs(pose, reach, moving, geometry.cell_m)
+    if near is None or len(near.disc_d2) != n:
+        cb = mi[q_c]
+        if len(extra):
+            close = np.hypot(
+                pose[mi, None, 0] - extra[None, :, 0], pose[mi, None, 1] - extra[None, :, 1]
+            ) <= (reach[mi, None] + extra[None, :, 2])
+            eb, ek = np.nonzero(close)
+            cb = np.concatenate([cb, mi[eb]])
+            cc = np.concatenate([cc, len(geometry.circles) + ek])
+        pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, mi[q_s], sg)
+        body_pairs = _body_pairs(pose, reach, moving, geometry.cell_m)
 
     ratio = np.where(moving, path_m / (_SUBSTEP_FRACTION * radius), 0.0)
     n_sub = max(1, math.ceil(float(ratio.max())))
@@ -428,11 +458,15 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         idx = np.flatnonzero(active)
 
         # --- static obstacles: each body on its own arc --------------------------------------
-        pairs, _ = pairs_all.subset(active)
+        # In the first substep every moving body is active: all the pairs.
+        pairs = pairs_all if s == 0 else pairs_all.subset(active)[0]
         gap0 = pairs.gaps(cur[:, :2], radius)
         t_stop = np.full(n, t1)
         xy = cur[:, :2].copy()
-        xy[idx] = arcs.xy(idx, t1)
+        # Poses at the substep's end, kept for the bodies that do not stop (elementwise the
+        # same values as evaluating them again at their stop time t1).
+        end_pose = at(idx, t1)
+        xy[idx] = end_pose[:, :2]
         hit = pairs.blocked_bodies(n, _blocked(pairs.gaps(xy, radius), gap0))
         static_label = np.full(n, -1, dtype=np.intp)
         if hit.any():
@@ -480,7 +514,9 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         # Poses at each body's stop time; after a round only the bodies whose stop changed
         # are integrated again (the arc is elementwise, so this equals a full recompute).
         now = cur.copy()
-        now[idx] = at(idx, stop_all[idx])
+        now[idx] = end_pose
+        if hit.any():
+            now[hidx] = at(hidx, stop_all[hidx])
         in_idx = np.zeros(n, dtype=np.bool_)
         in_idx[idx] = True
 

@@ -21,7 +21,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from zenfleet_world.geometry import BoolArray, FloatArray, Geometry, IntArray, close_segments
+from zenfleet_world.geometry import (
+    BoolArray,
+    FloatArray,
+    Geometry,
+    IntArray,
+    Proximity,
+    is_small,
+    proximity,
+)
 from zenfleet_world.noise import normals, uniforms
 from zenfleet_world.scenario import SensorSpec
 from zenfleet_world.spatial import Grid, expand
@@ -32,10 +40,11 @@ __all__ = ["FaultTable", "RingTable", "apply_faults", "cast_flat", "cast_ranges"
 _EPS = 1e-9
 #: Up to this many (body, body-or-mover) pairs, candidates come from a dense distance table.
 _DENSE_DISCS_MAX = 256 * 256
-#: Up to this many (body, object) pairs (objects: circles, bodies, movers, segments), a scene
-#: whose bodies share one ring shape is cast by :func:`_cast_dense` (few large numpy calls)
-#: instead of the culled path (many small ones).
-_DENSE_CAST_MAX = 32768
+#: A small scene (:func:`zenfleet_world.geometry.is_small`) whose bodies share one ring shape
+#: is cast by :func:`_cast_dense` (few large numpy calls) instead of the culled path (many
+#: small ones); tests set these to force either path.
+_FORCE_DENSE = False
+_FORCE_CULLED = False
 
 
 def ray_offsets(spec: SensorSpec) -> FloatArray:
@@ -88,6 +97,9 @@ class RingTable:
     #: Sensors per body when every body has the same number (> 0) and ``uniform_rays`` is
     #: set (rays then form an (N, S, R) block), else 0.
     uniform_sensors: int = 0
+    #: Whether every sensor has one ray whose body-frame unit vector equals its axis's, bit
+    #: for bit (the ray directions are then the axis directions).
+    rays_on_axes: bool = False
 
     @classmethod
     def build(cls, layouts: Sequence[SensorSpec]) -> RingTable:
@@ -123,6 +135,13 @@ class RingTable:
             spec.count > 0 and spec.angles_rad == layouts[0].angles_rad for spec in layouts
         )
         uniform = int(rays[0]) if len(rays) and bool((rays == rays[0]).all()) else 0
+        ray_cos, ray_sin = np.cos(ray_angle), np.sin(ray_angle)
+        sensor_cos, sensor_sin = np.cos(angle), np.sin(angle)
+        on_axes = (
+            uniform == 1
+            and np.array_equal(ray_cos, sensor_cos)
+            and np.array_equal(ray_sin, sensor_sin)
+        )
         return cls(
             sensor_body=sensor_body,
             sensor_angle=angle,
@@ -142,13 +161,14 @@ class RingTable:
             ).reshape(n),
             ring_key=np.concatenate(keys or [np.zeros(0)]),
             ring_sensor=np.concatenate(owners or [np.zeros(0, dtype=np.intp)]),
-            sensor_cos=np.cos(angle),
-            sensor_sin=np.sin(angle),
-            ray_cos=np.cos(ray_angle),
-            ray_sin=np.sin(ray_angle),
+            sensor_cos=sensor_cos,
+            sensor_sin=sensor_sin,
+            ray_cos=ray_cos,
+            ray_sin=ray_sin,
             ring_one_key=keys[0] if same_ring else np.zeros(0),
             body_rays=np.bincount(sensor_body, weights=rays, minlength=n).astype(np.intp),
             uniform_rays=uniform,
+            rays_on_axes=bool(on_axes),
             uniform_sensors=(
                 int(counts[0]) if uniform and n and bool((counts == counts[0]).all()) else 0
             ),
@@ -240,6 +260,7 @@ def _cast_dense(
     extra: FloatArray,
     *,
     exclude_self: bool,
+    near: Proximity | None = None,
 ) -> FloatArray:
     """:func:`cast_flat` for small scenes whose bodies all have S sensors of R rays each.
 
@@ -260,33 +281,34 @@ def _cast_dense(
     scos = table.sensor_cos.reshape(n, n_s)
     ssin = table.sensor_sin.reshape(n, n_s)
     rad = radius_m[:, None]
-    rim_x = x[:, None] + rad * (cos_b * scos - sin_b * ssin)
-    rim_y = y[:, None] + rad * (sin_b * scos + cos_b * ssin)
-    rcos = table.ray_cos.reshape(n, n_s, n_r)
-    rsin = table.ray_sin.reshape(n, n_s, n_r)
-    cos_r = cos_b[:, :, None]
-    sin_r = sin_b[:, :, None]
-    dir_x = cos_r * rcos - sin_r * rsin
-    dir_y = sin_r * rcos + cos_r * rsin
+    axis_x = cos_b * scos - sin_b * ssin
+    axis_y = sin_b * scos + cos_b * ssin
+    rim_x = x[:, None] + rad * axis_x
+    rim_y = y[:, None] + rad * axis_y
+    if table.rays_on_axes:
+        # One ray per cone, on the axis: the same unit vectors, so the same directions.
+        dir_x, dir_y = axis_x[:, :, None], axis_y[:, :, None]
+    else:
+        rcos = table.ray_cos.reshape(n, n_s, n_r)
+        rsin = table.ray_sin.reshape(n, n_s, n_r)
+        cos_r = cos_b[:, :, None]
+        sin_r = sin_b[:, :, None]
+        dir_x = cos_r * rcos - sin_r * rsin
+        dir_y = sin_r * rcos + cos_r * rsin
     reach = radius_m + table.body_range
     dist = np.full((n, n_s, n_r), np.inf)
 
     # Discs: static circles, then the bodies themselves and the movers.
-    cx = np.concatenate([geometry.circles[:, 0], x, extra[:, 0]])
-    cy = np.concatenate([geometry.circles[:, 1], y, extra[:, 1]])
-    cr = np.concatenate([geometry.circles[:, 2], radius_m, extra[:, 2]])
+    if near is None:
+        near = proximity(geometry, pose[:, :2], radius_m, extra)
+    cx, cy, cr = near.disc_x, near.disc_y, near.disc_r
     # One limit for all pairs (the largest reach plus the largest radius): a superset of the
-    # pairs within reach, at two (N, discs) temporaries instead of four.
-    d2 = np.subtract.outer(x, cx)
-    d2 *= d2
-    dy = np.subtract.outer(y, cy)
-    dy *= dy
-    d2 += dy
+    # pairs within reach.
     lim = float(reach.max()) + float(cr.max()) + _EPS
-    close = d2 <= lim * lim
+    close = near.disc_d2 <= lim * lim
     if exclude_self:
         own = np.arange(n)
-        close[own, len(geometry.circles) + own] = False
+        close[own, near.n_static + own] = False
     flat = np.flatnonzero(close)
     if len(flat):
         b = flat // len(cx)
@@ -317,7 +339,10 @@ def _cast_dense(
     if len(segments):
         sx = segments[:, 2] - segments[:, 0]
         sy = segments[:, 3] - segments[:, 1]
-        b, g = close_segments(x, y, reach + _EPS, segments)
+        lim_s = reach + (_EPS + 2e-9)
+        flat = np.flatnonzero(near.segment_d2 <= (lim_s * lim_s)[:, None])
+        b = flat // len(segments)
+        g = flat - b * len(segments)
         if len(b):
             seg = segments[g]
             ax = seg[:, 0:1] - rim_x[b]
@@ -359,20 +384,25 @@ def cast_flat(
     *,
     extra_circles: FloatArray | None = None,
     exclude_self: bool = True,
+    near: Proximity | None = None,
 ) -> FloatArray:
     """Noise-free readings (S,) m of every sensor of ``table``, bodies' sensors in order.
 
     pose (N, 3), radius_m (N,): the bodies ``table`` was built for (other bodies are discs of
     their radius; with ``exclude_self=False`` a body's own disc is an obstacle too);
-    ``extra_circles`` (K, 3) ``[x, y, r]`` further discs (movers).
+    ``extra_circles`` (K, 3) ``[x, y, r]`` further discs (movers). ``near``: the
+    :func:`~zenfleet_world.geometry.proximity` of these bodies and discs, if the caller has
+    it (small scenes; the readings are the same with or without it).
     """
     n_sensors = len(table.sensor_body)
     if n_sensors == 0:
         return np.zeros(0)
     extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
-    n_objects = len(geometry.circles) + len(pose) + len(extra) + len(geometry.segments)
-    if table.uniform_sensors and len(pose) * n_objects <= _DENSE_CAST_MAX:
-        dist = _cast_dense(geometry, table, pose, radius_m, extra, exclude_self=exclude_self)
+    small = _FORCE_DENSE or (not _FORCE_CULLED and is_small(geometry, len(pose), len(extra)))
+    if table.uniform_sensors and small:
+        dist = _cast_dense(
+            geometry, table, pose, radius_m, extra, exclude_self=exclude_self, near=near
+        )
         return _finish(geometry, table, pose, radius_m, dist)
     # Directions by rotating the body-relative unit vectors (built once) by each heading:
     # two trig calls per body instead of per sensor and per ray. A body's sensors and rays are
@@ -442,8 +472,8 @@ def cast_flat(
     my = rim[s, 1] - disc_[:, 1]
     cterm = mx * mx + my * my - disc_[:, 2] * disc_[:, 2]
     reach_s = table.sensor_range[s] + disc_[:, 2]
-    near = mx * mx + my * my <= reach_s * reach_s + _EPS
-    s, mx, my, cterm = s[near], mx[near], my[near], cterm[near]
+    in_range = mx * mx + my * my <= reach_s * reach_s + _EPS
+    s, mx, my, cterm = s[in_range], mx[in_range], my[in_range], cterm[in_range]
     k, ray = expand(table.sensor_first_ray[s], table.sensor_rays[s])
     if len(ray):
         bk = mx[k] * direction[ray, 0] + my[k] * direction[ray, 1]

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zenfleet_world.geometry import Geometry, build_geometry, point_segment_distances
+from zenfleet_world.geometry import Geometry, build_geometry, point_segment_distances, proximity
 from zenfleet_world.physics import clamp_wheels, integrate_unicycle, step_bodies
 from zenfleet_world.scenario import parse_scenario
 
@@ -247,3 +247,56 @@ def test_no_tunnelling_at_max_speed_through_the_thinnest_wall(  # noqa: PLR0917
         if side0 is None:
             side0 = math.copysign(1.0, side)
         assert side * side0 >= radius - 1e-9  # never across, never closer than the radius
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_step_with_proximity_tables_equals_step_without(seed: int) -> None:
+    """The small-scene path (candidate pairs from the instant's proximity tables, shared with
+    the sensors) and the culled path give the same step, bit for bit: poses, contact flags
+    and contact lists, in a crowded scene with movers, frozen bodies and fast bodies."""
+    rng = np.random.default_rng(seed)
+    obstacles = "".join(
+        f'[[obstacles]]\ntype = "circle"\ncenter = [{x}, {y}]\nradius = {r}\n'
+        for x, y, r in zip(
+            rng.uniform(0.5, 7.5, 12),
+            rng.uniform(0.5, 5.5, 12),
+            rng.uniform(0.1, 0.6, 12),
+            strict=True,
+        )
+    )
+    obstacles += '[[obstacles]]\ntype = "segment"\nstart = [1.0, 1.0]\nend = [6.0, 4.5]\n'
+    obstacles += '[[obstacles]]\ntype = "polygon"\npoints = [[5, 1], [6.5, 1.2], [5.5, 2.5]]\n'
+    geometry = arena(obstacles, size=(8.0, 6.0))
+    n = 40
+    pose = np.column_stack(
+        [rng.uniform(0.3, 7.7, n), rng.uniform(0.3, 5.7, n), rng.uniform(-4, 4, n)]
+    )
+    radius = rng.uniform(0.1, 0.3, n)
+    base = np.full(n, 0.3)
+    movers = np.column_stack([rng.uniform(0, 8, 3), rng.uniform(0, 6, 3), np.full(3, 0.3)])
+    frozen = rng.uniform(size=n) < 0.2
+    contacts = 0
+    for _ in range(15):
+        wheels = rng.uniform(-1.0, 1.5, size=(n, 2))
+        near = proximity(geometry, pose[:, :2], radius, movers)
+        a, b = (
+            step_bodies(
+                geometry,
+                pose,
+                wheels,
+                radius,
+                base,
+                0.1,
+                frozen=frozen,
+                extra_circles=movers,
+                extra_labels=("m0", "m1", "m2"),
+                near=tables,
+            )
+            for tables in (near, None)
+        )
+        assert a.pose.tobytes() == b.pose.tobytes()
+        assert a.contact.tolist() == b.contact.tolist()
+        assert a.contacts == b.contacts
+        contacts += len(a.contacts)
+        pose = a.pose
+    assert contacts > 10  # crowded enough that contacts are exercised

@@ -276,9 +276,10 @@ def test_dense_and_culled_casts_agree_bit_for_bit_and_match_brute_force(
         for b in range(n)
     ]
     movers = np.array([[float(rng.uniform(0, 12)), float(rng.uniform(0, 9)), 0.3]] * 3)
-    monkeypatch.setattr(sensors, "_DENSE_CAST_MAX", 10**9)
+    monkeypatch.setattr(sensors, "_FORCE_DENSE", True)
     dense = cast_ranges(geometry, pose, radius, layouts, extra_circles=movers)
-    monkeypatch.setattr(sensors, "_DENSE_CAST_MAX", 0)
+    monkeypatch.setattr(sensors, "_FORCE_DENSE", False)
+    monkeypatch.setattr(sensors, "_FORCE_CULLED", True)
     culled = cast_ranges(geometry, pose, radius, layouts, extra_circles=movers)
     assert [d.tobytes() for d in dense] == [c.tobytes() for c in culled]
     want = brute_force(scenario, pose.tolist(), radius.tolist(), layouts, movers.tolist())
