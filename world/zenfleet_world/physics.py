@@ -164,7 +164,9 @@ def clamp_wheels(wheels: FloatArray, max_wheel_speed_mps: FloatArray) -> FloatAr
     treated as a stop (0, 0).
     """
     w = np.asarray(wheels, dtype=np.float64)
-    w = np.where(np.isfinite(w).all(axis=1, keepdims=True), w, 0.0)
+    finite = np.isfinite(w)
+    if not finite.all():
+        w = np.where(finite.all(axis=1, keepdims=True), w, 0.0)
     limit = np.asarray(max_wheel_speed_mps, dtype=np.float64)
     peak = np.abs(w).max(axis=1) if len(w) else np.zeros(0)
     scale = np.where(peak > limit, limit / np.where(peak > 0.0, peak, 1.0), 1.0)
@@ -460,14 +462,17 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         # --- static obstacles: each body on its own arc --------------------------------------
         # In the first substep every moving body is active: all the pairs.
         pairs = pairs_all if s == 0 else pairs_all.subset(active)[0]
-        gap0 = pairs.gaps(cur[:, :2], radius)
         t_stop = np.full(n, t1)
-        xy = cur[:, :2].copy()
         # Poses at the substep's end, kept for the bodies that do not stop (elementwise the
         # same values as evaluating them again at their stop time t1).
         end_pose = at(idx, t1)
-        xy[idx] = end_pose[:, :2]
-        hit = pairs.blocked_bodies(n, _blocked(pairs.gaps(xy, radius), gap0))
+        # Gaps at the start and at the end of the substep in one evaluation (elementwise the
+        # same arithmetic as ``gaps``).
+        both = np.repeat(cur[:, None, :2], 2, axis=1)
+        both[idx, 1] = end_pose[:, :2]
+        gap_both = pairs.gaps_k(both, np.arange(n), radius)
+        gap0 = gap_both[:, 0]
+        hit = pairs.blocked_bodies(n, _blocked(gap_both[:, 1], gap0))
         static_label = np.full(n, -1, dtype=np.intp)
         if hit.any():
             hidx = np.flatnonzero(hit)

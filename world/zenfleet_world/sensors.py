@@ -265,10 +265,11 @@ def _cast_dense(
     """:func:`cast_flat` for small scenes whose bodies all have S sensors of R rays each.
 
     The same per-(ray, object) arithmetic as the culled path, on every (body, object) pair
-    within the body's reach (one dense distance table per kind of object), each pair against
-    all the body's rays at once as an (P, S, R) block; the minimum over a body's pairs is one
-    ``minimum.reduceat``. Objects the culled path drops (outside a cone or out of range) only
-    add misses or hits beyond the range, so the readings are the same, bit for bit. Returns
+    within the body's reach (from the proximity tables ``near``, computed here if not given),
+    each pair against all the body's rays at once as a (P, S, R) block; the few rays that hit
+    are scattered into the per-ray minimum. Objects the culled path drops (outside a cone or
+    out of range) only add misses or hits beyond the range, so the readings are the same, bit
+    for bit. Returns
     the (N·S·R,) nearest hit per ray (``inf`` when nothing is hit), not yet capped at the range.
     """
     n = len(pose)
@@ -364,16 +365,15 @@ def _cast_dense(
                 side = geometry.segment_side[g][:, None]
                 facing = sxg * (rim_y[b] - seg[:, 1:2]) - syg * (rim_x[b] - seg[:, 0:1])
                 hit &= (side * facing <= 0.0)[:, :, None]
-            _min_per_body(dist, b, np.where(hit, t, np.inf))
+            # Few rays hit a segment: scatter just those hits.
+            hits = np.flatnonzero(hit)
+            per_body = n_s * n_r
+            pair = hits // per_body
+            np.minimum.at(
+                dist.reshape(-1), b[pair] * per_body + (hits - pair * per_body), t.reshape(-1)[hits]
+            )
     out: FloatArray = dist.reshape(-1)
     return out
-
-
-def _min_per_body(dist: FloatArray, body: IntArray, value: FloatArray) -> None:
-    """``dist[b] = min(dist[b], value[rows of b])`` for rows sorted by ``body`` (in place)."""
-    starts = np.flatnonzero(np.concatenate([[True], body[1:] != body[:-1]]))
-    rows = body[starts]
-    dist[rows] = np.minimum(dist[rows], np.minimum.reduceat(value, starts, axis=0))
 
 
 def cast_flat(
