@@ -101,6 +101,10 @@ class Geometry:
     #: reach (see Grid.query_points).
     sense_reach_m: float = 0.0
     body_radius_m: float = 0.0
+    #: (M,) each segment's direction ``(x2 − x1, y2 − y1)`` and squared length (1 where 0).
+    segment_dx: FloatArray = field(init=False, repr=False)
+    segment_dy: FloatArray = field(init=False, repr=False)
+    segment_safe_length2: FloatArray = field(init=False, repr=False)
     circle_sense_grid: Grid = field(init=False, repr=False)
     segment_sense_grid: Grid = field(init=False, repr=False)
     polygon_rim_grid: Grid = field(init=False, repr=False)
@@ -128,6 +132,12 @@ class Geometry:
         object.__setattr__(self, "polygon_grid", Grid(lo, hi, cell_m=self.cell_m))
         counts = np.array([len(p) for p in self.polygons], dtype=np.intp)
         object.__setattr__(self, "polygon_edge_counts", counts)
+        sdx = np.ascontiguousarray(s[:, 2] - s[:, 0])
+        sdy = np.ascontiguousarray(s[:, 3] - s[:, 1])
+        length2 = sdx * sdx + sdy * sdy
+        object.__setattr__(self, "segment_dx", sdx)
+        object.__setattr__(self, "segment_dy", sdy)
+        object.__setattr__(self, "segment_safe_length2", np.where(length2 > 0.0, length2, 1.0))
         # Bounding disc of each segment: midpoint, half length (for cone culling).
         mid = 0.5 * (s[:, 0:2] + s[:, 2:4])
         half = 0.5 * np.hypot(s[:, 2] - s[:, 0], s[:, 3] - s[:, 1])
@@ -294,22 +304,30 @@ def proximity(
         disc_x=cx,
         disc_y=cy,
         disc_r=np.concatenate([geometry.circles[:, 2], radius_m, extra[:, 2]]),
-        segment_d2=_segment_d2(x, y, geometry.segments),
+        segment_d2=_segment_d2(x, y, geometry.segments, geometry),
         n_static=len(geometry.circles),
     )
 
 
-def _segment_d2(x: FloatArray, y: FloatArray, segments: FloatArray) -> FloatArray:
-    """(P, M) squared distances from points ``(x, y)`` to ``segments`` (M, 4)."""
-    sx = segments[:, 2] - segments[:, 0]
-    sy = segments[:, 3] - segments[:, 1]
+def _segment_d2(
+    x: FloatArray, y: FloatArray, segments: FloatArray, geometry: Geometry | None = None
+) -> FloatArray:
+    """(P, M) squared distances from points ``(x, y)`` to ``segments`` (M, 4) (the segments
+    of ``geometry``, if given: its per-segment constants are reused)."""
+    if geometry is None:
+        sx = segments[:, 2] - segments[:, 0]
+        sy = segments[:, 3] - segments[:, 1]
+        length2 = sx * sx + sy * sy
+        safe = np.where(length2 > 0.0, length2, 1.0)
+    else:
+        sx, sy, safe = geometry.segment_dx, geometry.segment_dy, geometry.segment_safe_length2
     rx = np.subtract.outer(x, segments[:, 0])
     ry = np.subtract.outer(y, segments[:, 1])
-    length2 = sx * sx + sy * sy
     u = rx * sx
     u += ry * sy
-    u /= np.where(length2 > 0.0, length2, 1.0)
-    np.clip(u, 0.0, 1.0, out=u)
+    u /= safe
+    np.maximum(u, 0.0, out=u)
+    np.minimum(u, 1.0, out=u)
     rx -= u * sx
     ry -= u * sy
     rx *= rx

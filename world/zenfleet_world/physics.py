@@ -123,34 +123,41 @@ class _Arcs:
         self.sin_phi = np.sin(self.phi)
         self.cos_phi = np.cos(self.phi)
 
-    def _at(self, idx: IntArray, t: float | FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(M, 2) positions of bodies ``idx`` at times ``t`` (scalar or (M,)), and headings
-        (not wrapped)."""
-        theta = self.omega[idx] * t
+    def _at(self, idx: IntArray | None, t: float | FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(M, 2) positions of bodies ``idx`` (None: every body, in order) at times ``t``
+        (scalar or (M,)), and headings (not wrapped)."""
+        if idx is None:
+            # Every body: no gathers needed (the same values as gathering with arange).
+            omega, sin_phi, cos_phi = self.omega, self.sin_phi, self.cos_phi
+            phi, v, x, y = self.phi, self.v, self.x, self.y
+        else:
+            omega, sin_phi, cos_phi = self.omega[idx], self.sin_phi[idx], self.cos_phi[idx]
+            phi, v, x, y = self.phi[idx], self.v[idx], self.x[idx], self.y[idx]
+        theta = omega * t
         straight = np.abs(theta) < _STRAIGHT_EPS
         any_straight = bool(straight.any())
         safe_theta = np.where(straight, 1.0, theta) if any_straight else theta
-        sin_phi, cos_phi = self.sin_phi[idx], self.cos_phi[idx]
-        head = self.phi[idx] + theta
-        vdt = self.v[idx] * t
+        head = phi + theta
+        vdt = v * t
         dx = vdt * (np.sin(head) - sin_phi) / safe_theta
         dy = vdt * (cos_phi - np.cos(head)) / safe_theta
         if any_straight:
             dx = np.where(straight, vdt * cos_phi, dx)
             dy = np.where(straight, vdt * sin_phi, dy)
-        out = np.empty((len(idx), 2))
-        out[:, 0] = self.x[idx] + dx
-        out[:, 1] = self.y[idx] + dy
+        out = np.empty((len(x), 2))
+        out[:, 0] = x + dx
+        out[:, 1] = y + dy
         return out, head
 
-    def xy(self, idx: IntArray, t: float | FloatArray) -> FloatArray:
-        """(M, 2) positions of bodies ``idx`` at times ``t``."""
+    def xy(self, idx: IntArray | None, t: float | FloatArray) -> FloatArray:
+        """(M, 2) positions of bodies ``idx`` (None: all) at times ``t``."""
         return self._at(idx, t)[0]
 
-    def pose(self, idx: IntArray, t: float | FloatArray) -> FloatArray:
-        """(M, 3) poses of bodies ``idx`` at times ``t``, heading wrapped to [−π, π)."""
+    def pose(self, idx: IntArray | None, t: float | FloatArray) -> FloatArray:
+        """(M, 3) poses of bodies ``idx`` (None: all) at times ``t``, heading wrapped to
+        [−π, π)."""
         xy, head = self._at(idx, t)
-        out = np.empty((len(idx), 3))
+        out = np.empty((len(xy), 3))
         out[:, :2] = xy
         out[:, 2] = wrap_angle(head)
         return out
@@ -331,6 +338,17 @@ def _pair_gaps(pose: FloatArray, radius: FloatArray, pairs: IntArray) -> FloatAr
     return out
 
 
+def _pair_gaps_2(
+    a: FloatArray, b: FloatArray, radius: FloatArray, pairs: IntArray
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`_pair_gaps` at poses ``a`` and at poses ``b`` (N, >= 2), in one evaluation."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    xy = np.stack([a[:, :2], b[:, :2]], axis=1)  # (N, 2 instants, 2)
+    d = xy[i] - xy[j]
+    out = np.hypot(d[..., 0], d[..., 1]) - (radius[i] + radius[j])[:, None]
+    return out[:, 0], out[:, 1]
+
+
 def _contact_order(item: tuple[int, str | int]) -> tuple[int, int, str, int]:
     """Static contacts first (by label), then body pairs (by the other body), per body."""
     body, other = item
@@ -397,8 +415,6 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     path_m = 0.5 * np.abs(wheels[:, 0] + wheels[:, 1]) * dt_s
     reach = np.where(moving, path_m, 0.0) + radius + 1e-9
     mi = np.flatnonzero(moving)
-    lo = pose[mi, :2] - reach[mi, None]
-    hi = pose[mi, :2] + reach[mi, None]
     if near is not None and len(near.disc_d2) == n:
         # The instant's proximity tables (shared with the sensors): static circles, movers
         # and segments with one limit each, a superset of the pairs within reach (any
@@ -429,6 +445,8 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         q_c, cc = close_discs(pose[mi, 0], pose[mi, 1], reach[mi], geometry.circles)
         q_s, sg = close_segments(pose[mi, 0], pose[mi, 1], reach[mi], geometry.segments)
     else:
+        lo = pose[mi, :2] - reach[mi, None]
+        hi = pose[mi, :2] + reach[mi, None]
         q_c, cc = geometry.circle_grid.query(lo, hi)
         q_s, sg = geometry.segment_grid.query(lo, hi)
     if near is None or len(near.disc_d2) != n:
@@ -465,7 +483,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         t_stop = np.full(n, t1)
         # Poses at the substep's end, kept for the bodies that do not stop (elementwise the
         # same values as evaluating them again at their stop time t1).
-        end_pose = at(idx, t1)
+        end_pose = at(None if len(idx) == n else idx, t1)
         # Gaps at the start and at the end of the substep in one evaluation (elementwise the
         # same arithmetic as ``gaps``).
         both = np.repeat(cur[:, None, :2], 2, axis=1)
@@ -513,7 +531,8 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         # Each moving body follows its arc up to its stop time; every other body stays put.
         stop_all = np.full(n, t0)
         stop_all[idx] = t_stop[idx]
-        pair_gap0 = _pair_gaps(cur, radius, body_pairs)
+        # Pair gaps at the substep's start, and (below, first round) at the stop poses.
+        pair_gap0 = np.zeros(0)
         body_stopped = np.zeros(n, dtype=np.bool_)
 
         # Poses at each body's stop time; after a round only the bodies whose stop changed
@@ -526,7 +545,12 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         in_idx[idx] = True
 
         for _round in range(4 * n + 4):
-            bad_mask = _blocked(_pair_gaps(now, radius, body_pairs), pair_gap0)
+            if _round == 0:
+                # Start and stop gaps in one evaluation (elementwise as ``_pair_gaps``).
+                pair_gap0, gap_now = _pair_gaps_2(cur, now, radius, body_pairs)
+            else:
+                gap_now = _pair_gaps(now, radius, body_pairs)
+            bad_mask = _blocked(gap_now, pair_gap0)
             bad_pairs = body_pairs[bad_mask]
             if len(bad_pairs) == 0:
                 break

@@ -338,8 +338,7 @@ def _cast_dense(
     # Segments: walls, thin walls and polygon edges.
     segments = geometry.segments
     if len(segments):
-        sx = segments[:, 2] - segments[:, 0]
-        sy = segments[:, 3] - segments[:, 1]
+        sx, sy = geometry.segment_dx, geometry.segment_dy
         lim_s = reach + (_EPS + 2e-9)
         flat = np.flatnonzero(near.segment_d2 <= (lim_s * lim_s)[:, None])
         b = flat // len(segments)
