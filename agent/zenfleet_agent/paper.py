@@ -17,8 +17,6 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
 from zenfleet_agent.paper_layers.arbitration import (
     arbitrate,
@@ -40,7 +38,7 @@ from zenfleet_agent.paper_layers.l1_avoidance import (
     AvoidanceParams,
     AvoidanceState,
     avoidance_step,
-    sensed_points,
+    ring_points,
 )
 from zenfleet_agent.paper_layers.l2_goal import GoalParams, GoalState, goal_step
 from zenfleet_protocol.messages import Arbitration
@@ -94,6 +92,10 @@ def static_params() -> PaperParams:
     return dataclasses.replace(base, avoidance=avoidance)
 
 
+#: L1's output when it does not run (``oa`` disabled).
+NO_AVOIDANCE = AvoidanceOutput(False, 0.0, 0.0, 0.0, math.inf, 0.0, 0)
+
+
 class PaperController:
     """Implements ``Controller[PaperState]`` for one platform."""
 
@@ -105,7 +107,7 @@ class PaperController:
         self.name = name
         self.platform = platform
         self.params = params or PaperParams()
-        self._angles = np.asarray(platform.sensor_angles_rad, dtype=np.float64)
+        self._angles = [float(a) for a in platform.sensor_angles_rad]
 
     def initial_state(self) -> PaperState:
         return PaperState()
@@ -113,35 +115,43 @@ class PaperController:
     def step(self, state: PaperState, obs: Observation) -> tuple[PaperState, ControlOutput]:
         p, pf = self.params, self.platform
         x, y, phi = obs.pose
-        layers = active_layers(obs.enables, has_goal=obs.goal is not None)
-        if obs.goal != state.target:
-            state = PaperState(avoidance=state.avoidance, target=obs.goal)
+        goal = obs.goal
+        layers = active_layers(obs.enables, has_goal=goal is not None)
+        if goal != state.target:
+            state = PaperState(avoidance=state.avoidance, target=goal)
         if not layers.drive:
             return dataclasses.replace(state, motion=None, phi_ref=None), stopped("stopped")
-        if obs.goal is None:
+        if goal is None:
             return dataclasses.replace(state, motion=None, phi_ref=None), stopped("idle")
-        distance = math.inf if obs.goal is None else math.hypot(obs.goal[0] - x, obs.goal[1] - y)
-        if obs.goal is not None:
-            limit = obs.goal_tolerance_m * (p.arrive_hysteresis if state.arrived else 1.0)
-            if distance <= limit:
-                rest = dataclasses.replace(state, motion=None, phi_ref=None, arrived=True)
-                return rest, stopped("arrived")
-            state = dataclasses.replace(state, arrived=False)
-            if distance < state.best_distance_m - p.progress_m or math.isinf(state.best_distance_m):
-                state = dataclasses.replace(state, best_distance_m=distance, best_t_s=obs.t_s)
-            elif obs.t_s - state.best_t_s > p.stuck_after_s:
-                state = dataclasses.replace(state, blocked=True)
-        if state.blocked:
-            return dataclasses.replace(state, motion=None, phi_ref=None), stopped("blocked")
+        distance = math.hypot(goal[0] - x, goal[1] - y)
+        limit = obs.goal_tolerance_m * (p.arrive_hysteresis if state.arrived else 1.0)
+        if distance <= limit:
+            rest = dataclasses.replace(state, motion=None, phi_ref=None, arrived=True)
+            return rest, stopped("arrived")
+        # The progress monitor (the new state is built once, below: replace() is slow).
+        best_distance, best_t, blocked = state.best_distance_m, state.best_t_s, state.blocked
+        if distance < best_distance - p.progress_m or math.isinf(best_distance):
+            best_distance, best_t = distance, obs.t_s
+        elif obs.t_s - best_t > p.stuck_after_s:
+            blocked = True
+        if blocked:
+            rest = PaperState(
+                avoidance=state.avoidance,
+                goal=state.goal,
+                weight=state.weight,
+                target=state.target,
+                blocked=True,
+                best_distance_m=best_distance,
+                best_t_s=best_t,
+            )
+            return rest, stopped("blocked")
 
-        goal_bearing = None
-        if obs.goal is not None:
-            goal_bearing = math.atan2(obs.goal[1] - y, obs.goal[0] - x)
-        oa = AvoidanceOutput(False, 0.0, 0.0, 0.0, math.inf, 0.0, 0)
+        goal_bearing = math.atan2(goal[1] - y, goal[0] - x)
+        oa = NO_AVOIDANCE
         avoidance = state.avoidance
         if layers.oa:
-            pts, valid = sensed_points(
-                obs.ranges_m,
+            ring = ring_points(
+                obs.ranges_m.tolist(),
                 self._angles,
                 pose=obs.pose,
                 radius_m=pf.radius_m,
@@ -149,8 +159,7 @@ class PaperController:
             )
             avoidance, oa = avoidance_step(
                 avoidance,
-                pts=pts,
-                valid=valid,
+                ring=ring,
                 pose=obs.pose,
                 radius_m=pf.radius_m,
                 goal_bearing_rad=goal_bearing if layers.dtg else None,
@@ -163,14 +172,14 @@ class PaperController:
         if not urgent:
             A = max(A, state.weight - p.weight_release_per_tick)
         goal_memory, dphi_dtg = state.goal, 0.0
-        if layers.dtg and obs.goal is not None:
+        if layers.dtg:
             goal_memory, dphi_dtg, _ = goal_step(
-                state.goal, pose=obs.pose, goal=obs.goal, dt_s=pf.dt_s, params=p.goal
+                state.goal, pose=obs.pose, goal=goal, dt_s=pf.dt_s, params=p.goal
             )
         else:
             goal_memory = GoalState()
         B = 1.0 - A
-        raw = arbitrate(phi, A, oa.dphi, dphi_dtg if layers.dtg else 0.0) + oa.dphi_centre
+        raw = arbitrate(phi, A, oa.dphi, dphi_dtg) + oa.dphi_centre
         phi_ref = smooth_heading(state.phi_ref, raw, p.heading_smoothing)
         if state.phi_ref is not None and math.isfinite(p.heading_rate_rad_per_s) and not urgent:
             step = p.heading_rate_rad_per_s * pf.dt_s
@@ -216,13 +225,15 @@ class PaperController:
         wheels = saturate_wheels(
             *wheels_from_controls(u1, u2), max_wheel_speed_mps=pf.max_wheel_speed_mps
         )
-        new_state = dataclasses.replace(
-            state,
+        new_state = PaperState(
             motion=motion,
             avoidance=avoidance,
             goal=goal_memory,
             phi_ref=phi_ref,
             weight=A,
+            target=state.target,
+            best_distance_m=best_distance,
+            best_t_s=best_t,
         )
         arb = Arbitration(
             A=A, B=B, dphi_oa=oa.dphi, dphi_dtg=dphi_dtg, phi_ref=phi_ref, v_ref=v_ref

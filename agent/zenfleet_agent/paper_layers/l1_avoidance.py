@@ -15,22 +15,34 @@ Completions measured on the prototype (issue 8) and kept here:
   gate and raises the weight A, else A depends only on the angle and the robot grazes;
 - a short *point memory* (world frame) so a reading lost to dropout or a dead sensor does not
   make an obstacle seen a moment ago vanish.
+
+The step is plain scalar Python (a 16-sensor ring gives a few dozen points, where numpy's
+per-call cost dominated): a world point is a ``complex`` x + iy, ``abs`` of a difference is the
+C library's ``hypot`` (as ``np.hypot``), and the two sums that have an order (eq. 11's force,
+the corridor window's means) add in the order numpy did, so the step reproduces the former
+vectorised code to the last bit (tests/unit/agent/test_paper_layers.py checks the orders).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 import numpy.typing as npt
 
 from zenfleet_agent.controller import wrap_angle
 from zenfleet_agent.paper_layers.l0_motion import lyapunov_step
-from zenfleet_agent.paper_layers.prediction import PredictionParams, Tracks, predict
+from zenfleet_agent.paper_layers.prediction import PredictionParams, Ring, Tracks, predict
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+
+#: The point memory: per tick slot the world points (x + iy) of that tick's echoes, in sensor
+#: order.
+Memory = tuple[tuple[complex, ...], ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,9 +86,9 @@ class AvoidanceState:
     f_phi: float = 0.0
     side: int = 0  # +1, -1, or 0 = not engaged
     free_ticks: int = 0
-    points: FloatArray | None = None  # (K, S, 2) world-frame points of the last K ticks
-    valid: BoolArray | None = None  # (K, S)
-    slot: int = 0
+    memory: Memory | None = None  # K slots of world-frame echo points (x + iy)
+    sensors: int = 0  # ring size the memory was built for
+    slot: int = 0  # the slot the next tick writes
     tracks: Tracks | None = None
 
 
@@ -127,19 +139,100 @@ def sensed_points(
     return pts, valid
 
 
-def repulsive_force(
-    rel: FloatArray, d_m: FloatArray, weight: FloatArray, k_rep: float
-) -> FloatArray:
-    """Eq. 11 summed: F = Σ −w·k/d² r̂, r̂ the unit vector from the robot to each point.
+def ring_points(
+    ranges_m: Sequence[float],
+    angles_rad: Sequence[float],
+    *,
+    pose: tuple[float, float, float],
+    radius_m: float,
+    range_m: float,
+) -> list[complex | None]:
+    """Obstacle points of eq. 11 from range readings, one entry per sensor in ring order: the
+    world point x + iy of its echo, or None when it sees nothing.
 
-    ``rel`` (P, 2) point minus robot centre, ``d_m`` (P,) distance used in 1/d², ``weight``
-    (P,) the gate in [0, 1]. Returns F as (2,).
+    The same points as :func:`sensed_points` (to the bit; the scalar form the ``paper``
+    controller uses): sensor i sits on the rim at ``angles_rad[i]`` from the heading, an echo at
+    ``ranges_m[i]`` lies that far out along its axis; a reading at (or beyond) the range, or
+    not finite, sees nothing.
     """
-    norm = np.hypot(rel[:, 0], rel[:, 1])
-    norm = np.where(norm > 0.0, norm, 1.0)
-    scale = -weight * k_rep / (d_m * d_m) / norm
-    out: FloatArray = np.array([np.dot(scale, rel[:, 0]), np.dot(scale, rel[:, 1])])
-    return out
+    x, y, phi = pose
+    limit = range_m * (1.0 - 1e-9)
+    cos, sin, low = math.cos, math.sin, -math.inf
+    ring: list[complex | None] = []
+    for r, a in zip(ranges_m, angles_rad, strict=True):
+        if low < r < limit:  # finite (NaN fails every comparison) and below the range
+            mount, reach = phi + a, radius_m + r
+            ring.append(complex(x + reach * cos(mount), y + reach * sin(mount)))
+        else:
+            ring.append(None)
+    return ring
+
+
+def repulsive_force(
+    pushing: Iterable[tuple[int, complex, float, float]], count: int, k_rep: float
+) -> tuple[float, float]:
+    """Eq. 11 summed: F = Σ −k/d² r̂, r̂ the unit vector from the robot to each point.
+
+    ``pushing`` holds (position, rel, d, |rel|) of each point that pushes: its position among
+    the ``count`` points considered (positions increase), ``rel`` the point minus the robot
+    centre (x + iy), ``d`` the distance used in 1/d², and ``abs(rel)`` (the C library's hypot,
+    as np.hypot; r̂ = rel/|rel|); the others do not push. Returns (F_x, F_y).
+
+    The terms are added in the order of the vectorised form this replaced (numpy's ``dot``,
+    i.e. OpenBLAS's strided ``ddot``: two accumulators taking pairs of terms four at a time,
+    the tail on the first) so that the sum is the same to the last bit; the points that do not
+    push are its zero terms.
+    """
+    t_x = [0.0] * count
+    t_y = [0.0] * count
+    for i, rel, d, norm in pushing:
+        scale = -k_rep / (d * d) / (norm if norm > 0.0 else 1.0)
+        t_x[i] = scale * rel.real
+        t_y[i] = scale * rel.imag
+    return (_ddot_order_sum(t_x), _ddot_order_sum(t_y))
+
+
+def _ddot_order_sum(terms: list[float]) -> float:
+    """Σ terms in OpenBLAS's strided ``ddot`` order, added left to right as its C loop does."""
+    n4 = len(terms) & -4
+    first = second = 0.0
+    for a, b in zip(terms[0:n4:4], terms[2:n4:4], strict=True):
+        first += a + b
+    for a, b in zip(terms[1:n4:4], terms[3:n4:4], strict=True):
+        second += a + b
+    for a in terms[n4:]:
+        first += a
+    return first + second
+
+
+def pairwise_sum(values: Sequence[float]) -> float:
+    """Σ values in numpy's pairwise order (``np.add.reduce`` of a contiguous float64 array):
+    sequential below 8 terms, eight interleaved accumulators up to 128, halves beyond."""
+    n = len(values)
+    if n < 8:
+        total = -0.0
+        for v in values:
+            total += v
+        return total
+    if n <= 128:
+        r0, r1, r2, r3, r4, r5, r6, r7 = values[:8]
+        n8 = n - n % 8
+        for i in range(8, n8, 8):
+            r0 += values[i]
+            r1 += values[i + 1]
+            r2 += values[i + 2]
+            r3 += values[i + 3]
+            r4 += values[i + 4]
+            r5 += values[i + 5]
+            r6 += values[i + 6]
+            r7 += values[i + 7]
+        total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        for i in range(n8, n):
+            total += values[i]
+        return total
+    half = n // 2
+    half -= half % 8
+    return pairwise_sum(values[:half]) + pairwise_sum(values[half:])
 
 
 def decompose_force(f_x: float, f_y: float, phi_rad: float) -> tuple[float, float, float, float]:
@@ -184,24 +277,6 @@ def orientation_change(theta_desired_rad: float, theta_now_rad: float) -> float:
     return wrap_angle(theta_desired_rad - theta_now_rad)
 
 
-def swept_gate(
-    x_r: FloatArray, y_r: FloatArray, d_m: FloatArray, *, radius_m: float, params: AvoidanceParams
-) -> tuple[FloatArray, FloatArray]:
-    """Weights (P,) in [0, 1] of each point (robot frame x_r ahead, y_r left; d from the rim).
-
-    Returns ``(path, floor)``. ``path`` is 1 inside the body-width path ahead and nearer than
-    ``near_m``, falling linearly to 0 over ``lateral_fade_m`` beside the path and from
-    ``near_m`` to ``influence_m`` ahead. ``floor`` is 1 for points nearer than ``floor_m``
-    that are not behind the robot's centre.
-    """
-    half = radius_m + params.lateral_margin_m
-    lateral = np.clip(1.0 - (np.abs(y_r) - half) / params.lateral_fade_m, 0.0, 1.0)
-    reach = np.clip((params.influence_m - d_m) / (params.influence_m - params.near_m), 0.0, 1.0)
-    path: FloatArray = np.where(x_r > 0.0, lateral * reach, 0.0)
-    floor: FloatArray = ((d_m < params.floor_m) & (x_r > -0.25 * radius_m)).astype(np.float64)
-    return path, floor
-
-
 def choose_side(theta_obs_rad: float, goal_bearing_rad: float | None, theta_rad: float) -> int:
     """Passing side s when an obstacle engages: the tangent heading θ_obs + s·π/2 nearer the
     goal (or, without a goal, the side the robot already turns to)."""
@@ -221,26 +296,53 @@ def limit_norm(u_r: float, u_phi: float, bound: float) -> tuple[float, float]:
     return (u_r, u_phi)
 
 
-def remember(
-    state: AvoidanceState, pts: FloatArray, valid: BoolArray, memory_ticks: int
-) -> tuple[FloatArray, BoolArray, int]:
-    """The point memory with this tick's points written into the oldest slot."""
-    if state.points is None or state.valid is None or state.points.shape[1] != len(pts):
-        points = np.zeros((memory_ticks, len(pts), 2))
-        ok = np.zeros((memory_ticks, len(pts)), dtype=np.bool_)
+def corridor_window(
+    points: Sequence[complex],
+    pose: tuple[float, float, float],
+    *,
+    radius_m: float,
+    params: AvoidanceParams,
+) -> tuple[list[float], list[float]]:
+    """Completion 3's window: d of the points left and right (y_r > 0, y_r < 0) between the
+    robot's back (x_r > −radius) and ``centre_window_m`` ahead and nearer than 2·``centre_m``,
+    in point order (the same x_r, y_r and d as :func:`avoidance_step`)."""
+    x, y, phi = pose
+    centre, rot = complex(x, y), complex(math.cos(phi), -math.sin(phi))
+    window_x, window_d = params.centre_window_m, 2.0 * params.centre_m
+    left: list[float] = []
+    right: list[float] = []
+    for p in points:
+        rel = p - centre
+        q = rel * rot
+        x_r = q.real
+        if x_r <= -radius_m or x_r >= window_x:
+            continue
+        d = max(abs(rel) - radius_m, params.min_distance_m)
+        if d < window_d:
+            if q.imag > 0.0:
+                left.append(d)
+            elif q.imag < 0.0:
+                right.append(d)
+    return left, right
+
+
+def remember(state: AvoidanceState, ring: Ring, memory_ticks: int) -> tuple[Memory, int]:
+    """The point memory with this tick's echoes written into the oldest slot, and the slot the
+    next tick writes. A new ring size (or no memory yet) starts an empty memory."""
+    echoes = tuple([p for p in ring if p is not None])
+    if state.memory is None or state.sensors != len(ring):
+        slots: list[tuple[complex, ...]] = [()] * memory_ticks
         slot = 0
     else:
-        points, ok, slot = state.points.copy(), state.valid.copy(), state.slot
-    points[slot] = pts
-    ok[slot] = valid
-    return points, ok, (slot + 1) % memory_ticks
+        slots, slot = list(state.memory), state.slot
+    slots[slot] = echoes
+    return tuple(slots), (slot + 1) % memory_ticks
 
 
 def avoidance_step(
     state: AvoidanceState,
     *,
-    pts: FloatArray,
-    valid: BoolArray,
+    ring: Ring,
     pose: tuple[float, float, float],
     radius_m: float,
     goal_bearing_rad: float | None,
@@ -248,76 +350,109 @@ def avoidance_step(
     dt_s: float,
     params: AvoidanceParams,
 ) -> tuple[AvoidanceState, AvoidanceOutput]:
-    """One tick of L1 from this tick's sensed points (see :func:`sensed_points`)."""
+    """One tick of L1 from this tick's echoes (see :func:`ring_points`).
+
+    The points are the memory's (slot order) and, with prediction, the predicted ones. In the
+    robot frame (x_r ahead, y_r left; d = max(distance − radius, min_distance) from the rim):
+
+    - the *swept-path gate* of a point ahead (x_r > 0) is 1 inside the body-width path
+      (|y_r| < radius + lateral_margin) and nearer than ``near_m``, falling linearly to 0 over
+      ``lateral_fade_m`` beside the path and from ``near_m`` to ``influence_m`` ahead; 0 beyond
+      the goal (plus the radius). ``threat`` is the largest gate;
+    - a point is *near* (the clearance floor) when d < ``floor_m`` and it is not behind the
+      centre (x_r > −radius/4);
+    - ``d_ahead_m`` is the nearest point ahead within |y_r| < radius + margin/2;
+    - points beside the robot (|x_r| < radius) nearer than ``centre_m`` on both sides make a
+      corridor (completion 3, see the module docstring and docs/controller.md);
+    - L1 engages when some gate is positive or some point is near; the force (eq. 11) is then
+      summed over every point ahead within ``influence_m``.
+    """
     x, y, phi = pose
-    memory, memory_ok, slot = remember(state, pts, valid, params.memory_ticks)
-    flat = memory.reshape(-1, 2)[memory_ok.reshape(-1)]
+    memory, slot = remember(state, ring, params.memory_ticks)
+    points = list(chain.from_iterable(memory))
     tracks = state.tracks
     if params.prediction.horizons_s:
-        tracks, ahead_pts = predict(tracks, pts, valid, dt_s=dt_s, params=params.prediction)
-        flat = np.concatenate([flat, ahead_pts], axis=0)
-    rel = flat - np.array([x, y])
+        tracks, predicted = predict(tracks, ring, dt_s=dt_s, params=params.prediction)
+        points += predicted
     c, s = math.cos(phi), math.sin(phi)
-    x_r = rel[:, 0] * c + rel[:, 1] * s
-    y_r = -rel[:, 0] * s + rel[:, 1] * c
-    dist = np.hypot(rel[:, 0], rel[:, 1])
-    d = np.maximum(dist - radius_m, params.min_distance_m)
-    path, floor_gate = swept_gate(x_r, y_r, d, radius_m=radius_m, params=params)
-    if goal_distance_m is not None:
-        # What lies beyond the goal cannot be in the way (goal next to an obstacle).
-        path = np.where(dist > goal_distance_m + radius_m, 0.0, path)
-    in_path = (x_r > 0.0) & (np.abs(y_r) < radius_m + 0.5 * params.lateral_margin_m)
-    d_ahead = float(np.min(d[in_path])) if np.any(in_path) else math.inf
-    near = (x_r > -0.25 * radius_m) & (d < params.floor_m)
-    d_near = float(np.min(d[near])) if np.any(near) else math.inf
-    floor = 0.0 if math.isinf(d_near) else min(1.0, (params.floor_m - d_near) / params.floor_m)
+    centre, rot = complex(x, y), complex(c, -s)  # rel * rot = x_r + i y_r: x_r = rel·(c, s)
+    radius, behind_back = radius_m, -radius_m
+    behind = -0.25 * radius_m
+    lane = radius_m + 0.5 * params.lateral_margin_m
+    half, fade = radius_m + params.lateral_margin_m, params.lateral_fade_m
+    outside = half + fade * (1.0 + 1e-6)  # beyond this |y_r| no gate (checked exactly below)
+    influence = params.influence_m
+    span = params.influence_m - params.near_m
+    floor_m, min_d, centre_m = params.floor_m, params.min_distance_m, params.centre_m
+    close = max(floor_m, centre_m)
+    beyond = math.inf if goal_distance_m is None else goal_distance_m + radius_m
+    d_ahead = d_near = d_left = d_right = math.inf
+    pushing: list[tuple[int, complex, float, float]] = []  # eq. 11's points: x_r > 0, d < influence
+    gates: list[tuple[float, float]] = []  # (d, gate) of the points with a positive gate
+    for i, p in enumerate(points):
+        rel = p - centre
+        q = rel * rot
+        x_r = q.real
+        if x_r <= behind_back:
+            continue  # behind the robot: in no gate, path, floor, corridor or window
+        y_r = q.imag
+        dist = abs(rel)  # the C library's hypot, as np.hypot
+        d = dist - radius
+        if d < min_d:  # noqa: PLR1730 - the hot loop: max() is a call
+            d = min_d
+        if x_r > 0.0:
+            a_y = y_r if y_r >= 0.0 else -y_r
+            if a_y < lane and d < d_ahead:
+                d_ahead = d
+            if d < influence:
+                pushing.append((i, rel, d, dist))
+                if a_y < outside and dist <= beyond:
+                    lateral = 1.0 - (a_y - half) / fade
+                    if lateral > 0.0:
+                        reach = (influence - d) / span
+                        gate = lateral if lateral < 1.0 else 1.0
+                        gates.append((d, gate * reach if reach < 1.0 else gate))
+        if d < close:  # the floor and the corridor test only look this near
+            if d < floor_m and x_r > behind and d < d_near:
+                d_near = d
+            if d < centre_m and x_r < radius:  # beside (|x_r| < radius), near enough to count
+                if y_r > 0.0:
+                    if d < d_left:  # noqa: PLR1730 - the hot loop: min() is a call
+                        d_left = d
+                elif y_r < 0.0 and d < d_right:
+                    d_right = d
+    near = d_near < math.inf
+    floor = min(1.0, (floor_m - d_near) / floor_m) if near else 0.0
     dphi_centre = 0.0
-    beside = np.abs(x_r) < radius_m
-    left, right = beside & (y_r > 0.0), beside & (y_r < 0.0)
-    if np.any(left) and np.any(right):
-        d_left, d_right = float(np.min(d[left])), float(np.min(d[right]))
-        if max(d_left, d_right) < params.centre_m:
-            # A corridor: steer toward its middle and along it (the mean distance of each
-            # side's points in a window ahead also sees the heading error), and the walls no
-            # longer count as "near".
-            window = (
-                (x_r > -radius_m) & (x_r < params.centre_window_m) & (d < 2.0 * params.centre_m)
-            )
-            wl, wr = window & (y_r > 0.0), window & (y_r < 0.0)
-            imbalance = d_left - d_right
-            if np.any(wl) and np.any(wr):
-                imbalance += float(np.mean(d[wl])) - float(np.mean(d[wr]))
-            # Soft threshold: continuous, but a nearly centred robot is not nudged each tick.
-            imbalance = math.copysign(
-                max(0.0, abs(imbalance) - params.centre_deadband_m), imbalance
-            )
-            dphi_centre = float(
-                np.clip(
-                    params.centre_gain_per_m * imbalance,
-                    -params.centre_max_rad,
-                    params.centre_max_rad,
-                )
-            )
-            floor = 0.0
-            floor_gate = np.zeros_like(floor_gate)
-            # Wall points ahead are "in the way" only because of the heading error that
-            # centring corrects; in a corridor only what is close ahead steers.
-            path = np.where(d < params.corridor_ahead_m, path, 0.0)
-    if not (np.any(path > 0.0) or np.any(floor_gate > 0.0)):
-        gate = path  # nothing in the way: disengaged
-    else:
-        # The gates decide *whether* L1 acts (and A); the direction of the force is the
-        # paper's eq. 11 over every point ahead within reach, so that a wall's normal comes
-        # from its nearest point rather than from where the swept path meets it.
-        gate = ((x_r > 0.0) & (d < params.influence_m)).astype(np.float64)
-    if not np.any(gate > 0.0):
+    if max(d_left, d_right) < centre_m:
+        # A corridor: steer toward its middle and along it (the mean distance of each side's
+        # points in a window ahead also sees the heading error), and the walls no longer count
+        # as "near".
+        imbalance = d_left - d_right
+        left, right = corridor_window(points, pose, radius_m=radius_m, params=params)
+        if left and right:
+            imbalance += pairwise_sum(left) / len(left) - pairwise_sum(right) / len(right)
+        # Soft threshold: continuous, but a nearly centred robot is not nudged each tick.
+        imbalance = math.copysign(max(0.0, abs(imbalance) - params.centre_deadband_m), imbalance)
+        dphi_centre = min(
+            max(params.centre_gain_per_m * imbalance, -params.centre_max_rad),
+            params.centre_max_rad,
+        )
+        floor, near = 0.0, False
+        # Wall points ahead are "in the way" only because of the heading error that centring
+        # corrects; in a corridor only what is close ahead steers.
+        gates = [g for g in gates if g[0] < params.corridor_ahead_m]
+    # The gates decide *whether* L1 acts (and A); the direction of the force is the paper's
+    # eq. 11 over every point ahead within reach, so that a wall's normal comes from its
+    # nearest point rather than from where the swept path meets it.
+    if not ((gates or near) and pushing):
         free = state.free_ticks + 1
         side = 0 if free >= params.side_release_ticks else state.side
         out = AvoidanceOutput(False, 0.0, 0.0, 0.0, d_ahead, 0.0, side, 0.0, dphi_centre)
         return (
             AvoidanceState(
-                points=memory,
-                valid=memory_ok,
+                memory=memory,
+                sensors=len(ring),
                 slot=slot,
                 free_ticks=free,
                 side=side,
@@ -325,8 +460,8 @@ def avoidance_step(
             ),
             out,
         )
-    f = repulsive_force(rel, d, gate, params.k_rep)
-    magnitude, theta, _, _ = decompose_force(float(f[0]), float(f[1]), phi)
+    f_x, f_y = repulsive_force(pushing, len(points), params.k_rep)
+    magnitude, theta, _, _ = decompose_force(f_x, f_y, phi)
     theta_obs = wrap_angle(phi - theta)
     side = state.side
     fresh = side == 0  # eq. 16 memory restarts with each engagement
@@ -366,12 +501,12 @@ def avoidance_step(
         f_phi=f_phi,
         side=side,
         free_ticks=0,
-        points=memory,
-        valid=memory_ok,
+        memory=memory,
+        sensors=len(ring),
         slot=slot,
         tracks=tracks,
     )
-    threat = float(np.max(path)) if len(path) else 0.0
+    threat = max([g for _, g in gates]) if gates else 0.0
     return new_state, AvoidanceOutput(
         True, theta, dphi, floor, d_ahead, magnitude, side, threat, dphi_centre
     )

@@ -8,18 +8,20 @@ its centroid velocity is smoothed over ticks. A cluster faster than ``min_speed_
 mover: its points are also placed where it will be after each of ``horizons_s``, and L1
 avoids those predicted points like any other. Static scenery does not move, so apart from
 centroid jitter it adds nothing; with ``horizons_s = ()`` the layer is the paper's alone.
+
+Plain Python floats throughout: a ring has at most a few dozen echoes, where numpy's per-call
+cost dominates. A world point is a ``complex`` x + iy (as in :mod:`.l1_avoidance`); distances
+between points are ``math.dist`` of their coordinates.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-import numpy.typing as npt
-
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
+#: One entry per sensor in ring order: the world point of its echo, or None (nothing seen).
+Ring = Sequence[complex | None]
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,74 +37,90 @@ class PredictionParams:
 
 @dataclass(frozen=True, slots=True)
 class Tracks:
-    """Last tick's clusters: centroids (C, 2) and smoothed velocities (C, 2), m and m/s."""
+    """Last tick's clusters: centroids (x, y) in m and smoothed velocities (vx, vy) in m/s,
+    one pair per cluster."""
 
-    centroids: FloatArray
-    velocities: FloatArray
+    centroids: tuple[tuple[float, float], ...]
+    velocities: tuple[tuple[float, float], ...]
 
 
-def clusters(pts: FloatArray, valid: BoolArray, join_m: float) -> list[npt.NDArray[np.intp]]:
-    """Index arrays of runs of adjacent valid sensors (ring order) with points within join_m."""
-    n = len(pts)
-    idx = np.nonzero(valid)[0]
-    if len(idx) == 0:
-        return []
-    runs: list[list[int]] = [[int(idx[0])]]
-    for i in idx[1:]:
-        prev = runs[-1][-1]
-        if i == prev + 1 and math.dist(pts[prev], pts[i]) <= join_m:
-            runs[-1].append(int(i))
+XY = tuple[float, float]
+
+
+def clusters(points: Sequence[XY | None], join_m: float) -> list[list[XY]]:
+    """The echoes (x, y) of each run of adjacent sensors (ring order, wrapping from the last
+    sensor to the first) whose points lie within ``join_m`` of their neighbour's, in sensor
+    order. ``points`` has one entry per sensor, None where it sees nothing."""
+    dist = math.dist
+    n = len(points)
+    runs: list[list[XY]] = []
+    first = last = -2  # sensor index of the first run's first echo, of the last echo
+    for i, p in enumerate(points):
+        if p is None:
+            continue
+        if i == last + 1 and dist(runs[-1][-1], p) <= join_m:
+            runs[-1].append(p)
         else:
-            runs.append([int(i)])
-    wraps = len(runs) > 1 and runs[-1][-1] == n - 1 and runs[0][0] == 0
-    if wraps and math.dist(pts[n - 1], pts[0]) <= join_m:
+            runs.append([p])
+            if first < 0:
+                first = i
+        last = i
+    if len(runs) > 1 and last == n - 1 and first == 0 and dist(runs[-1][-1], runs[0][0]) <= join_m:
         runs[0] = runs.pop() + runs[0]
-    return [np.array(r, dtype=np.intp) for r in runs]
+    return runs
 
 
 def predict(
     tracks: Tracks | None,
-    pts: FloatArray,
-    valid: BoolArray,
+    ring: Ring,
     *,
     dt_s: float,
     params: PredictionParams,
-) -> tuple[Tracks, FloatArray]:
-    """Update the tracks with this tick's points; return them and the predicted points (P, 2).
-
-    Plain Python floats: a ring has at most a few dozen echoes, where numpy's per-call cost
-    dominates (this keeps the controller step short).
-    """
-    xy = pts.tolist()
-    groups = clusters(pts, valid, params.join_m)
-    prev_c = tracks.centroids.tolist() if tracks is not None else []
-    prev_v = tracks.velocities.tolist() if tracks is not None else []
-    centroids: list[list[float]] = []
-    velocities: list[list[float]] = []
-    predicted: list[list[float]] = []
-    for g in groups:
-        member = [xy[int(i)] for i in g]
+) -> tuple[Tracks, list[complex]]:
+    """Update the tracks with this tick's echoes; return them and the predicted points, in
+    cluster order, per cluster every horizon in turn over its members."""
+    dist = math.dist
+    prev_c = tracks.centroids if tracks is not None else ()
+    prev_v = tracks.velocities if tracks is not None else ()
+    centroids: list[XY] = []
+    velocities: list[XY] = []
+    predicted: list[complex] = []
+    a = params.smoothing
+    reach = params.match_m * (1.0 + 1e-9)
+    points = [None if p is None else (p.real, p.imag) for p in ring]
+    for member in clusters(points, params.join_m):
+        # The centroid, summed left to right (the same on every Python version).
+        sx = sy = 0.0
+        for px, py in member:
+            sx += px
+            sy += py
         n = len(member)
-        cx = sum(p[0] for p in member) / n
-        cy = sum(p[1] for p in member) / n
-        centroids.append([cx, cy])
-        velocities.append([0.0, 0.0])
-        if math.dist(member[0], member[-1]) > params.max_width_m or not prev_c:
+        cx, cy = sx / n, sy / n
+        centroids.append((cx, cy))
+        if not prev_c or dist(member[0], member[-1]) > params.max_width_m:
+            velocities.append((0.0, 0.0))
             continue
-        j = min(range(len(prev_c)), key=lambda k: math.dist(prev_c[k], (cx, cy)))
-        if math.dist(prev_c[j], (cx, cy)) > params.match_m:
+        # The nearest track (the first of equals) if within match_m. A track farther than
+        # `reach` along x or y is farther than match_m (math.dist is faithful to far better
+        # than that margin), so it can be neither.
+        j, nearest = -1, math.inf
+        for k, (tx, ty) in enumerate(prev_c):
+            if -reach < tx - cx < reach and -reach < ty - cy < reach:
+                d_k = dist((tx, ty), (cx, cy))
+                if d_k < nearest:
+                    j, nearest = k, d_k
+        if nearest > params.match_m:
+            velocities.append((0.0, 0.0))
             continue
-        a = params.smoothing
         vx = a * (cx - prev_c[j][0]) / dt_s + (1.0 - a) * prev_v[j][0]
         vy = a * (cy - prev_c[j][1]) / dt_s + (1.0 - a) * prev_v[j][1]
         speed = math.hypot(vx, vy)
         if speed > params.max_speed_mps:
             vx, vy = vx * params.max_speed_mps / speed, vy * params.max_speed_mps / speed
             speed = params.max_speed_mps
-        velocities[-1] = [vx, vy]
+        velocities.append((vx, vy))
         if speed >= params.min_speed_mps:
-            predicted += [[p[0] + vx * h, p[1] + vy * h] for h in params.horizons_s for p in member]
-    out = np.array(predicted, dtype=np.float64).reshape(-1, 2)
-    c = np.array(centroids, dtype=np.float64).reshape(-1, 2)
-    v = np.array(velocities, dtype=np.float64).reshape(-1, 2)
-    return Tracks(c, v), out
+            predicted += [
+                complex(p[0] + vx * h, p[1] + vy * h) for h in params.horizons_s for p in member
+            ]
+    return Tracks(tuple(centroids), tuple(velocities)), predicted

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from zenfleet_agent.paper_layers import arbitration, l0_motion, l1_avoidance, l2_goal
@@ -102,9 +102,51 @@ def test_l0_lyapunov_function_does_not_increase_nominally(heading_error: float) 
 
 
 def test_eq11_repulsion_points_away_from_the_obstacle() -> None:
-    rel = np.array([[1.0, 0.0]])
-    f = l1_avoidance.repulsive_force(rel, np.array([0.5]), np.array([1.0]), k_rep=1.0)
+    f = l1_avoidance.repulsive_force([(0, complex(1.0, 0.0), 0.5, 1.0)], 1, k_rep=1.0)
     assert f[0] == pytest.approx(-4.0) and f[1] == pytest.approx(0.0)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.data())
+def test_eq11_sums_in_the_order_of_the_vectorised_form(data: st.DataObject) -> None:
+    # The scalar sum must equal numpy's dot over (P, 2) points to the bit (bench JSON identity).
+    count = data.draw(st.integers(1, 150))
+    coords = st.floats(-3.0, 3.0).filter(lambda v: v == 0.0 or abs(v) > 1e-3)  # no overflow
+    rel = np.array(data.draw(st.lists(st.tuples(coords, coords), min_size=count, max_size=count)))
+    d = np.array(data.draw(st.lists(st.floats(0.01, 2.0), min_size=count, max_size=count)))
+    weight = np.array(
+        data.draw(st.lists(st.sampled_from([0.0, 1.0]), min_size=count, max_size=count))
+    )
+    norm = np.hypot(rel[:, 0], rel[:, 1])
+    scale = -weight * 1.5 / (d * d) / np.where(norm > 0.0, norm, 1.0)
+    want = (float(np.dot(scale, rel[:, 0])), float(np.dot(scale, rel[:, 1])))
+    pushing = [
+        (i, complex(*rel[i]), float(d[i]), float(norm[i])) for i in range(count) if weight[i] > 0.0
+    ]
+    assert l1_avoidance.repulsive_force(pushing, count, k_rep=1.5) == want
+
+
+@given(st.lists(st.floats(0.0, 3.0), max_size=300))
+def test_pairwise_sum_is_numpys(values: list[float]) -> None:
+    assert l1_avoidance.pairwise_sum(values) == float(np.add.reduce(np.array(values, dtype=float)))
+
+
+@given(
+    st.lists(st.floats(0.0, 2.5) | st.just(math.inf) | st.just(math.nan), min_size=16, max_size=16),
+    st.tuples(st.floats(-50.0, 50.0), st.floats(-50.0, 50.0), st.floats(-10.0, 10.0)),
+)
+def test_ring_points_are_the_sensed_points(
+    ranges: list[float], pose: tuple[float, float, float]
+) -> None:
+    angles = np.array([2 * math.pi * i / 16 for i in range(16)])
+    pts, valid = l1_avoidance.sensed_points(
+        np.array(ranges), angles, pose=pose, radius_m=0.2, range_m=2.0
+    )
+    ring = l1_avoidance.ring_points(ranges, angles.tolist(), pose=pose, radius_m=0.2, range_m=2.0)
+    assert [p is not None for p in ring] == valid.tolist()
+    assert [(p.real, p.imag) for p in ring if p is not None] == [
+        tuple(q) for q in pts[valid].tolist()
+    ]
 
 
 def test_eq12_obstacle_dead_ahead_has_theta_zero() -> None:
@@ -134,19 +176,16 @@ def test_eq18_orientation_change_moves_theta_to_the_target() -> None:
     assert l1_avoidance.orientation_change(-3.0, 3.0) == pytest.approx(2 * math.pi - 6.0)
 
 
-def _obstacle_at(bearing_rad: float, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
-    pts = np.array([[distance_m * math.cos(bearing_rad), distance_m * math.sin(bearing_rad)]])
-    return pts, np.array([True])
+def _obstacle_at(bearing_rad: float, distance_m: float) -> list[complex | None]:
+    return [complex(distance_m * math.cos(bearing_rad), distance_m * math.sin(bearing_rad))]
 
 
 def _oa(
     bearing: float, distance: float = 0.6, goal_bearing: float | None = 0.0
 ) -> l1_avoidance.AvoidanceOutput:
-    pts, valid = _obstacle_at(bearing, distance)
     _, out = l1_avoidance.avoidance_step(
         l1_avoidance.AvoidanceState(),
-        pts=pts,
-        valid=valid,
+        ring=_obstacle_at(bearing, distance),
         pose=(0.0, 0.0, 0.0),
         radius_m=0.2,
         goal_bearing_rad=goal_bearing,
