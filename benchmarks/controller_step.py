@@ -2,23 +2,37 @@
 ``paper``), every controller side by side in one run.
 
     .venv/bin/pytest benchmarks/controller_step.py --benchmark-only -p no:cacheprovider
-    .venv/bin/python benchmarks/controller_step.py          # timeit, prints medians
+    .venv/bin/python benchmarks/controller_step.py               # timeit, prints medians
+    .venv/bin/python benchmarks/controller_step.py --base REV    # also REV's paper controllers
 
 The observation is a robot in clutter: obstacles in range on several sensors, a goal ahead,
 so every layer (L0, L1 with prediction, L2, arbitration) does its full work.
+
+``--base REV`` (or ``ZENFLEET_BENCH_BASE=REV`` for the pytest variant) loads ``paper.py`` and
+``paper_layers/`` of git revision REV into a temporary package and times its ``paper`` and
+``paper-static`` next to the current ones, interleaved in the same run (before/after on the
+same machine load). Both are checked to give the same output on the benchmark observation.
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib
 import math
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import timeit
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
-from zenfleet_agent.controller import Observation, Platform
+from zenfleet_agent.controller import Controller, Observation, Platform
 from zenfleet_agent.controllers import controller_names, make_controller
 from zenfleet_protocol.messages import Enables
 
@@ -35,6 +49,8 @@ PLATFORM = Platform(
 RANGES = np.array(
     [0.9, 1.2, 2.0, 2.0, 0.6, 0.55, 2.0, 2.0, 2.0, 2.0, 2.0, 1.4, 0.35, 0.3, 0.5, 0.8]
 )
+REPO = Path(__file__).resolve().parents[1]
+BASE_PACKAGE = "zf_base_paper"
 
 
 def observation(tick: int) -> Observation:
@@ -50,13 +66,46 @@ def observation(tick: int) -> Observation:
     )
 
 
-def stepper(name: str) -> Any:
-    controller = make_controller(name, PLATFORM)
+def warmed(controller: Controller[Any]) -> tuple[Callable[[], Any], Any]:
+    """A call of one step on a warm state (memories and tracks filled), and its output."""
     state = controller.initial_state()
-    for k in range(20):  # warm: memories and tracks filled
+    for k in range(20):
         state, _ = controller.step(state, observation(k))
     obs = observation(21)
-    return lambda: controller.step(state, obs)
+    return (lambda: controller.step(state, obs)), controller.step(state, obs)[1]
+
+
+def stepper(name: str) -> Callable[[], Any]:
+    return warmed(make_controller(name, PLATFORM))[0]
+
+
+def base_controllers(rev: str) -> dict[str, Controller[Any]]:
+    """``paper`` and ``paper-static`` as they were at git revision ``rev``."""
+    root = Path(tempfile.mkdtemp(prefix="zenfleet-bench-base-")) / BASE_PACKAGE
+    (root / "paper_layers").mkdir(parents=True)
+    (root / "__init__.py").write_text("")
+    listing = subprocess.run(
+        ["git", "ls-tree", "--name-only", rev, "agent/zenfleet_agent/paper_layers/"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.split()
+    for path in ["agent/zenfleet_agent/paper.py", *listing]:
+        text = subprocess.run(
+            ["git", "show", f"{rev}:{path}"], cwd=REPO, check=True, capture_output=True, text=True
+        ).stdout
+        text = text.replace("zenfleet_agent.paper_layers", f"{BASE_PACKAGE}.paper_layers")
+        text = text.replace("zenfleet_agent.paper ", f"{BASE_PACKAGE}.paper ")
+        (root / path.removeprefix("agent/zenfleet_agent/")).write_text(text)
+    sys.path.insert(0, str(root.parent))
+    paper = importlib.import_module(f"{BASE_PACKAGE}.paper")
+    return {
+        f"paper@{rev}": paper.PaperController(PLATFORM),
+        f"paper-static@{rev}": paper.PaperController(
+            PLATFORM, paper.static_params(), name="paper-static"
+        ),
+    }
 
 
 def test_paper_step(benchmark: Any) -> None:
@@ -75,11 +124,37 @@ def test_straight_step(benchmark: Any) -> None:
     benchmark(stepper("straight"))
 
 
+BASE = os.environ.get("ZENFLEET_BENCH_BASE")
+
+
+@pytest.mark.skipif(BASE is None, reason="set ZENFLEET_BENCH_BASE=REV to time REV's paper")
+@pytest.mark.parametrize("variant", ["paper", "paper-static"])
+def test_base_step(benchmark: Any, variant: str) -> None:
+    assert BASE is not None
+    benchmark(warmed(base_controllers(BASE)[f"{variant}@{BASE}"])[0])
+
+
 def main() -> int:
-    for name in controller_names():
-        call = stepper(name)
-        runs = timeit.repeat(call, number=200, repeat=15)
-        print(f"{name:13s} median {statistics.median(runs) / 200 * 1e6:8.1f} µs per step")
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--base", metavar="REV", help="also time REV's paper controllers")
+    parser.add_argument("--repeat", type=int, default=15)
+    args = parser.parse_args()
+    calls = {name: warmed(make_controller(name, PLATFORM)) for name in controller_names()}
+    if args.base:
+        base = {name: warmed(c) for name, c in base_controllers(args.base).items()}
+        for name, (_, out) in base.items():
+            now = calls[name.split("@")[0]][1]
+            same = "identical" if out == now else "DIFFERENT"
+            print(f"{name}: output on the benchmark observation {same} to the current one")
+        calls.update(base)
+    runs: dict[str, list[float]] = {name: [] for name in calls}
+    for _ in range(args.repeat):  # interleaved: every variant sees the same load
+        for name, (call, _) in calls.items():
+            runs[name].append(min(timeit.repeat(call, number=200, repeat=1)) / 200)
+    load = " ".join(f"{v:.2f}" for v in os.getloadavg())
+    print(f"median of {args.repeat} runs of 200 steps; load average {load}")
+    for name, times in runs.items():
+        print(f"{name:22s} median {statistics.median(times) * 1e6:8.1f} µs per step")
     return 0
 
 
