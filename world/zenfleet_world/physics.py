@@ -605,14 +605,18 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
 
         # --- commit the substep --------------------------------------------------------------
         t_final = stop_all[idx]
-        cur[idx] = now[idx]
+        if len(idx) == n:
+            cur = now
+        else:
+            cur[idx] = now[idx]
         # Only the bodies that hit something static and kept that stop time get a contact.
         touched = idx[(static_label[idx] >= 0) & (t_final >= t_stop[idx])]
         for i, label in zip(touched.tolist(), static_label[touched].tolist(), strict=True):
             contacts.append((i, labels[label]))
         contact[touched] = True
         contact |= body_stopped
-        active[idx] = (t_final >= t1) & ~body_stopped[idx]
+        if s < n_sub - 1:
+            active[idx] = (t_final >= t1) & ~body_stopped[idx]
 
     contacts.sort(key=_contact_order)
     return StepResult(pose=cur, contact=contact, contacts=contacts)
