@@ -4,6 +4,7 @@
     .venv/bin/pytest benchmarks/controller_step.py --benchmark-only -p no:cacheprovider
     .venv/bin/python benchmarks/controller_step.py               # timeit, prints medians
     .venv/bin/python benchmarks/controller_step.py --base REV    # also REV's paper controllers
+    .venv/bin/python benchmarks/controller_step.py --breakdown   # paper's step, part by part
 
 The observation is a robot in clutter: obstacles in range on several sensors, a goal ahead,
 so every layer (L0, L1 with prediction, L2, arbitration) does its full work.
@@ -34,6 +35,9 @@ import pytest
 
 from zenfleet_agent.controller import Controller, Observation, Platform
 from zenfleet_agent.controllers import controller_names, make_controller
+from zenfleet_agent.paper import PaperController, static_params
+from zenfleet_agent.paper_layers import l0_motion, l1_avoidance, l2_goal
+from zenfleet_agent.paper_layers.prediction import predict
 from zenfleet_protocol.messages import Enables
 
 ANGLES = np.array([2 * math.pi * i / 16 for i in range(16)])
@@ -108,6 +112,65 @@ def base_controllers(rev: str) -> dict[str, Controller[Any]]:
     }
 
 
+def breakdown(repeat: int) -> dict[str, float]:
+    """Median µs of the parts of one ``paper`` step on the benchmark observation."""
+    controller = PaperController(PLATFORM)
+    state = controller.initial_state()
+    for k in range(20):
+        state, _ = controller.step(state, observation(k))
+    obs = observation(21)
+    p, pose = controller.params, obs.pose
+    angles = [float(a) for a in ANGLES]
+    ring = l1_avoidance.ring_points(RANGES.tolist(), angles, pose=pose, radius_m=0.2, range_m=2.0)
+    static = static_params().avoidance
+    blind = Observation(
+        **{**{f: getattr(obs, f) for f in obs.__slots__}, "enables": Enables(oa=False)}
+    )
+
+    def l1(params: Any) -> Callable[[], Any]:
+        return lambda: l1_avoidance.avoidance_step(
+            state.avoidance,
+            ring=ring,
+            pose=pose,
+            radius_m=0.2,
+            goal_bearing_rad=0.0,
+            goal_distance_m=7.0,
+            dt_s=0.05,
+            params=params,
+        )
+
+    parts: dict[str, Callable[[], Any]] = {
+        "whole step": lambda: controller.step(state, obs),
+        "step with oa disabled (no L1)": lambda: controller.step(state, blind),
+        "L1 ring_points": lambda: l1_avoidance.ring_points(
+            RANGES.tolist(), angles, pose=pose, radius_m=0.2, range_m=2.0
+        ),
+        "L1 avoidance_step": l1(p.avoidance),
+        "L1 avoidance_step without prediction": l1(static),
+        "L1 prediction (predict)": lambda: predict(
+            state.avoidance.tracks, ring, dt_s=0.05, params=p.avoidance.prediction
+        ),
+        "L2 goal_step": lambda: l2_goal.goal_step(
+            state.goal, pose=pose, goal=(9.0, 3.0), dt_s=0.05, params=p.goal
+        ),
+        "L0 motion_step": lambda: l0_motion.motion_step(
+            state.motion or l0_motion.initial_motion_state(2.0, 3.0),
+            pose=pose,
+            applied_wheels_mps=(0.35, 0.3),
+            v_ref_mps=0.3,
+            phi_ref_rad=0.2,
+            wheel_base_m=0.3,
+            dt_s=0.05,
+            params=p.motion,
+        ),
+    }
+    runs: dict[str, list[float]] = {name: [] for name in parts}
+    for _ in range(repeat):
+        for name, call in parts.items():
+            runs[name].append(min(timeit.repeat(call, number=200, repeat=1)) / 200)
+    return {name: statistics.median(times) * 1e6 for name, times in runs.items()}
+
+
 def test_paper_step(benchmark: Any) -> None:
     benchmark(stepper("paper"))
 
@@ -134,11 +197,22 @@ def test_base_step(benchmark: Any, variant: str) -> None:
     benchmark(warmed(base_controllers(BASE)[f"{variant}@{BASE}"])[0])
 
 
+def load_average() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--base", metavar="REV", help="also time REV's paper controllers")
     parser.add_argument("--repeat", type=int, default=15)
+    parser.add_argument("--breakdown", action="store_true", help="time paper's parts instead")
     args = parser.parse_args()
+    if args.breakdown:
+        parts = breakdown(args.repeat)
+        print(f"median of {args.repeat} runs of 200 calls; load average {load_average()}")
+        for name, us in parts.items():
+            print(f"{name:40s} {us:8.1f} µs")
+        return 0
     calls = {name: warmed(make_controller(name, PLATFORM)) for name in controller_names()}
     if args.base:
         base = {name: warmed(c) for name, c in base_controllers(args.base).items()}
@@ -151,8 +225,7 @@ def main() -> int:
     for _ in range(args.repeat):  # interleaved: every variant sees the same load
         for name, (call, _) in calls.items():
             runs[name].append(min(timeit.repeat(call, number=200, repeat=1)) / 200)
-    load = " ".join(f"{v:.2f}" for v in os.getloadavg())
-    print(f"median of {args.repeat} runs of 200 steps; load average {load}")
+    print(f"median of {args.repeat} runs of 200 steps; load average {load_average()}")
     for name, times in runs.items():
         print(f"{name:22s} median {statistics.median(times) * 1e6:8.1f} µs per step")
     return 0

@@ -183,26 +183,20 @@ def repulsive_force(
     the tail on the first) so that the sum is the same to the last bit; the points that do not
     push are its zero terms.
     """
-    t_x = [0.0] * count
-    t_y = [0.0] * count
+    terms = [0j] * count  # complex terms: the x and y sums in one (addition is per component)
     for i, rel, d, norm in pushing:
-        scale = -k_rep / (d * d) / (norm if norm > 0.0 else 1.0)
-        t_x[i] = scale * rel.real
-        t_y[i] = scale * rel.imag
-    return (_ddot_order_sum(t_x), _ddot_order_sum(t_y))
-
-
-def _ddot_order_sum(terms: list[float]) -> float:
-    """Σ terms in OpenBLAS's strided ``ddot`` order, added left to right as its C loop does."""
-    n4 = len(terms) & -4
-    first = second = 0.0
+        # float * complex multiplies both components by the float (exactly as F_x and F_y).
+        terms[i] = -k_rep / (d * d) / (norm if norm > 0.0 else 1.0) * rel
+    n4 = count & -4
+    first = second = 0j
     for a, b in zip(terms[0:n4:4], terms[2:n4:4], strict=True):
         first += a + b
     for a, b in zip(terms[1:n4:4], terms[3:n4:4], strict=True):
         second += a + b
     for a in terms[n4:]:
         first += a
-    return first + second
+    total = first + second
+    return (total.real, total.imag)
 
 
 def pairwise_sum(values: Sequence[float]) -> float:
