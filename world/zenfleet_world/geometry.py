@@ -283,6 +283,28 @@ class Proximity:
     disc_r: FloatArray
     segment_d2: FloatArray
     n_static: int
+    #: The last :meth:`disc_pairs` answer and its limit (a superset for smaller limits).
+    _last: list[tuple[float, IntArray, IntArray, FloatArray]] = field(
+        default_factory=list, repr=False
+    )
+
+    def disc_pairs(self, limit_m: float) -> tuple[IntArray, IntArray, FloatArray]:
+        """``(body, disc, d²)`` of every entry of ``disc_d2`` <= ``limit_m``², row-major.
+
+        The same answer whichever limits were asked before: a limit not above the previous
+        one filters the previous (superset) answer instead of scanning the table again.
+        """
+        limit2 = limit_m * limit_m
+        if self._last and limit_m <= self._last[0][0]:
+            _, rows, cols, values = self._last[0]
+            keep = values <= limit2
+            return rows[keep], cols[keep], values[keep]
+        flat = np.flatnonzero(self.disc_d2 <= limit2)
+        rows = flat // self.disc_d2.shape[1]
+        cols = flat - rows * self.disc_d2.shape[1]
+        values = self.disc_d2.reshape(-1)[flat]
+        self._last[:] = [(limit_m, rows, cols, values)]
+        return rows, cols, values
 
 
 def proximity(

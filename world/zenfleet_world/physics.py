@@ -250,6 +250,8 @@ class _StaticPairs:
             np.hypot(pc[..., 0] - d[:, None, 0], pc[..., 1] - d[:, None, 1])
             - (radius[self.cb] + d[:, 2])[:, None]
         )
+        if len(self.sg) == 0:
+            return g_c
         seg = self.segments[self.sg][:, None, :]
         ps = xy_k[row_of[self.sb]]
         dx = seg[..., 2] - seg[..., 0]
@@ -261,6 +263,8 @@ class _StaticPairs:
             np.maximum((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0), 1.0
         )
         g_s = np.hypot(rx - u * dx, ry - u * dy) - radius[self.sb][:, None]
+        if len(self.cc) == 0:
+            return g_s
         return np.concatenate([g_c, g_s], axis=0)
 
     def blocked_bodies(self, n: int, bad: BoolArray) -> BoolArray:
@@ -420,11 +424,12 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         # and segments with one limit each, a superset of the pairs within reach (any
         # superset gives the same step: a pair out of reach is never blocked).
         k_static = near.n_static
-        q_all, c_all = pairs_within(
-            near.disc_d2, float(reach.max()) + float(near.disc_r.max()) + 1e-9
-        )
-        keep = moving[q_all]
-        static_col = keep & ((c_all < k_static) | (c_all >= k_static + n))
+        reach_max = float(reach.max())
+        lim_disc = reach_max + float(near.disc_r.max()) + 1e-9
+        lim_body = 2.0 * reach_max + 1e-9
+        q_all, c_all, d2_all = near.disc_pairs(max(lim_disc, lim_body))
+        is_body = (c_all >= k_static) & (c_all < k_static + n)
+        static_col = ~is_body & moving[q_all] & (d2_all <= lim_disc * lim_disc)
         cb = q_all[static_col]
         c_sel = c_all[static_col]
         # Columns: static circles, then (skipping the bodies) the movers, as in ``discs``.
@@ -434,10 +439,9 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, q_s[seg_keep], sg[seg_keep])
         # Body pairs i < j, either moving (row-major, so sorted as _body_pairs'), from the
         # table's (symmetric) body block with a limit of twice the largest reach.
-        bi, bj = pairs_within(
-            near.disc_d2[:, k_static : k_static + n], 2.0 * float(reach.max()) + 1e-9
-        )
-        keep_b = (bi < bj) & (moving[bi] | moving[bj])
+        bi = q_all[is_body]
+        bj = c_all[is_body] - k_static
+        keep_b = (bi < bj) & (moving[bi] | moving[bj]) & (d2_all[is_body] <= lim_body * lim_body)
         body_pairs = np.column_stack([bi[keep_b], bj[keep_b]])
     elif len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_STATIC_MAX:
         # Small scenes: dense distance tables instead of two grid queries. Any superset of the

@@ -276,7 +276,7 @@ def _cast_dense(
     n_s = int(table.body_count[0])
     n_r = table.uniform_rays
     # Contiguous columns: numpy broadcasts them several times faster than strided views.
-    x, y, phi = (np.ascontiguousarray(pose[:, k]) for k in range(3))
+    x, y, phi = pose.T.copy()
     cos_b = np.cos(phi)[:, None]
     sin_b = np.sin(phi)[:, None]
     scos = table.sensor_cos.reshape(n, n_s)
@@ -305,15 +305,11 @@ def _cast_dense(
     cx, cy, cr = near.disc_x, near.disc_y, near.disc_r
     # One limit for all pairs (the largest reach plus the largest radius): a superset of the
     # pairs within reach.
-    lim = float(reach.max()) + float(cr.max()) + _EPS
-    close = near.disc_d2 <= lim * lim
+    b, c, _ = near.disc_pairs(float(reach.max()) + float(cr.max()) + _EPS)
     if exclude_self:
-        own = np.arange(n)
-        close[own, near.n_static + own] = False
-    flat = np.flatnonzero(close)
-    if len(flat):
-        b = flat // len(cx)
-        c = flat - b * len(cx)
+        own = c != near.n_static + b
+        b, c = b[own], c[own]
+    if len(b):
         mx = rim_x[b] - cx[c][:, None]
         my = rim_y[b] - cy[c][:, None]
         r_c = cr[c]
