@@ -320,16 +320,14 @@ def _cast_dense(
         meets = np.flatnonzero(root >= 0.0)
         if len(meets):
             t_near = -bk.reshape(-1)[meets] - np.sqrt(root.reshape(-1)[meets])
-            ahead = t_near >= 0.0
+            # A rim point inside (or on) a circle reads 0 on all its rays; those rays all
+            # meet the circle (b² − c >= 0 when c <= 0), so they are among ``meets``.
+            inside = cterm.reshape(-1)[meets // n_r] <= 0.0
+            take = inside | (t_near >= 0.0)
             per_body = n_s * n_r
             pair = meets // per_body
             ray = b[pair] * per_body + (meets - pair * per_body)
-            np.minimum.at(dist.reshape(-1), ray[ahead], t_near[ahead])
-        # A rim point inside (or on) a circle reads 0 on all its rays.
-        inside = np.flatnonzero(cterm <= 0.0)
-        if len(inside):
-            pair = inside // n_s
-            dist[b[pair], inside - pair * n_s, :] = 0.0
+            np.minimum.at(dist.reshape(-1), ray[take], np.where(inside, 0.0, t_near)[take])
 
     # Segments: walls, thin walls and polygon edges.
     segments = geometry.segments
