@@ -26,7 +26,7 @@ vectorised code to the last bit (tests/unit/agent/test_paper_layers.py checks th
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from itertools import chain
 
@@ -168,26 +168,28 @@ def ring_points(
     return ring
 
 
-def repulsive_force(
-    pushing: Iterable[tuple[int, complex, float, float]], count: int, k_rep: float
-) -> tuple[float, float]:
-    """Eq. 11 summed: F = Σ −k/d² r̂, r̂ the unit vector from the robot to each point.
+def repulsion(rel: complex, d_m: float, norm: float, k_rep: float) -> complex:
+    """Eq. 11 for one point: −k/d² r̂ with r̂ = rel/|rel| the unit vector from the robot toward
+    the point (``rel`` = point − robot centre, x + iy; ``norm`` = abs(rel), the C library's
+    hypot as np.hypot; a point on the centre counts as |rel| = 1; ``d_m`` the distance used in
+    1/d²). ``avoidance_step`` computes the same expression inline.
 
-    ``pushing`` holds (position, rel, d, |rel|) of each point that pushes: its position among
-    the ``count`` points considered (positions increase), ``rel`` the point minus the robot
-    centre (x + iy), ``d`` the distance used in 1/d², and ``abs(rel)`` (the C library's hypot,
-    as np.hypot; r̂ = rel/|rel|); the others do not push. Returns (F_x, F_y).
+    ``float * complex`` multiplies both components by the float, so the term's components are
+    exactly the products the vectorised form computed.
+    """
+    return -k_rep / (d_m * d_m) / (norm if norm > 0.0 else 1.0) * rel
+
+
+def repulsive_force(terms: Sequence[complex]) -> tuple[float, float]:
+    """Eq. 11 summed: F = Σ −k/d² r̂ over the points, from their terms (:func:`repulsion`, 0 for
+    a point that does not push). Returns (F_x, F_y).
 
     The terms are added in the order of the vectorised form this replaced (numpy's ``dot``,
     i.e. OpenBLAS's strided ``ddot``: two accumulators taking pairs of terms four at a time,
-    the tail on the first) so that the sum is the same to the last bit; the points that do not
-    push are its zero terms.
+    the tail on the first) so that the sum is the same to the last bit; complex addition adds
+    the components separately, so x and y are summed in one pass.
     """
-    terms = [0j] * count  # complex terms: the x and y sums in one (addition is per component)
-    for i, rel, d, norm in pushing:
-        # float * complex multiplies both components by the float (exactly as F_x and F_y).
-        terms[i] = -k_rep / (d * d) / (norm if norm > 0.0 else 1.0) * rel
-    n4 = count & -4
+    n4 = len(terms) & -4
     first = second = 0j
     for a, b in zip(terms[0:n4:4], terms[2:n4:4], strict=True):
         first += a + b
@@ -380,8 +382,10 @@ def avoidance_step(
     floor_m, min_d, centre_m = params.floor_m, params.min_distance_m, params.centre_m
     close = max(floor_m, centre_m)
     beyond = math.inf if goal_distance_m is None else goal_distance_m + radius_m
+    neg_k = -params.k_rep
     d_ahead = d_near = d_left = d_right = math.inf
-    pushing: list[tuple[int, complex, float, float]] = []  # eq. 11's points: x_r > 0, d < influence
+    terms = [0j] * len(points)  # eq. 11's term of each point that pushes (x_r > 0, d < influence)
+    pushing = False
     gates: list[tuple[float, float]] = []  # (d, gate) of the points with a positive gate
     for i, p in enumerate(points):
         rel = p - centre
@@ -399,7 +403,8 @@ def avoidance_step(
             if a_y < lane and d < d_ahead:
                 d_ahead = d
             if d < influence:
-                pushing.append((i, rel, d, dist))
+                terms[i] = neg_k / (d * d) / dist * rel  # repulsion() (dist > 0: x_r > 0)
+                pushing = True
                 if a_y < outside and dist <= beyond:
                     lateral = 1.0 - (a_y - half) / fade
                     if lateral > 0.0:
@@ -454,7 +459,7 @@ def avoidance_step(
             ),
             out,
         )
-    f_x, f_y = repulsive_force(pushing, len(points), params.k_rep)
+    f_x, f_y = repulsive_force(terms)
     magnitude, theta, _, _ = decompose_force(f_x, f_y, phi)
     theta_obs = wrap_angle(phi - theta)
     side = state.side

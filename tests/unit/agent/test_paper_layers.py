@@ -102,7 +102,7 @@ def test_l0_lyapunov_function_does_not_increase_nominally(heading_error: float) 
 
 
 def test_eq11_repulsion_points_away_from_the_obstacle() -> None:
-    f = l1_avoidance.repulsive_force([(0, complex(1.0, 0.0), 0.5, 1.0)], 1, k_rep=1.0)
+    f = l1_avoidance.repulsive_force([l1_avoidance.repulsion(1 + 0j, 0.5, 1.0, k_rep=1.0)])
     assert f[0] == pytest.approx(-4.0) and f[1] == pytest.approx(0.0)
 
 
@@ -120,10 +120,13 @@ def test_eq11_sums_in_the_order_of_the_vectorised_form(data: st.DataObject) -> N
     norm = np.hypot(rel[:, 0], rel[:, 1])
     scale = -weight * 1.5 / (d * d) / np.where(norm > 0.0, norm, 1.0)
     want = (float(np.dot(scale, rel[:, 0])), float(np.dot(scale, rel[:, 1])))
-    pushing = [
-        (i, complex(*rel[i]), float(d[i]), float(norm[i])) for i in range(count) if weight[i] > 0.0
+    terms = [
+        l1_avoidance.repulsion(complex(*rel[i]), float(d[i]), float(norm[i]), k_rep=1.5)
+        if weight[i] > 0.0
+        else 0j
+        for i in range(count)
     ]
-    assert l1_avoidance.repulsive_force(pushing, count, k_rep=1.5) == want
+    assert l1_avoidance.repulsive_force(terms) == want
 
 
 @given(st.lists(st.floats(0.0, 3.0), max_size=300))
