@@ -112,8 +112,8 @@ def base_controllers(rev: str) -> dict[str, Controller[Any]]:
     }
 
 
-def breakdown(repeat: int) -> dict[str, float]:
-    """Median µs of the parts of one ``paper`` step on the benchmark observation."""
+def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
+    """Median and least µs of the parts of one ``paper`` step on the benchmark observation."""
     controller = PaperController(PLATFORM)
     state = controller.initial_state()
     for k in range(20):
@@ -168,7 +168,7 @@ def breakdown(repeat: int) -> dict[str, float]:
     for _ in range(repeat):
         for name, call in parts.items():
             runs[name].append(min(timeit.repeat(call, number=200, repeat=1)) / 200)
-    return {name: statistics.median(times) * 1e6 for name, times in runs.items()}
+    return {name: (statistics.median(t) * 1e6, min(t) * 1e6) for name, t in runs.items()}
 
 
 def test_paper_step(benchmark: Any) -> None:
@@ -210,8 +210,8 @@ def main() -> int:
     if args.breakdown:
         parts = breakdown(args.repeat)
         print(f"median of {args.repeat} runs of 200 calls; load average {load_average()}")
-        for name, us in parts.items():
-            print(f"{name:40s} {us:8.1f} µs")
+        for name, (median, least) in parts.items():
+            print(f"{name:40s} median {median:8.1f} µs (least disturbed run {least:6.1f})")
         return 0
     calls = {name: warmed(make_controller(name, PLATFORM)) for name in controller_names()}
     if args.base:
@@ -227,7 +227,8 @@ def main() -> int:
             runs[name].append(min(timeit.repeat(call, number=200, repeat=1)) / 200)
     print(f"median of {args.repeat} runs of 200 steps; load average {load_average()}")
     for name, times in runs.items():
-        print(f"{name:22s} median {statistics.median(times) * 1e6:8.1f} µs per step")
+        median, least = statistics.median(times) * 1e6, min(times) * 1e6
+        print(f"{name:22s} median {median:8.1f} µs per step (least disturbed run {least:6.1f})")
     return 0
 
 

@@ -17,7 +17,6 @@ between points are ``math.dist`` of their coordinates.
 from __future__ import annotations
 
 import math
-from bisect import bisect_left, bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -87,34 +86,29 @@ def predict(
     velocities: list[XY] = []
     predicted: list[complex] = []
     a = params.smoothing
+    reach = params.match_m * (1.0 + 1e-9)
     points = [None if p is None else (p.real, p.imag) for p in ring]
-    # Tracks sorted along x, so each cluster only measures the tracks within `wide` along x: a
-    # track farther than that is farther than match_m (the margin covers math.dist's and the
-    # subtraction's rounding many times over), so it can be neither the nearest nor matched.
-    order = sorted(range(len(prev_c)), key=prev_c.__getitem__)
-    xs = [prev_c[k][0] for k in order]
     for member in clusters(points, params.join_m):
         # The centroid, summed left to right (the same on every Python version).
-        if len(member) == 1:
-            ((px, py),) = member
-            cx, cy = 0.0 + px, 0.0 + py  # exactly the loop below for one point
-        else:
-            sx = sy = 0.0
-            for px, py in member:
-                sx += px
-                sy += py
-            cx, cy = sx / len(member), sy / len(member)
+        sx = sy = 0.0
+        for px, py in member:
+            sx += px
+            sy += py
+        n = len(member)
+        cx, cy = sx / n, sy / n
         centroids.append((cx, cy))
         if not prev_c or dist(member[0], member[-1]) > params.max_width_m:
             velocities.append((0.0, 0.0))
             continue
-        # The nearest track (the first of equals), if within match_m.
-        wide = params.match_m * (1.0 + 1e-6) + 1e-9 * (abs(cx) + 1.0)
+        # The nearest track (the first of equals) if within match_m. A track farther than
+        # `reach` along x or y is farther than match_m (math.dist is faithful to far better
+        # than that margin), so it can be neither.
         j, nearest = -1, math.inf
-        for k in order[bisect_left(xs, cx - wide) : bisect_right(xs, cx + wide)]:
-            d_k = dist(prev_c[k], (cx, cy))
-            if d_k < nearest or (d_k == nearest and k < j):
-                j, nearest = k, d_k
+        for k, (tx, ty) in enumerate(prev_c):
+            if -reach < tx - cx < reach and -reach < ty - cy < reach:
+                d_k = dist((tx, ty), (cx, cy))
+                if d_k < nearest:
+                    j, nearest = k, d_k
         if nearest > params.match_m:
             velocities.append((0.0, 0.0))
             continue
