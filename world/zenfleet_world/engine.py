@@ -212,6 +212,8 @@ class WorldEngine:
         )
 
     def _mover_array(self) -> FloatArray:
+        if not self._tracks:
+            return np.zeros((0, 3))
         return np.array(self.movers(), dtype=np.float64).reshape(-1, 3)
 
     def poses(self) -> dict[str, tuple[float, float, float]]:

@@ -27,7 +27,6 @@ __all__ = [
     "close_segments",
     "inside_polygons",
     "is_small",
-    "pairs_within",
     "point_segment_distances",
     "polygon_signed_distances",
     "proximity",
@@ -283,9 +282,10 @@ class Proximity:
     disc_r: FloatArray
     segment_d2: FloatArray
     n_static: int
-    #: The last :meth:`disc_pairs` answer and its limit (a superset for smaller limits).
-    _last: list[tuple[float, IntArray, IntArray, FloatArray]] = field(
-        default_factory=list, repr=False
+    #: The last answer of :meth:`disc_pairs` / :meth:`segment_pairs` and its limit (a
+    #: superset for smaller limits), per table.
+    _last: dict[str, tuple[float, IntArray, IntArray, FloatArray]] = field(
+        default_factory=dict, repr=False
     )
 
     def disc_pairs(self, limit_m: float) -> tuple[IntArray, IntArray, FloatArray]:
@@ -294,16 +294,28 @@ class Proximity:
         The same answer whichever limits were asked before: a limit not above the previous
         one filters the previous (superset) answer instead of scanning the table again.
         """
+        return self._pairs("disc", self.disc_d2, limit_m)
+
+    def segment_pairs(self, limit_m: float) -> tuple[IntArray, IntArray]:
+        """``(body, segment)`` of every entry of ``segment_d2`` <= ``limit_m``², row-major
+        (answered like :meth:`disc_pairs`)."""
+        rows, cols, _ = self._pairs("segment", self.segment_d2, limit_m)
+        return rows, cols
+
+    def _pairs(
+        self, name: str, d2: FloatArray, limit_m: float
+    ) -> tuple[IntArray, IntArray, FloatArray]:
         limit2 = limit_m * limit_m
-        if self._last and limit_m <= self._last[0][0]:
-            _, rows, cols, values = self._last[0]
+        last = self._last.get(name)
+        if last is not None and limit_m <= last[0]:
+            _, rows, cols, values = last
             keep = values <= limit2
             return rows[keep], cols[keep], values[keep]
-        flat = np.flatnonzero(self.disc_d2 <= limit2)
-        rows = flat // self.disc_d2.shape[1]
-        cols = flat - rows * self.disc_d2.shape[1]
-        values = self.disc_d2.reshape(-1)[flat]
-        self._last[:] = [(limit_m, rows, cols, values)]
+        flat = np.flatnonzero(d2 <= limit2)
+        rows = flat // max(d2.shape[1], 1)
+        cols = flat - rows * d2.shape[1]
+        values = d2.reshape(-1)[flat]
+        self._last[name] = (limit_m, rows, cols, values)
         return rows, cols, values
 
 
@@ -356,14 +368,6 @@ def _segment_d2(
     ry *= ry
     rx += ry
     return rx
-
-
-def pairs_within(d2: FloatArray, limit_m: float) -> tuple[IntArray, IntArray]:
-    """Index pairs ``(row, column)`` (row-major order) of the entries of ``d2`` (R, C) m²
-    that are <= ``limit_m``²."""
-    flat = np.flatnonzero(d2 <= limit_m * limit_m)
-    row = flat // d2.shape[1]
-    return row, flat - row * d2.shape[1]
 
 
 def close_discs(

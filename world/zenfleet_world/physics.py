@@ -25,7 +25,6 @@ from zenfleet_world.geometry import (
     Proximity,
     close_discs,
     close_segments,
-    pairs_within,
 )
 from zenfleet_world.spatial import Grid
 
@@ -176,7 +175,11 @@ def clamp_wheels(wheels: FloatArray, max_wheel_speed_mps: FloatArray) -> FloatAr
         w = np.where(finite.all(axis=1, keepdims=True), w, 0.0)
     limit = np.asarray(max_wheel_speed_mps, dtype=np.float64)
     peak = np.abs(w).max(axis=1) if len(w) else np.zeros(0)
-    scale = np.where(peak > limit, limit / np.where(peak > 0.0, peak, 1.0), 1.0)
+    over = peak > limit
+    if not over.any():
+        # Nobody over the limit: every scale is 1 and w·1 == w exactly.
+        return np.array(w, dtype=np.float64)
+    scale = np.where(over, limit / np.where(peak > 0.0, peak, 1.0), 1.0)
     out: FloatArray = w * scale[:, None]
     return out
 
@@ -434,7 +437,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         c_sel = c_all[static_col]
         # Columns: static circles, then (skipping the bodies) the movers, as in ``discs``.
         cc = np.where(c_sel < k_static, c_sel, c_sel - n)
-        q_s, sg = pairs_within(near.segment_d2, float(reach.max()) + 2e-9)
+        q_s, sg = near.segment_pairs(float(reach.max()) + 2e-9)
         seg_keep = moving[q_s]
         pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, q_s[seg_keep], sg[seg_keep])
         # Body pairs i < j, either moving (row-major, so sorted as _body_pairs'), from the

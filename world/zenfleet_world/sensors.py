@@ -333,10 +333,8 @@ def _cast_dense(
     segments = geometry.segments
     if len(segments):
         sx, sy = geometry.segment_dx, geometry.segment_dy
-        lim_s = reach + (_EPS + 2e-9)
-        flat = np.flatnonzero(near.segment_d2 <= (lim_s * lim_s)[:, None])
-        b = flat // len(segments)
-        g = flat - b * len(segments)
+        # One limit (the largest reach): a superset of the pairs within each body's reach.
+        b, g = near.segment_pairs(float(reach.max()) + (_EPS + 2e-9))
         if len(b):
             seg = segments[g]
             ax = seg[:, 0:1] - rim_x[b]
