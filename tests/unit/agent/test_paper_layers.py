@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zenfleet_agent.paper_layers import arbitration, l0_motion, l1_avoidance, l2_goal
+from zenfleet_agent.paper_layers import arbitration, l0_motion, l1_avoidance, l2_goal, prediction
 
 DT = 0.05
 L = 0.3
@@ -268,3 +268,40 @@ def test_speed_reference_slows_near_obstacles_and_stops_inside_the_stop_distance
     assert arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=0.03, **kw) == 0.0
     assert 0.1 <= arbitration.speed_reference(heading_error_rad=0.0, d_ahead_m=0.3, **kw) < 0.4
     assert arbitration.speed_reference(heading_error_rad=2.0, d_ahead_m=math.inf, **kw) == 0.0
+
+
+def _ring(points: dict[int, tuple[float, float]]) -> list[complex | None]:
+    return [complex(*points[i]) if i in points else None for i in range(16)]
+
+
+def test_clusters_join_adjacent_echoes_and_across_the_ring_seam() -> None:
+    ring = [
+        None if p is None else (p.real, p.imag)
+        for p in _ring(
+            {15: (1.0, -0.1), 0: (1.0, 0.0), 1: (1.0, 0.1), 5: (0.0, 1.0), 8: (-1.0, 0.0)}
+        )
+    ]
+    runs = prediction.clusters(ring, join_m=0.3)
+    assert runs == [[(1.0, -0.1), (1.0, 0.0), (1.0, 0.1)], [(0.0, 1.0)], [(-1.0, 0.0)]]
+    # Too far apart to join: the seam stays open.
+    ring[15] = (1.0, -0.5)
+    assert len(prediction.clusters(ring, join_m=0.3)) == 4
+
+
+def test_prediction_extrapolates_a_mover_and_not_static_scenery() -> None:
+    params = prediction.PredictionParams()
+    tracks, static_tracks = None, None
+    for k in range(30):
+        x = 1.0 + 0.05 * k  # 1 m/s along +x at dt = 0.05 s
+        tracks, ahead = prediction.predict(
+            tracks, _ring({0: (x, 0.0), 1: (x, 0.1)}), dt_s=DT, params=params
+        )
+        static_tracks, still = prediction.predict(
+            static_tracks, _ring({0: (1.0, 0.0), 1: (1.0, 0.1)}), dt_s=DT, params=params
+        )
+    assert tracks is not None and static_tracks is not None
+    assert still == [] and static_tracks.velocities == ((0.0, 0.0),)
+    ((vx, vy),) = tracks.velocities
+    assert vx == pytest.approx(1.0, abs=1e-3) and vy == pytest.approx(0.0, abs=1e-9)
+    want = [complex(px + vx * h, py) for h in params.horizons_s for px, py in ((x, 0.0), (x, 0.1))]
+    assert ahead == pytest.approx(want)
