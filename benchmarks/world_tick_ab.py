@@ -81,6 +81,11 @@ def main(argv: list[str] | None = None) -> int:
         if key in cur:
             ratio = base[key] / cur[key] if cur[key] else float("nan")
             print(f"{key:42s} {base[key]:10.2f} {cur[key]:10.2f} {ratio:12.2f}x")
+    for name, variant in runs.items():
+        ratios = [run["compare"].get("ratio_median") for run in variant]  # type: ignore[attr-defined]
+        if all(isinstance(r, float) for r in ratios):
+            shown = ", ".join(f"{r:.1f}" for r in ratios)
+            print(f"IR-SIM ratio (by median) per round, {name}: {shown}")
     return 0
 
 

@@ -114,9 +114,7 @@ class _Arcs:
     same values, bit for bit."""
 
     def __init__(self, pose: FloatArray, wheels: FloatArray, wheel_base_m: FloatArray) -> None:
-        self.x = np.ascontiguousarray(pose[:, 0])
-        self.y = np.ascontiguousarray(pose[:, 1])
-        self.phi = np.ascontiguousarray(pose[:, 2])
+        self.x, self.y, self.phi = pose[:, 0], pose[:, 1], pose[:, 2]
         self.v = 0.5 * (wheels[:, 0] + wheels[:, 1])
         self.omega = (wheels[:, 0] - wheels[:, 1]) / wheel_base_m
         self.sin_phi = np.sin(self.phi)
@@ -412,12 +410,12 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     fixed = np.zeros(n, dtype=np.bool_) if frozen is None else np.asarray(frozen, dtype=np.bool_)
     contact = np.zeros(n, dtype=np.bool_)
     contacts: list[tuple[int, str | int]] = []
-    moving = ~fixed & (wheels != 0.0).any(axis=1)
+    moving = ~fixed & ((wheels[:, 0] != 0.0) | (wheels[:, 1] != 0.0))
     if n == 0 or not moving.any() or dt_s <= 0.0:
         return StepResult(pose=pose, contact=contact, contacts=contacts)
 
     extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
-    discs = np.concatenate([geometry.circles, extra], axis=0)
+    discs = np.concatenate([geometry.circles, extra], axis=0) if len(extra) else geometry.circles
     labels = geometry.circle_labels + tuple(extra_labels) + geometry.segment_labels
     path_m = 0.5 * np.abs(wheels[:, 0] + wheels[:, 1]) * dt_s
     reach = np.where(moving, path_m, 0.0) + radius + 1e-9
