@@ -400,7 +400,8 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     pair overlaps. A body that stops stays stopped for the rest of the step. Overlap is tested
     at substep ends, so a body grazing the tip of a segment may dip into it by at most ~3 % of
     its radius mid-substep; it can never cross a wall. Only pairs within reach of a body's
-    move (found on a grid) are tested. Deterministic: no randomness, fixed order.
+    move (found on a grid, or in dense distance tables for small scenes) are tested.
+    Deterministic: no randomness, fixed order.
     """
     pose = np.array(pose, dtype=np.float64).reshape(-1, 3)
     n = len(pose)

@@ -11,7 +11,10 @@ touching something.
 Cost grows with what each sensor can see, not with the size of the scene: candidate objects
 come from uniform grids (:mod:`zenfleet_world.spatial`), are kept per body when within its
 sensor reach, per sensor when within its range and (circles) its cone, and only then are the
-sensor's rays intersected with them.
+sensor's rays intersected with them. Small scenes (:func:`zenfleet_world.geometry.is_small`)
+whose bodies share one ring shape skip the per-sensor culling: every object within a body's
+reach (from the tick's :class:`~zenfleet_world.geometry.Proximity` tables) is intersected with
+all its rays at once, which is fewer, larger numpy calls and the same readings, bit for bit.
 """
 
 from __future__ import annotations
