@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from zenfleet_world import engine as engine_module
+from zenfleet_world import sensors as sensors_module
 from zenfleet_world.engine import BodyReading, WorldEngine
 from zenfleet_world.scenario import load_scenario, parse_scenario
 from zenfleet_world.sensors import cast_ranges
@@ -136,3 +138,31 @@ def test_unknown_ids_are_refused() -> None:
     with pytest.raises(KeyError, match="unknown agent id 'zz'"):
         engine.step({}, frozen=["zz"])
     assert engine.tick == 0
+
+
+@pytest.mark.parametrize("name", ["showcase", "circle8"])
+def test_small_scene_tables_do_not_change_a_run(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The engine's small-scene path (proximity tables shared by the sensors and the step)
+    and the culled path give the same run, bit for bit: readings, poses, contacts."""
+
+    def run() -> list[tuple[bytes, bytes, list[tuple[str, str]]]]:
+        engine = WorldEngine(load_scenario(name))
+        rng = np.random.default_rng(3)
+        out = []
+        for _ in range(150):
+            flat = engine.ranges_flat()
+            ids = engine.agent_ids
+            wheels = rng.uniform(0.0, 1.0, size=(len(ids), 2)).tolist()
+            contacts = engine.step(dict(zip(ids, map(tuple, wheels), strict=True)))
+            pose = np.array([engine.poses()[i] for i in ids])
+            out.append((flat.tobytes(), pose.tobytes(), contacts))
+        return out
+
+    probe = WorldEngine(load_scenario(name))
+    assert engine_module.is_small(probe.geometry, len(probe.agent_ids), len(probe.movers()))
+    small = run()
+    monkeypatch.setattr(engine_module, "is_small", lambda *_: False)
+    monkeypatch.setattr(sensors_module, "is_small", lambda *_: False)
+    culled = run()
+    assert small == culled
+    assert any(contacts for _, _, contacts in small)  # the runs exercise contacts
