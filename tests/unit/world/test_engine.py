@@ -8,6 +8,7 @@ import pytest
 from zenfleet_world import engine as engine_module
 from zenfleet_world import sensors as sensors_module
 from zenfleet_world.engine import BodyReading, WorldEngine
+from zenfleet_world.geometry import is_small
 from zenfleet_world.scenario import load_scenario, parse_scenario
 from zenfleet_world.sensors import cast_ranges
 
@@ -159,7 +160,7 @@ def test_small_scene_tables_do_not_change_a_run(name: str, monkeypatch: pytest.M
         return out
 
     probe = WorldEngine(load_scenario(name))
-    assert engine_module.is_small(probe.geometry, len(probe.agent_ids), len(probe.movers()))
+    assert is_small(probe.geometry, len(probe.agent_ids), len(probe.movers()))
     small = run()
     monkeypatch.setattr(engine_module, "is_small", lambda *_: False)
     monkeypatch.setattr(sensors_module, "is_small", lambda *_: False)
