@@ -8,7 +8,7 @@ paper: a goal latch (``arrived``), and a progress monitor that reports ``blocked
 when the robot made no progress for ``stuck_after_s`` (the U-trap).
 
 All the layers' internals are exposed in ``ControlOutput.arb`` (A, B, Δφ_OA, Δφ_DTG, φ_ref,
-v_ref) and ``wheels_ref_mps``; :attr:`PaperState.last` keeps the richer per-tick record.
+v_ref) and ``wheels_ref_mps``.
 """
 
 from __future__ import annotations
