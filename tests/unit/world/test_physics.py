@@ -300,3 +300,22 @@ def test_step_with_proximity_tables_equals_step_without(seed: int) -> None:
         contacts += len(a.contacts)
         pose = a.pose
     assert contacts > 10  # crowded enough that contacts are exercised
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_body_pairs_of_a_crowd_are_exactly_the_pairs_within_reach(seed: int) -> None:
+    """The many-body path (a sweep along x) against every pair tested directly."""
+    from zenfleet_world.physics import _DENSE_PAIRS_MAX, _body_pairs
+
+    rng = np.random.default_rng(seed)
+    n = _DENSE_PAIRS_MAX + 200
+    pose = np.column_stack([rng.uniform(0, 30, n), rng.uniform(0, 30, n), np.zeros(n)])
+    pose[: n // 10, 0] = pose[n // 10 : 2 * (n // 10), 0]  # shared x: ties in the sort
+    reach = rng.uniform(0.1, 0.6, n)
+    moving = rng.random(n) < 0.7
+    got = _body_pairs(pose, reach, moving, 2.0)
+    i, j = np.triu_indices(n, 1)
+    near = np.hypot(*(pose[i, :2] - pose[j, :2]).T) <= reach[i] + reach[j]
+    want = np.column_stack([i, j])[near & (moving[i] | moving[j])]
+    assert len(want) > 50  # the crowd is dense enough that the test means something
+    assert got.tolist() == want.tolist()
