@@ -26,7 +26,7 @@ from zenfleet_world.geometry import (
     close_discs,
     close_segments,
 )
-from zenfleet_world.spatial import expand
+from zenfleet_world.spatial import Grid
 
 __all__ = [
     "StepResult",
@@ -323,18 +323,10 @@ def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray, cell_m: 
         j = flat - i * n
         upper = i < j
         return np.column_stack([i[upper], j[upper]])
-    # Many bodies: a sweep along x. Every pair within reach has |x_i − x_j| <= reach_i +
-    # max(reach), so one sort and two searchsorted give a superset of candidates (fewer numpy
-    # calls than a grid built and queried per step); the exact test below decides, as before.
-    x = np.ascontiguousarray(xy[:, 0])
-    order = np.argsort(x, kind="stable")
-    x_sorted = x[order]
+    grid = Grid(xy - reach[:, None], xy + reach[:, None], cell_m=cell_m)
     mi = np.flatnonzero(moving)
-    window = reach[mi] + float(reach.max())
-    first = np.searchsorted(x_sorted, x[mi] - window, side="left")
-    last = np.searchsorted(x_sorted, x[mi] + window, side="right")
-    q, pos = expand(first, last - first)
-    i, j = mi[q], order[pos]
+    q, j = grid.query(xy[mi] - reach[mi, None], xy[mi] + reach[mi, None])
+    i = mi[q]
     keep = (i != j) & (np.hypot(*(xy[i] - xy[j]).T) <= reach[i] + reach[j])
     lo = np.minimum(i[keep], j[keep])
     hi = np.maximum(i[keep], j[keep])

@@ -35,7 +35,7 @@ from zenfleet_world.geometry import (
 )
 from zenfleet_world.noise import normals, uniforms
 from zenfleet_world.scenario import SensorSpec
-from zenfleet_world.spatial import PointBins, expand
+from zenfleet_world.spatial import Grid, expand
 
 __all__ = ["FaultTable", "RingTable", "apply_faults", "cast_flat", "cast_ranges", "ray_offsets"]
 
@@ -425,7 +425,7 @@ def cast_flat(
 
     # Discs: static circles, then bodies and movers (gridded afresh, they move).
     dynamic = np.concatenate([np.column_stack([centre, radius_m]), extra], axis=0)
-    # Static grids dilated by the sensing reach: one cell lookup per body finds its candidates.
+    # Grids dilated by the sensing reach: one cell lookup per body finds its candidates.
     far = float(reach.max()) + _EPS
     static_ok = float(reach.max()) <= geometry.sense_reach_m
     # One pass over both kinds of disc: static (index < K) and dynamic (index >= K).
@@ -443,9 +443,12 @@ def cast_flat(
         lim = reach[:, None] + dynamic[None, :, 2] + _EPS
         b_d, c_d = np.nonzero(dx * dx + dy * dy <= lim * lim)
     else:
-        # Every disc the test below can keep is within far + its radius of the centre.
-        bins = PointBins(dynamic[:, :2], reach_m=far + float(dynamic[:, 2].max()))
-        b_d, c_d = bins.neighbours(centre)
+        dyn_grid = Grid(
+            dynamic[:, :2] - dynamic[:, 2:3] - far,
+            dynamic[:, :2] + dynamic[:, 2:3] + far,
+            cell_m=geometry.cell_m,
+        )
+        b_d, c_d = dyn_grid.query_points(centre)
     b = np.concatenate([b_s, b_d])
     c = np.concatenate([c_s, c_d + n_static])
     # Squared distances against (reach + r + ε)²: no square root per candidate.

@@ -17,7 +17,7 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
-__all__ = ["Grid", "PointBins", "expand"]
+__all__ = ["Grid", "expand"]
 
 #: Upper bound on cells per axis, so that a huge arena with a small cell stays cheap.
 _MAX_CELLS_PER_AXIS: Final = 512
@@ -125,58 +125,6 @@ class Grid:
         n_items = self.starts[cell + 1] - first
         k, pos = expand(first, n_items)
         return q[k], self.items[pos]
-
-
-class PointBins:
-    """Points (K, 2) m binned one cell each, cells of edge at least ``reach_m``: the 3 × 3
-    cells around a query point then hold every point within ``reach_m`` of it (per axis).
-
-    For things that move (bodies, movers), rebuilt every tick: binning points is one sort,
-    where a :class:`Grid` of boxes dilated by the reach spreads each item over many cells.
-    """
-
-    def __init__(self, xy: FloatArray, *, reach_m: float) -> None:
-        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        self.size = len(xy)
-        self.origin: FloatArray = xy.min(axis=0) if self.size else np.zeros(2)
-        extent = float((xy.max(axis=0) - self.origin).max()) if self.size else 0.0
-        # A relative and an absolute slack: a pair exactly ``reach_m`` apart can never land
-        # two cells apart through rounding of the cell index.
-        reach = max(float(reach_m), 0.0) * (1.0 + 1e-9) + 1e-9
-        self.cell_m = max(reach, extent / _MAX_CELLS_PER_AXIS, 1e-6)
-        cells = np.floor((xy - self.origin) / self.cell_m).astype(np.intp)
-        self.shape = (
-            (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1) if self.size else (1, 1)
-        )
-        code = cells[:, 1] * self.shape[0] + cells[:, 0]
-        order = np.argsort(code, kind="stable")
-        self.items: IntArray = order.astype(np.intp)
-        self.starts: IntArray = np.searchsorted(
-            code[order], np.arange(self.shape[0] * self.shape[1] + 1)
-        ).astype(np.intp)
-
-    def neighbours(self, xy: FloatArray) -> tuple[IntArray, IntArray]:
-        """``(query, item)`` pairs: every binned point in the 3 × 3 cells around each query
-        point (Q, 2) — a superset of the points within ``reach_m``, each at most once."""
-        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        if self.size == 0 or len(xy) == 0:
-            empty = np.zeros(0, dtype=np.intp)
-            return empty, empty
-        nx, ny = self.shape
-        # Clamp in float first (a point far outside must not overflow the int cast); a point
-        # more than one cell outside has no neighbours.
-        cf = np.floor((xy - self.origin) / self.cell_m)
-        cf = np.minimum(np.maximum(cf, -2.0), np.array([nx + 1.0, ny + 1.0]))
-        c = cf.astype(np.intp)
-        offsets = np.arange(-1, 2, dtype=np.intp)
-        cx = (c[:, 0:1] + offsets[None, :])[:, None, :]  # (Q, 1, 3)
-        cy = (c[:, 1:2] + offsets[None, :])[:, :, None]  # (Q, 3, 1)
-        valid = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)  # (Q, 3, 3)
-        cell = np.where(valid, cy * nx + cx, 0).reshape(-1)
-        first = self.starts[cell]
-        count = np.where(valid.reshape(-1), self.starts[cell + 1] - first, 0)
-        row, pos = expand(first, count)
-        return row // 9, self.items[pos]
 
 
 def cell_size_for(reach_m: float) -> float:

@@ -304,7 +304,7 @@ def test_step_with_proximity_tables_equals_step_without(seed: int) -> None:
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_body_pairs_of_a_crowd_are_exactly_the_pairs_within_reach(seed: int) -> None:
-    """The many-body path (a sweep along x) against every pair tested directly."""
+    """The many-body path (a grid of the bodies) against every pair tested directly."""
     from zenfleet_world.physics import _DENSE_PAIRS_MAX, _body_pairs
 
     rng = np.random.default_rng(seed)

@@ -175,15 +175,15 @@ def test_matches_brute_force_on_random_scenes(seed: int) -> None:
         assert g.tolist() == pytest.approx(w, abs=1e-9)
 
 
-@pytest.mark.parametrize("binned", [False, True])
+@pytest.mark.parametrize("gridded", [False, True])
 @pytest.mark.parametrize("seed", range(4))
 def test_culled_cast_matches_brute_force_in_a_crowded_scene(
-    seed: int, binned: bool, monkeypatch: pytest.MonkeyPatch
+    seed: int, gridded: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Many obstacles, bodies and movers in a large arena: the grid culling drops nothing.
-    ``binned``: bodies and movers found through PointBins (the path of crowds) instead of the
-    dense table of a few bodies."""
-    if binned:
+    ``gridded``: bodies and movers found through the per-tick grid (the path of crowds)
+    instead of the dense table of a few bodies."""
+    if gridded:
         monkeypatch.setattr(sensors, "_DENSE_DISCS_MAX", 0)
     rng = np.random.default_rng(100 + seed)
     size = (24.0, 18.0)

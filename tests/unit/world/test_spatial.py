@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zenfleet_world.spatial import Grid, PointBins, expand
+from zenfleet_world.spatial import Grid, expand
 
 
 def test_expand() -> None:
@@ -49,33 +49,3 @@ def test_queries_find_every_overlapping_item(
         for k in range(n_items):
             if np.all(lo[k] - r <= pts[i]) and np.all(pts[i] <= hi[k] + r):
                 assert (i, k) in found
-
-
-@settings(max_examples=200, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    n_items=st.integers(0, 80),
-    n_queries=st.integers(0, 30),
-    reach=st.floats(0.0, 30.0),
-    spread=st.floats(0.01, 1e4),
-)
-def test_point_bins_find_every_point_within_reach_once(
-    seed: int, n_items: int, n_queries: int, reach: float, spread: float
-) -> None:
-    rng = np.random.default_rng(seed)
-    xy = rng.uniform(-spread, spread, (n_items, 2))
-    if n_items > 1:
-        xy[-1] = xy[0] + [reach, -reach]  # a pair exactly the reach apart on both axes
-    bins = PointBins(xy, reach_m=reach)
-    queries = np.concatenate(
-        [xy[: n_queries // 2], rng.uniform(-2 * spread, 2 * spread, (n_queries, 2))]
-    )
-    q, item = bins.neighbours(queries)
-    pairs = list(zip(q.tolist(), item.tolist(), strict=True))
-    assert len(pairs) == len(set(pairs))  # each point at most once per query
-    found = set(pairs)
-    for i, p in enumerate(queries):
-        for k in np.flatnonzero(np.all(np.abs(xy - p) <= reach, axis=1)):
-            assert (i, int(k)) in found
-    far_away = bins.neighbours(np.array([[1e300, -1e300]]))
-    assert len(far_away[0]) == 0
