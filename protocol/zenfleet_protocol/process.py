@@ -12,6 +12,7 @@ import os
 import select
 import signal
 import sys
+import time
 import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
@@ -86,27 +87,42 @@ class StopFlag:
         self._set = False
         self.reason = ""
         read_fd, write_fd = os.pipe()
+        os.set_blocking(read_fd, False)
         os.set_blocking(write_fd, False)
         self._read_fd, self._write_fd = read_fd, write_fd
-        weakref.finalize(self, _close_fds, read_fd, write_fd)
+        # Not at interpreter exit: a late signal or a daemon thread may still touch the flag,
+        # and the OS closes the pipe anyway.
+        weakref.finalize(self, _close_fds, read_fd, write_fd).atexit = False
 
     def set(self, reason: str = "stopped") -> None:
         if self._set:
             return
         self.reason = reason
         self._set = True
-        with suppress(OSError):  # pipe full (already woken) or closed at exit
+        with suppress(OSError):  # pipe full (already woken) or closed
             os.write(self._write_fd, b"\0")
 
     def is_set(self) -> bool:
         return self._set
 
     def wait(self, timeout_s: float | None = None) -> bool:
-        """Block until set or ``timeout_s`` passes; return whether it is set."""
-        if not self._set:
-            # select() resumes after a signal handler ran (PEP 475); the handler's write wakes it.
-            timeout = None if timeout_s is None else max(0.0, timeout_s)
-            select.select([self._read_fd], [], [], timeout)
+        """Block until set or ``timeout_s`` passes (None: forever; <= 0: do not block);
+        return whether it is set."""
+        deadline = None if timeout_s is None else time.monotonic() + max(0.0, timeout_s)
+        while not self._set:
+            left_ms = None if deadline is None else max(0.0, deadline - time.monotonic()) * 1e3
+            # poll(), unlike select(), takes any fd number; it resumes after a signal handler
+            # ran (PEP 475), and the handler's write wakes it. A poll object per call: two
+            # threads may wait on one flag.
+            waiter = select.poll()
+            waiter.register(self._read_fd, select.POLLIN)
+            if waiter.poll(left_ms) and not self._set:
+                # Woken but not set: a byte from another process sharing the pipe after a
+                # fork. Drain it, or every later wait would return at once.
+                with suppress(OSError):
+                    os.read(self._read_fd, 64)
+            if left_ms == 0.0:
+                break
         return self._set
 
 

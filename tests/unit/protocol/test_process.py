@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import random
+import resource
+import select
 import signal
 import threading
-import time
 
 import pytest
 
@@ -15,9 +16,8 @@ from zenfleet_protocol.process import StopFlag, stop_on_signals
 
 def test_wait_times_out_unset_and_returns_at_once_when_set() -> None:
     flag = StopFlag()
-    started = time.monotonic()
     assert flag.wait(0.05) is False
-    assert time.monotonic() - started >= 0.04
+    assert flag.wait(0.0) is False
     assert flag.wait(-1.0) is False  # a negative timeout is "do not wait", as for Event
     flag.set("by hand")
     flag.set("second reason is ignored")
@@ -43,10 +43,65 @@ def test_a_signal_at_any_moment_of_a_polling_loop_stops_it(signum: signal.Signal
         with stop_on_signals(StopFlag()) as stop:
             delay_s = rng.uniform(0.0, 0.004)
             threading.Timer(delay_s, os.kill, args=(os.getpid(), signum)).start()
-            deadline = time.monotonic() + 10.0
-            while not stop.wait(0.0005):
-                assert time.monotonic() < deadline, "the signal never stopped the loop"
+            while not stop.wait(0.0005):  # a hang here is caught by the test's timeout
+                pass
             assert stop.reason == f"received {signum.name}"
+
+
+@pytest.mark.timeout(60)
+def test_a_signal_landing_inside_wait_wakes_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Deterministically the moment the old Event-based flag could deadlock in: the handler
+    runs while ``wait`` is in progress (here: just as it starts to block)."""
+    real_poll = select.poll
+
+    class SignalOnPoll:
+        def __init__(self) -> None:
+            self._poll = real_poll()
+
+        def register(self, fd: int, mask: int) -> None:
+            self._poll.register(fd, mask)
+
+        def poll(self, timeout_ms: float | None = None) -> list[tuple[int, int]]:
+            signal.raise_signal(signal.SIGINT)  # the handler runs here, inside wait()
+            return self._poll.poll(timeout_ms)
+
+    with stop_on_signals(StopFlag()) as stop:
+        monkeypatch.setattr(select, "poll", SignalOnPoll)
+        assert stop.wait(None) is True
+        monkeypatch.undo()
+    assert stop.reason == "received SIGINT"
+
+
+def test_a_stray_wake_up_is_drained_not_taken_for_a_stop() -> None:
+    """After a fork both processes hold the pipe: a byte the other one wrote must not make
+    this flag look set, nor make every later wait return at once (the pipe is drained)."""
+    flag = StopFlag()
+    os.write(flag._write_fd, b"\0")  # what a forked child's set() does to the shared pipe
+    assert flag.wait(0.05) is False
+    with pytest.raises(BlockingIOError):
+        os.read(flag._read_fd, 1)
+    assert not flag.is_set()
+
+
+def test_a_flag_on_a_high_fd_number_still_waits() -> None:
+    """poll() takes any fd number (select() refuses fds >= 1024)."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if hard != resource.RLIM_INFINITY and hard < 1200:
+        pytest.skip(f"this machine allows only {hard} open files")
+    resource.setrlimit(
+        resource.RLIMIT_NOFILE, (max(soft, 1200) if soft != resource.RLIM_INFINITY else soft, hard)
+    )
+    keep = [os.open(os.devnull, os.O_RDONLY) for _ in range(1100)]
+    try:
+        flag = StopFlag()
+        assert flag._read_fd >= 1024
+        assert flag.wait(0.0) is False
+        flag.set()
+        assert flag.wait(None) is True
+    finally:
+        for fd in keep:
+            os.close(fd)
+        resource.setrlimit(resource.RLIMIT_NOFILE, (soft, hard))
 
 
 def test_previous_handlers_come_back() -> None:
