@@ -255,7 +255,9 @@ class WorldEngine:
             flat = self.ranges_flat()
             counts = self._rings.body_count
             n = len(self._ids)
-            if n and bool((counts == counts[0]).all()):
+            if n == 0:
+                ranges = []  # a world without bodies (yet): agents may still join
+            elif bool((counts == counts[0]).all()):
                 # Same ring on every body: one (N, S) view, one tolist, a tuple per row.
                 ranges = list(map(tuple, flat.reshape(n, int(counts[0])).tolist()))
             else:

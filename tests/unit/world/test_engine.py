@@ -141,6 +141,23 @@ def test_unknown_ids_are_refused() -> None:
     assert engine.tick == 0
 
 
+@pytest.mark.parametrize("movers", [False, True])
+def test_a_world_without_bodies_ticks_and_takes_a_joiner(movers: bool) -> None:
+    """No agent slots (agents only join later), with or without movers: sensing and stepping
+    an empty fleet work, and a joiner is then sensed like any body."""
+    text = 'name = "empty"\n[world]\nsize = [8.0, 6.0]\n'
+    if movers:
+        text += "[[movers]]\nradius = 0.3\nspeed = 0.4\npath = [[1.0, 1.0], [7.0, 1.0]]\n"
+    engine = WorldEngine(parse_scenario(text, source="empty.toml"))
+    for _ in range(3):
+        assert engine.sense() == {}
+        engine.step({})
+    assert engine.tick == 3
+    spec = engine.admit("late")
+    readings = engine.sense()
+    assert list(readings) == ["late"] and len(readings["late"].ranges) == spec.sensors.count
+
+
 @pytest.mark.parametrize("name", ["showcase", "circle8"])
 def test_small_scene_tables_do_not_change_a_run(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """The engine's small-scene path (proximity tables shared by the sensors and the step)
