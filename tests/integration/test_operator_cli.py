@@ -8,6 +8,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -250,14 +251,23 @@ def test_logs_prints_and_tails_records(fleet: Fleet) -> None:
     assert missing.returncode == 1
     _one_line_error(missing, "zz")
 
-    with subprocess.Popen(
-        [sys.executable, "-m", "zenfleet", "operator", "logs", "a1", "--tail", *fleet.bus],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd=REPO,
-        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
-    ) as tail:
+    # stderr to a file: a pipe nobody reads while stdout is being read could fill and block it.
+    with (
+        tempfile.TemporaryFile("w+") as errors,
+        subprocess.Popen(
+            [sys.executable, "-m", "zenfleet", "operator", "logs", "a1", "--tail", *fleet.bus],
+            stdout=subprocess.PIPE,
+            stderr=errors,
+            text=True,
+            cwd=REPO,
+            env={**os.environ, "PYTHONFAULTHANDLER": "1"},
+        ) as tail,
+    ):
+
+        def stderr_text() -> str:
+            errors.seek(0)
+            return errors.read()
+
         try:
             assert tail.stdout is not None
             seen: list[int] = []
@@ -269,12 +279,12 @@ def test_logs_prints_and_tails_records(fleet: Fleet) -> None:
             tail.send_signal(signal.SIGINT)
             # Keep draining its output: a full pipe would block the printing process.
             try:
-                _, stderr = tail.communicate(timeout=30)
+                tail.communicate(timeout=30)
             except subprocess.TimeoutExpired:
                 tail.send_signal(signal.SIGABRT)  # faulthandler prints where it is stuck
-                _, stderr = tail.communicate(timeout=10)
-                pytest.fail(f"logs --tail did not stop on SIGINT; its threads:\n{stderr}")
-            assert tail.returncode == 0, stderr
+                tail.communicate(timeout=10)
+                pytest.fail(f"logs --tail did not stop on SIGINT; its threads:\n{stderr_text()}")
+            assert tail.returncode == 0, stderr_text()
         finally:
             if tail.poll() is None:
                 tail.kill()
