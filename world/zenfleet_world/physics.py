@@ -61,27 +61,44 @@ def wrap_angle(angle_rad: FloatArray) -> FloatArray:
     return out
 
 
+def _arc(
+    v: FloatArray,
+    omega: FloatArray,
+    phi: FloatArray,
+    *,
+    sin_phi: FloatArray,
+    cos_phi: FloatArray,
+    t: float | FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Eq. 1 integrated exactly over ``t``: the displacement (dx, dy) and the heading φ + ωt
+    (not wrapped) of bodies at speed ``v`` and turn rate ``omega`` from heading ``phi``
+    (whose sine and cosine the caller passes: they serve both branches and may be reused).
+
+    Arc: R·(sin(φ+θ) − sin φ), −R·(cos(φ+θ) − cos φ) with R = v/ω, θ = ω·t; a straight line
+    where |θ| is below ``_STRAIGHT_EPS``.
+    """
+    theta = omega * t
+    straight = np.abs(theta) < _STRAIGHT_EPS
+    any_straight = bool(straight.any())
+    safe_theta = np.where(straight, 1.0, theta) if any_straight else theta
+    head = phi + theta
+    vdt = v * t
+    dx = vdt * (np.sin(head) - sin_phi) / safe_theta
+    dy = vdt * (cos_phi - np.cos(head)) / safe_theta
+    if any_straight:
+        dx = np.where(straight, vdt * cos_phi, dx)
+        dy = np.where(straight, vdt * sin_phi, dy)
+    return dx, dy, head
+
+
 def _integrate(
     pose: FloatArray, wheels: FloatArray, wheel_base_m: FloatArray, dt_s: float | FloatArray
 ) -> FloatArray:
     """:func:`integrate_unicycle` with a scalar or per-body (N,) duration."""
     v = 0.5 * (wheels[:, 0] + wheels[:, 1])
     omega = (wheels[:, 0] - wheels[:, 1]) / wheel_base_m
-    theta = omega * dt_s
     phi = pose[:, 2]
-    straight = np.abs(theta) < _STRAIGHT_EPS
-    any_straight = bool(straight.any())
-    safe_theta = np.where(straight, 1.0, theta) if any_straight else theta
-    # Exact arc: R·(sin(φ+θ) − sin φ), −R·(cos(φ+θ) − cos φ) with R = v/ω, θ = ω·dt.
-    # sin φ and cos φ serve both branches (same values as computing them again).
-    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
-    head = phi + theta
-    vdt = v * dt_s
-    dx = vdt * (np.sin(head) - sin_phi) / safe_theta
-    dy = vdt * (cos_phi - np.cos(head)) / safe_theta
-    if any_straight:
-        dx = np.where(straight, vdt * cos_phi, dx)
-        dy = np.where(straight, vdt * sin_phi, dy)
+    dx, dy, head = _arc(v, omega, phi, sin_phi=np.sin(phi), cos_phi=np.cos(phi), t=dt_s)
     out = np.empty_like(pose, dtype=np.float64)
     out[:, 0] = pose[:, 0] + dx
     out[:, 1] = pose[:, 1] + dy
@@ -130,17 +147,7 @@ class _Arcs:
         else:
             omega, sin_phi, cos_phi = self.omega[idx], self.sin_phi[idx], self.cos_phi[idx]
             phi, v, x, y = self.phi[idx], self.v[idx], self.x[idx], self.y[idx]
-        theta = omega * t
-        straight = np.abs(theta) < _STRAIGHT_EPS
-        any_straight = bool(straight.any())
-        safe_theta = np.where(straight, 1.0, theta) if any_straight else theta
-        head = phi + theta
-        vdt = v * t
-        dx = vdt * (np.sin(head) - sin_phi) / safe_theta
-        dy = vdt * (cos_phi - np.cos(head)) / safe_theta
-        if any_straight:
-            dx = np.where(straight, vdt * cos_phi, dx)
-            dy = np.where(straight, vdt * sin_phi, dy)
+        dx, dy, head = _arc(v, omega, phi, sin_phi=sin_phi, cos_phi=cos_phi, t=t)
         out = np.empty((len(x), 2))
         out[:, 0] = x + dx
         out[:, 1] = y + dy
