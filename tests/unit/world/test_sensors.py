@@ -42,6 +42,44 @@ def layout(
     )
 
 
+def random_obstacles(
+    rng: np.random.Generator,
+    *,
+    size: tuple[float, float],
+    counts: tuple[int, int, int],
+    span_m: tuple[float, float, float],
+) -> list[str]:
+    """Scenario TOML bodies of random obstacles in a ``size`` arena: ``counts`` circles,
+    segments and polygons; ``span_m`` the largest circle radius, segment extent per axis and
+    triangle side. Every third polygon is clockwise, every third a non-convex arrow head."""
+    (w, h), (n_circles, n_segments, n_polygons) = size, counts
+    max_radius, segment_span, polygon_span = span_m
+    obstacles = []
+    for _ in range(n_circles):
+        cx, cy = rng.uniform(0.5, w - 0.5), rng.uniform(0.5, h - 0.5)
+        obstacles.append(
+            f'type = "circle"\ncenter = [{cx}, {cy}]\nradius = {rng.uniform(0.05, max_radius)}'
+        )
+    for _ in range(n_segments):
+        x1, y1 = rng.uniform(0.5, w - 0.5), rng.uniform(0.5, h - 0.5)
+        x2 = x1 + rng.uniform(-segment_span, segment_span)
+        y2 = y1 + rng.uniform(-segment_span, segment_span)
+        obstacles.append(f'type = "segment"\nstart = [{x1}, {y1}]\nend = [{x2}, {y2}]')
+    for i in range(n_polygons):
+        px, py = rng.uniform(1, w - 2), rng.uniform(1, h - 2)
+        pts = [
+            [px, py],
+            [px + rng.uniform(0.3, polygon_span), py],
+            [px + 0.5, py + rng.uniform(0.3, polygon_span)],
+        ]
+        if i % 3 == 1:
+            pts = pts[::-1]  # clockwise
+        elif i % 3 == 2:  # non-convex (an arrow head), both sides kept
+            pts = [[px, py], [px + 2.0, py + 1.0], [px, py + 2.0], [px + 0.8, py + 1.0]]
+        obstacles.append(f'type = "polygon"\npoints = {pts}')
+    return obstacles
+
+
 def scene(obstacles: list[str], size: tuple[float, float] = (8.0, 6.0)) -> Scenario:
     text = f'name = "t"\n[world]\nsize = [{size[0]}, {size[1]}]\n' + "".join(
         f"[[obstacles]]\n{o}\n" for o in obstacles
@@ -187,24 +225,7 @@ def test_culled_cast_matches_brute_force_in_a_crowded_scene(
         monkeypatch.setattr(sensors, "_DENSE_DISCS_MAX", 0)
     rng = np.random.default_rng(100 + seed)
     size = (24.0, 18.0)
-    obstacles = []
-    for _ in range(60):
-        cx, cy = rng.uniform(0.5, 23.5), rng.uniform(0.5, 17.5)
-        obstacles.append(
-            f'type = "circle"\ncenter = [{cx}, {cy}]\nradius = {rng.uniform(0.05, 1.5)}'
-        )
-    for _ in range(20):
-        x1, y1 = rng.uniform(0.5, 23.5), rng.uniform(0.5, 17.5)
-        x2, y2 = x1 + rng.uniform(-6, 6), y1 + rng.uniform(-6, 6)
-        obstacles.append(f'type = "segment"\nstart = [{x1}, {y1}]\nend = [{x2}, {y2}]')
-    for i in range(12):
-        px, py = rng.uniform(1, 22), rng.uniform(1, 16)
-        pts = [[px, py], [px + rng.uniform(0.3, 3), py], [px + 0.5, py + rng.uniform(0.3, 3)]]
-        if i % 3 == 1:
-            pts = pts[::-1]  # clockwise
-        elif i % 3 == 2:  # non-convex (an arrow head), both sides kept
-            pts = [[px, py], [px + 2.0, py + 1.0], [px, py + 2.0], [px + 0.8, py + 1.0]]
-        obstacles.append(f'type = "polygon"\npoints = {pts}')
+    obstacles = random_obstacles(rng, size=size, counts=(60, 20, 12), span_m=(1.5, 6.0, 3.0))
     scenario = scene(obstacles, size=size)
     n = 40
     pose = np.column_stack(
@@ -242,24 +263,7 @@ def test_dense_and_culled_casts_agree_bit_for_bit_and_match_brute_force(
     touching each other and obstacles, movers)."""
     rng = np.random.default_rng(300 + seed)
     size = (12.0, 9.0)
-    obstacles = []
-    for _ in range(25):
-        cx, cy = rng.uniform(0.5, 11.5), rng.uniform(0.5, 8.5)
-        obstacles.append(
-            f'type = "circle"\ncenter = [{cx}, {cy}]\nradius = {rng.uniform(0.05, 1.0)}'
-        )
-    for _ in range(8):
-        x1, y1 = rng.uniform(0.5, 11.5), rng.uniform(0.5, 8.5)
-        x2, y2 = x1 + rng.uniform(-3, 3), y1 + rng.uniform(-3, 3)
-        obstacles.append(f'type = "segment"\nstart = [{x1}, {y1}]\nend = [{x2}, {y2}]')
-    for i in range(6):
-        px, py = rng.uniform(1, 10), rng.uniform(1, 7)
-        pts = [[px, py], [px + rng.uniform(0.3, 2), py], [px + 0.5, py + rng.uniform(0.3, 2)]]
-        if i % 3 == 1:
-            pts = pts[::-1]
-        elif i % 3 == 2:
-            pts = [[px, py], [px + 2.0, py + 1.0], [px, py + 2.0], [px + 0.8, py + 1.0]]
-        obstacles.append(f'type = "polygon"\npoints = {pts}')
+    obstacles = random_obstacles(rng, size=size, counts=(25, 8, 6), span_m=(1.0, 3.0, 2.0))
     scenario = scene(obstacles, size=size)
     geometry = build_geometry(scenario)
     n = 30
@@ -282,7 +286,7 @@ def test_dense_and_culled_casts_agree_bit_for_bit_and_match_brute_force(
         )
         for b in range(n)
     ]
-    movers = np.array([[float(rng.uniform(0, 12)), float(rng.uniform(0, 9)), 0.3]] * 3)
+    movers = np.column_stack([rng.uniform(0, 12, 3), rng.uniform(0, 9, 3), [0.2, 0.3, 0.45]])
     monkeypatch.setattr(sensors, "_FORCE_DENSE", True)
     dense = cast_ranges(geometry, pose, radius, layouts, extra_circles=movers)
     monkeypatch.setattr(sensors, "_FORCE_DENSE", False)
