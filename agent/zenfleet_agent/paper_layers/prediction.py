@@ -6,8 +6,14 @@ sensors whose points lie within ``join_m`` of each other), a cluster no wider th
 ``max_width_m`` (a body, not a wall) is matched to the nearest cluster of the last tick, and
 its centroid velocity is smoothed over ticks. A cluster faster than ``min_speed_mps`` is a
 mover: its points are also placed where it will be after each of ``horizons_s``, and L1
-avoids those predicted points like any other. Static scenery does not move, so apart from
-centroid jitter it adds nothing; with ``horizons_s = ()`` the layer is the paper's alone.
+avoids those predicted points like any other; with ``horizons_s = ()`` the layer is the
+paper's alone.
+
+Known weakness (measured, docs/benchmarks.md "Why clutter fails"): static scenery *does* look
+like it moves here — an echo is placed on its sensor's axis, so the echo of a static surface
+slides with the robot — and in static clutter ~80 % of the clusters pass as movers
+(``benchmarks/prediction_phantoms.py``). Every fix tried so far also lost the paper's
+moving-obstacle experiment, so the tracker is kept as it is until one does not.
 
 Plain Python floats throughout: a ring has at most a few dozen echoes, where numpy's per-call
 cost dominates. A world point is a ``complex`` x + iy (as in :mod:`.l1_avoidance`); distances
