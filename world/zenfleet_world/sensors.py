@@ -19,7 +19,7 @@ all its rays at once, which is fewer, larger numpy calls and the same readings, 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -231,28 +231,81 @@ def _to_sensors(
     return table.ring_sensor[pos], item[k]
 
 
-def _rim_points(table: RingTable, pose: FloatArray, radius_m: FloatArray) -> FloatArray:
-    """(S, 2) rim point of every sensor (the same arithmetic as :func:`cast_flat`)."""
-    counts = table.body_count
-    cs = np.repeat(np.cos(pose[:, 2]), counts)
-    ss = np.repeat(np.sin(pose[:, 2]), counts)
-    axis = np.stack(
-        [
-            cs * table.sensor_cos - ss * table.sensor_sin,
-            ss * table.sensor_cos + cs * table.sensor_sin,
-        ],
-        axis=1,
-    )
-    out: FloatArray = (
-        np.repeat(pose[:, :2], counts, axis=0) + np.repeat(radius_m, counts)[:, None] * axis
-    )
-    return out
+def _rims_and_rays(
+    table: RingTable, pose: FloatArray, radius_m: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(rim_x, rim_y, dir_x, dir_y)``: the world-frame rim point (S,) m of every sensor and
+    the unit direction (T,) of every ray, bodies in order.
+
+    The body-frame unit vectors (built once) are rotated by each heading: two trig calls per
+    body instead of per sensor and per ray. When every body has the same numbers of sensors
+    and rays, per-body values broadcast over (N, S) and (N, S·R) views; otherwise they are
+    spread with ``repeat`` (a body's sensors and rays are contiguous). Both do the same
+    products in the same order, so the same bits.
+    """
+    cos_b = np.cos(pose[:, 2])
+    sin_b = np.sin(pose[:, 2])
+    n = len(pose)
+    if table.uniform_sensors:
+        cs, ss = cos_b[:, None], sin_b[:, None]
+        cr, sr = cs, ss
+        x, y, r = pose[:, 0:1], pose[:, 1:2], radius_m[:, None]
+        scos = table.sensor_cos.reshape(n, -1)
+        ssin = table.sensor_sin.reshape(n, -1)
+        rcos = table.ray_cos.reshape(n, -1)
+        rsin = table.ray_sin.reshape(n, -1)
+    else:
+        counts = table.body_count
+        cs, ss = np.repeat(cos_b, counts), np.repeat(sin_b, counts)
+        cr, sr = np.repeat(cos_b, table.body_rays), np.repeat(sin_b, table.body_rays)
+        x, y, r = (
+            np.repeat(pose[:, 0], counts),
+            np.repeat(pose[:, 1], counts),
+            np.repeat(radius_m, counts),
+        )
+        scos, ssin = table.sensor_cos, table.sensor_sin
+        rcos, rsin = table.ray_cos, table.ray_sin
+    axis_x = cs * scos - ss * ssin
+    axis_y = ss * scos + cs * ssin
+    rim_x: FloatArray = (x + r * axis_x).reshape(-1)
+    rim_y: FloatArray = (y + r * axis_y).reshape(-1)
+    if table.rays_on_axes:
+        # One ray per cone, on the axis: the same unit vectors, so the same directions.
+        return rim_x, rim_y, axis_x.reshape(-1), axis_y.reshape(-1)
+    dir_x: FloatArray = (cr * rcos - sr * rsin).reshape(-1)
+    dir_y: FloatArray = (sr * rcos + cr * rsin).reshape(-1)
+    return rim_x, rim_y, dir_x, dir_y
 
 
-def _to_rays(table: RingTable, sensor: IntArray, item: IntArray) -> tuple[IntArray, IntArray]:
-    """Expand (sensor, item) pairs to (ray, item) pairs over each sensor's rays."""
+def _sensor_rays(
+    table: RingTable, sensor: IntArray, dir_x: FloatArray, dir_y: FloatArray
+) -> tuple[IntArray, Callable[[FloatArray], FloatArray], FloatArray, FloatArray]:
+    """Every ray of each (sensor, item) pair: ``(ray, spread, ray_dir_x, ray_dir_y)``.
+
+    ``ray`` holds the rays' indices, ``ray_dir_x/y`` their directions, and ``spread`` maps a
+    per-pair array (P,) to the rays' shape, so per-ray arithmetic is written once for both
+    layouts: (R, P) blocks when every sensor has R rays (ray j of every pair in one
+    contiguous row: numpy's inner loops then run over P, not over R), else flat (M,) arrays
+    expanded over each sensor's rays.
+    """
+    n_r = table.uniform_rays
+    if n_r:
+        ray = sensor[None, :] * n_r + np.arange(n_r, dtype=np.intp)[:, None]
+        by_ray_x = np.ascontiguousarray(dir_x.reshape(-1, n_r).T)
+        by_ray_y = np.ascontiguousarray(dir_y.reshape(-1, n_r).T)
+        return ray, _as_row, np.take(by_ray_x, sensor, axis=1), np.take(by_ray_y, sensor, axis=1)
     k, ray = expand(table.sensor_first_ray[sensor], table.sensor_rays[sensor])
-    return ray, item[k]
+
+    def spread(per_pair: FloatArray) -> FloatArray:
+        out: FloatArray = per_pair[k]
+        return out
+
+    return ray, spread, dir_x[ray], dir_y[ray]
+
+
+def _as_row(per_pair: FloatArray) -> FloatArray:
+    out: FloatArray = per_pair[None, :]
+    return out
 
 
 def _cast_dense(
@@ -278,27 +331,9 @@ def _cast_dense(
     n = len(pose)
     n_s = int(table.body_count[0])
     n_r = table.uniform_rays
-    # Contiguous columns: numpy broadcasts them several times faster than strided views.
-    x, y, phi = pose.T.copy()
-    cos_b = np.cos(phi)[:, None]
-    sin_b = np.sin(phi)[:, None]
-    scos = table.sensor_cos.reshape(n, n_s)
-    ssin = table.sensor_sin.reshape(n, n_s)
-    rad = radius_m[:, None]
-    axis_x = cos_b * scos - sin_b * ssin
-    axis_y = sin_b * scos + cos_b * ssin
-    rim_x = x[:, None] + rad * axis_x
-    rim_y = y[:, None] + rad * axis_y
-    if table.rays_on_axes:
-        # One ray per cone, on the axis: the same unit vectors, so the same directions.
-        dir_x, dir_y = axis_x[:, :, None], axis_y[:, :, None]
-    else:
-        rcos = table.ray_cos.reshape(n, n_s, n_r)
-        rsin = table.ray_sin.reshape(n, n_s, n_r)
-        cos_r = cos_b[:, :, None]
-        sin_r = sin_b[:, :, None]
-        dir_x = cos_r * rcos - sin_r * rsin
-        dir_y = sin_r * rcos + cos_r * rsin
+    flat_rim_x, flat_rim_y, flat_dir_x, flat_dir_y = _rims_and_rays(table, pose, radius_m)
+    rim_x, rim_y = flat_rim_x.reshape(n, n_s), flat_rim_y.reshape(n, n_s)
+    dir_x, dir_y = flat_dir_x.reshape(n, n_s, n_r), flat_dir_y.reshape(n, n_s, n_r)
     reach = radius_m + table.body_range
     dist = np.full((n, n_s, n_r), np.inf)
 
@@ -398,25 +433,7 @@ def cast_flat(
             geometry, table, pose, radius_m, extra, exclude_self=exclude_self, near=near
         )
         return _finish(geometry, table, pose, radius_m, dist)
-    # Directions by rotating the body-relative unit vectors (built once) by each heading:
-    # two trig calls per body instead of per sensor and per ray. A body's sensors and rays are
-    # contiguous, so per-body values are spread with repeat (much cheaper than a gather).
-    counts = table.body_count
-    cos_b = np.cos(pose[:, 2])
-    sin_b = np.sin(pose[:, 2])
-    cs, ss = np.repeat(cos_b, counts), np.repeat(sin_b, counts)
-    axis = np.stack(
-        [
-            cs * table.sensor_cos - ss * table.sensor_sin,
-            ss * table.sensor_cos + cs * table.sensor_sin,
-        ],
-        axis=1,
-    )
-    rim = np.repeat(pose[:, :2], counts, axis=0) + np.repeat(radius_m, counts)[:, None] * axis
-    cr, sr = np.repeat(cos_b, table.body_rays), np.repeat(sin_b, table.body_rays)
-    direction = np.stack(
-        [cr * table.ray_cos - sr * table.ray_sin, sr * table.ray_cos + cr * table.ray_sin], axis=1
-    )
+    rim_x, rim_y, dir_x, dir_y = _rims_and_rays(table, pose, radius_m)
     dist = np.full(len(table.ray_sensor), np.inf)
     reach = radius_m + table.body_range
     centre = pose[:, :2]
@@ -462,20 +479,25 @@ def cast_flat(
     # Per (sensor, disc) pair what all its rays share — the rim-to-centre vector and
     # |m|² − r² — then per ray only b = m·d; the nearest root -b - sqrt(b² − c), 0 inside.
     disc_ = circles[c]
-    mx = rim[s, 0] - disc_[:, 0]
-    my = rim[s, 1] - disc_[:, 1]
+    mx = rim_x[s] - disc_[:, 0]
+    my = rim_y[s] - disc_[:, 1]
     cterm = mx * mx + my * my - disc_[:, 2] * disc_[:, 2]
     reach_s = table.sensor_range[s] + disc_[:, 2]
     in_range = mx * mx + my * my <= reach_s * reach_s + _EPS
     s, mx, my, cterm = s[in_range], mx[in_range], my[in_range], cterm[in_range]
-    k, ray = expand(table.sensor_first_ray[s], table.sensor_rays[s])
-    if len(ray):
-        bk = mx[k] * direction[ray, 0] + my[k] * direction[ray, 1]
-        ck = cterm[k]
+    ray, spread, dx, dy = _sensor_rays(table, s, dir_x, dir_y)
+    if ray.size:
+        bk = spread(mx) * dx + spread(my) * dy
+        ck = spread(cterm)
         root = bk * bk - ck
-        t_near = -bk - np.sqrt(np.maximum(root, 0.0))
-        hit = (root >= 0.0) & (t_near >= 0.0)
-        np.minimum.at(dist, ray, np.where(ck <= 0.0, 0.0, np.where(hit, t_near, np.inf)))
+        # Most rays miss: the root (and the hit distance) only where the ray meets the circle.
+        # A rim point inside (or on) a circle (c <= 0) reads 0 on all its rays; those rays all
+        # meet it (b² − c >= 0), so they are among ``meets``.
+        meets = np.flatnonzero(root >= 0.0)
+        t_near = -bk.reshape(-1)[meets] - np.sqrt(root.reshape(-1)[meets])
+        inside = np.broadcast_to(ck, bk.shape).reshape(-1)[meets] <= 0.0
+        take = inside | (t_near >= 0.0)
+        np.minimum.at(dist, ray.reshape(-1)[meets[take]], np.where(inside, 0.0, t_near)[take])
 
     # Segments: walls, thin walls and polygon edges.
     segments = geometry.segments
@@ -487,15 +509,15 @@ def cast_flat(
     keep = _point_segment_sq(centre[b], segments[g]) <= lim * lim
     s, g = _to_sensors(table, pose, b[keep], g[keep], geometry.segment_discs)
     lim = table.sensor_range[s] + _EPS
-    keep = _point_segment_sq(rim[s], segments[g]) <= lim * lim
+    keep = _point_segment_sq(np.column_stack([rim_x[s], rim_y[s]]), segments[g]) <= lim * lim
     # A ray from outside enters a convex polygon through an edge that faces it: an edge whose
     # line has the rim point strictly on the polygon's side is never the nearest hit (a rim
     # point inside the polygon reads 0 anyway, below).
     if geometry.polygons:
         side = geometry.segment_side[g]
         seg = segments[g]
-        facing = (seg[:, 2] - seg[:, 0]) * (rim[s, 1] - seg[:, 1]) - (seg[:, 3] - seg[:, 1]) * (
-            rim[s, 0] - seg[:, 0]
+        facing = (seg[:, 2] - seg[:, 0]) * (rim_y[s] - seg[:, 1]) - (seg[:, 3] - seg[:, 1]) * (
+            rim_x[s] - seg[:, 0]
         )
         keep &= side * facing <= 0.0
     s, g = s[keep], g[keep]
@@ -503,23 +525,23 @@ def cast_flat(
     # only the determinant and u (solving rim + t·d = a + u·(b − a) by Cramer's rule). A ray
     # parallel to its segment misses it.
     seg = segments[g]
-    ax = seg[:, 0] - rim[s, 0]
-    ay = seg[:, 1] - rim[s, 1]
+    ax = seg[:, 0] - rim_x[s]
+    ay = seg[:, 1] - rim_y[s]
     sx = seg[:, 2] - seg[:, 0]
     sy = seg[:, 3] - seg[:, 1]
     num_t = ax * sy - ay * sx
-    k, ray = expand(table.sensor_first_ray[s], table.sensor_rays[s])
-    if len(ray):
-        dx, dy = direction[ray, 0], direction[ray, 1]
-        sxk, syk, axk, ayk = sx[k], sy[k], ax[k], ay[k]
+    ray, spread, dx, dy = _sensor_rays(table, s, dir_x, dir_y)
+    if ray.size:
+        sxk, syk, axk, ayk = spread(sx), spread(sy), spread(ax), spread(ay)
         denom = dx * syk - dy * sxk
         parallel = denom == 0.0
         safe = np.where(parallel, 1.0, denom)
-        t = num_t[k] / safe
+        t = spread(num_t) / safe
         u = (axk * dy - ayk * dx) / safe
-        hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
-        np.minimum.at(dist, ray, np.where(hit, t, np.inf))
-    return _finish(geometry, table, pose, radius_m, dist, rim=rim)
+        # Few rays hit a segment: scatter just those hits.
+        hits = np.flatnonzero(~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0))
+        np.minimum.at(dist, ray.reshape(-1)[hits], t.reshape(-1)[hits])
+    return _finish(geometry, table, pose, radius_m, dist, rim=(rim_x, rim_y))
 
 
 def _finish(
@@ -529,11 +551,11 @@ def _finish(
     radius_m: FloatArray,
     dist: FloatArray,
     *,
-    rim: FloatArray | None = None,
+    rim: tuple[FloatArray, FloatArray] | None = None,
 ) -> FloatArray:
     """Readings (S,) from the nearest hit of every ray ``dist`` (T,): the minimum over each
-    sensor's rays capped at its range, and 0 for a rim point inside a polygon. ``rim`` (S, 2)
-    the sensors' rim points (computed here if not given)."""
+    sensor's rays capped at its range, and 0 for a rim point inside a polygon. ``rim``: the
+    sensors' rim points ``(x, y)``, each (S,) (computed here if not given)."""
     if table.uniform_rays:
         # Same left-to-right minimum as reduceat, as R − 1 elementwise calls on a (S, R) view.
         rows = dist.reshape(-1, table.uniform_rays)
@@ -546,8 +568,7 @@ def _finish(
     if not geometry.polygons:
         return per_sensor
     centre = pose[:, :2]
-    if rim is None:
-        rim = _rim_points(table, pose, radius_m)
+    rim_x, rim_y = _rims_and_rays(table, pose, radius_m)[:2] if rim is None else rim
     # A rim point inside a polygon reads 0 (even-odd rule over the polygon's edges).
     if float(radius_m.max()) <= geometry.body_radius_m:
         b, pg = geometry.polygon_rim_grid.query_points(centre)
@@ -560,7 +581,7 @@ def _finish(
         pg = pg[k]
         k, e = expand(geometry.polygon_edge_starts[pg], geometry.polygon_edge_counts[pg])
         edges = geometry.polygon_edges[e]
-        x, y = rim[s[k], 0], rim[s[k], 1]
+        x, y = rim_x[s[k]], rim_y[s[k]]
         y1, y2 = edges[:, 1], edges[:, 3]
         straddles = (y1 > y) != (y2 > y)
         dy = np.where(straddles, y2 - y1, 1.0)
