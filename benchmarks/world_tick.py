@@ -17,6 +17,10 @@ dt = 0.05 s, collision mode "stop", identical start poses and obstacles. zenflee
 x 1 ray of zero cone width; IR-SIM (PyPI ``ir-sim``, headless): ``lidar2d`` with 32 beams,
 each robot driven by its ``dash`` behaviour toward a goal. Reported as robot-steps per second
 and their ratio, by median and by minimum step time.
+
+Both parts run with glibc malloc tuned as the world process runs it
+(``zenfleet_world.allocator``; ``--allocator default`` leaves it untouched, to measure what the
+tuning buys in alternating runs).
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from world_scenes import tick_scene
 
+from zenfleet_world.allocator import tune_malloc
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.scenario import Scenario, parse_scenario
 
@@ -211,10 +216,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer ticks")
     parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    parser.add_argument(
+        "--allocator",
+        choices=("tuned", "default"),
+        default="tuned",
+        help="glibc malloc as the world process runs it (tuned, the default) or untouched; "
+        "IR-SIM runs in the same process, so it gets the same allocator",
+    )
     args = parser.parse_args(argv)
     ticks = 10 if args.quick else 40
+    tuned = tune_malloc() if args.allocator == "tuned" else False
     load_start = os.getloadavg()[0]
     print(f"load average (1 min) at start: {load_start:.2f}")
+    print(f"allocator: {'glibc malloc tuned' if tuned else 'default'}")
     print(f"world tick: 16 sensors x 3 rays, 500 obstacles ({ticks} ticks)")
     rows = part1(ticks)
     print(
@@ -225,7 +239,12 @@ def main(argv: list[str] | None = None) -> int:
     load_end = os.getloadavg()[0]
     print(f"load average (1 min) at end: {load_end:.2f}")
     if args.json:
-        result = {"tick": rows, "compare": compare, "load_avg_1min": [load_start, load_end]}
+        result = {
+            "tick": rows,
+            "compare": compare,
+            "load_avg_1min": [load_start, load_end],
+            "malloc_tuned": tuned,
+        }
         Path(args.json).write_text(json.dumps(result, indent=2))
     return 0
 

@@ -17,6 +17,7 @@ from zenfleet_protocol.process import (
     positive,
     run_cli,
 )
+from zenfleet_world.allocator import tune_malloc
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.scenario import ScenarioError, load_scenario
 from zenfleet_world.service import WorldOptions, run_world
@@ -81,6 +82,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ScenarioError as exc:
             raise UsageError(str(exc)) from None
         logging.basicConfig(level=args.log_level, format=f"%(asctime)s {PROG}: %(message)s")
+        # Process-wide, so here at the entry point: the tick's numpy temporaries stay in the
+        # heap instead of being page-faulted in afresh every tick (zenfleet_world.allocator).
+        malloc_tuned = tune_malloc()
         engine = WorldEngine(scenario)
         mode = "lockstep" if args.lockstep else "realtime"
         rate = args.rate if args.rate or args.lockstep else 1.0 / scenario.world.dt_s
@@ -95,11 +99,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         def run(session: zenoh.Session, stop: StopFlag) -> None:
             logging.getLogger("zenfleet.world").info(
-                "scenario %r: %d slots, %s, %s",
+                "scenario %r: %d slots, %s, %s, malloc %s",
                 scenario.name,
                 len(engine.agent_ids),
                 mode,
                 f"{rate:g} Hz" if rate else "as fast as the agents answer",
+                "tuned" if malloc_tuned else "default (not glibc)",
             )
             run_world(session, engine, stop, options)
 
