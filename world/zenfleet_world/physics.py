@@ -12,6 +12,7 @@ something (a respawn, a later mover) can escape.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import Final
 
@@ -26,7 +27,7 @@ from zenfleet_world.geometry import (
     close_discs,
     close_segments,
 )
-from zenfleet_world.spatial import Grid
+from zenfleet_world.spatial import Grid, expand
 
 __all__ = [
     "StepResult",
@@ -51,6 +52,15 @@ _DENSE_PAIRS_MAX: Final = 256
 #: Up to this many (moving body, static object) pairs, static candidates come from dense
 #: distance tables instead of two grid queries (measured: beyond ~10 000 the grid wins).
 _DENSE_STATIC_MAX: Final = 8192
+#: Static objects binned by :func:`_static_bins`, per geometry and dilation (a memo).
+_STATIC_BINS: Final[weakref.WeakKeyDictionary[Geometry, dict[float, Grid]]] = (
+    weakref.WeakKeyDictionary()
+)
+#: Dilation of those bins beyond the largest reach (far above rounding), and its minimum.
+_BINS_SLACK_M: Final = 1e-6
+_BINS_MIN_M: Final = 1.0 / 64.0
+#: Largest number of cells per axis when binning body centres (:func:`_neighbour_candidates`).
+_MAX_NEIGHBOUR_CELLS: Final = 1 << 20
 
 
 def wrap_angle(angle_rad: FloatArray) -> FloatArray:
@@ -301,17 +311,17 @@ def _blocked(gap: FloatArray, gap0: FloatArray) -> BoolArray:
     return out
 
 
-def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray, cell_m: float) -> IntArray:
+def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray) -> IntArray:
     """Candidate body pairs (P, 2), ``i < j``, sorted, at least one moving, within reach."""
     n = len(pose)
     if n < 2:
         return np.zeros((0, 2), dtype=np.intp)
     xy = pose[:, :2]
     if n <= _DENSE_PAIRS_MAX:
-        # Few bodies: one (N, N) distance table is cheaper than building and querying a grid,
-        # and gives the same pairs (the grid only pre-selects what this test decides).
-        # Squared, with a slack far above rounding: a superset of the grid path's pairs, and a
-        # pair out of reach is never blocked, so the step is the same. Outer operations on
+        # Few bodies: one (N, N) distance table is cheaper than binning them,
+        # and gives the same pairs (the bins only pre-select what this test decides).
+        # Squared, with a slack far above rounding: a superset of the binned path's pairs, and
+        # a pair out of reach is never blocked, so the step is the same. Outer operations on
         # contiguous columns (several times faster than broadcasting strided views).
         x = np.ascontiguousarray(xy[:, 0])
         y = np.ascontiguousarray(xy[:, 1])
@@ -330,15 +340,100 @@ def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray, cell_m: 
         j = flat - i * n
         upper = i < j
         return np.column_stack([i[upper], j[upper]])
-    grid = Grid(xy - reach[:, None], xy + reach[:, None], cell_m=cell_m)
-    mi = np.flatnonzero(moving)
-    q, j = grid.query(xy[mi] - reach[mi, None], xy[mi] + reach[mi, None])
-    i = mi[q]
-    keep = (i != j) & (np.hypot(*(xy[i] - xy[j]).T) <= reach[i] + reach[j])
-    lo = np.minimum(i[keep], j[keep])
-    hi = np.maximum(i[keep], j[keep])
-    code = np.unique(lo * n + hi)
-    return np.column_stack([code // n, code % n]).astype(np.intp)
+    a, b = _neighbour_candidates(xy, 2.0 * float(reach.max()))
+    keep = (moving[a] | moving[b]) & (np.hypot(*(xy[a] - xy[b]).T) <= reach[a] + reach[b])
+    a, b = a[keep], b[keep]
+    # Each pair comes once: sorting the codes orders the pairs (i, j) lexicographically.
+    code = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
+    return np.column_stack([code // n, code % n])
+
+
+def _neighbour_candidates(xy: FloatArray, distance_m: float) -> tuple[IntArray, IntArray]:
+    """Index pairs ``(a, b)``, each unordered pair of points at most once and never a point
+    with itself, that include every pair of points (N, 2) within ``distance_m`` per axis.
+
+    The points are binned into square cells of (at least) that edge, so such a pair lies in
+    the same cell or in neighbouring ones; each cell is matched with itself and with the four
+    neighbours after it (right; and below-left, below, below-right in the next row), so every
+    neighbouring pair of cells is visited once. One sort by cell code and a few
+    ``searchsorted`` calls: no grid of boxes built per step.
+    """
+    # A margin far above the rounding of the cell arithmetic; cells are widened (still a
+    # superset) if the points are so spread out that the cell codes could overflow.
+    # (Reductions and arithmetic on contiguous columns: several times faster than on the
+    # strided (N, 2) view.)
+    x = np.ascontiguousarray(xy[:, 0])
+    y = np.ascontiguousarray(xy[:, 1])
+    x0, y0 = float(x.min()), float(y.min())
+    extent = max(float(x.max()) - x0, float(y.max()) - y0)
+    cell = max(distance_m * (1.0 + 1e-9) + 1e-9, extent / _MAX_NEIGHBOUR_CELLS)
+    cx = np.floor((x - x0) / cell).astype(np.intp)
+    cy = np.floor((y - y0) / cell).astype(np.intp)
+    # One empty column on each side, so that the neighbours of a row's first or last cell
+    # never wrap into another row's cells.
+    width = int(cx.max()) + 3
+    code = cy * width + cx + 1
+    # Any order by code will do (each pair is still visited once); small codes sort as
+    # uint16, numpy's radix sort (several times faster than sorting intp).
+    small = (int(cy.max()) + 1) * width <= 1 << 16
+    order = np.argsort(code.astype(np.uint16) if small else code, kind="stable")
+    sorted_code = code[order]
+    n = len(xy)
+    # Same cell (the points after this one) and the right neighbour: one contiguous run of
+    # codes; the three cells of the next row: another.
+    # (Integer codes: the first position of code c is the end of the run of codes <= c - 1,
+    # so one searchsorted answers all three bounds.)
+    bounds = np.searchsorted(
+        sorted_code,
+        np.concatenate([sorted_code + 1, sorted_code + width + 1, sorted_code + width - 2]),
+        side="right",
+    )
+    ends = bounds[: 2 * n]
+    starts = np.concatenate([np.arange(1, n + 1, dtype=np.intp), bounds[2 * n :]])
+    q, pos = expand(starts, ends - starts)
+    return order[q % n], order[pos]
+
+
+def _static_bins(geometry: Geometry, reach_m: float) -> Grid:
+    """A grid of the geometry's circles (items 0..K−1) and segments (items K..), their boxes
+    dilated by at least ``reach_m`` (+ a slack far above rounding), so that one cell lookup per
+    body centre (:meth:`Grid.query_points`) finds every static object within that reach.
+
+    Built once per geometry and dilation, a power of two (a few dilations serve every step),
+    with cells twice the dilation; memoized (the geometry is immutable).
+    """
+    dilation = 2.0 ** math.ceil(math.log2(max(reach_m + _BINS_SLACK_M, _BINS_MIN_M)))
+    per_geometry = _STATIC_BINS.setdefault(geometry, {})
+    grid = per_geometry.get(dilation)
+    if grid is None:
+        c, seg = geometry.circles, geometry.segments
+        lo = np.concatenate([c[:, :2] - c[:, 2:3], np.minimum(seg[:, :2], seg[:, 2:])])
+        hi = np.concatenate([c[:, :2] + c[:, 2:3], np.maximum(seg[:, :2], seg[:, 2:])])
+        grid = Grid(lo - dilation, hi + dilation, cell_m=2.0 * dilation)
+        per_geometry[dilation] = grid
+    return grid
+
+
+def _static_candidates(
+    geometry: Geometry, x: FloatArray, y: FloatArray, reach: FloatArray
+) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+    """``(body, circle)`` and ``(body, segment)`` index pairs of every static object within
+    ``reach`` (P,) + 1e-9 m of the points ``(x, y)`` (P,), and possibly a few a rounding's
+    width further (segments compared like :func:`~zenfleet_world.geometry.close_segments`).
+
+    Candidates of one cell lookup per point (:func:`_static_bins`), then the exact test, so
+    that only pairs that could block are carried through the step's gap evaluations.
+    """
+    k = len(geometry.circles)
+    xy = np.column_stack([x, y])
+    q, item = _static_bins(geometry, float(reach.max())).query_points(xy)
+    is_circle = item < k
+    q_c, cc = q[is_circle], item[is_circle]
+    d = geometry.circles[cc]
+    near_c = np.hypot(x[q_c] - d[:, 0], y[q_c] - d[:, 1]) <= reach[q_c] + d[:, 2] + 1e-9
+    q_s, sg = q[~is_circle], item[~is_circle] - k
+    near_s = _point_segment(xy[q_s], geometry.segments[sg]) <= reach[q_s] + 2e-9
+    return q_c[near_c], cc[near_c], q_s[near_s], sg[near_s]
 
 
 def _pair_gaps(pose: FloatArray, radius: FloatArray, pairs: IntArray) -> FloatArray:
@@ -458,10 +553,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         q_c, cc = close_discs(pose[mi, 0], pose[mi, 1], reach[mi], geometry.circles)
         q_s, sg = close_segments(pose[mi, 0], pose[mi, 1], reach[mi], geometry.segments)
     else:
-        lo = pose[mi, :2] - reach[mi, None]
-        hi = pose[mi, :2] + reach[mi, None]
-        q_c, cc = geometry.circle_grid.query(lo, hi)
-        q_s, sg = geometry.segment_grid.query(lo, hi)
+        q_c, cc, q_s, sg = _static_candidates(geometry, pose[mi, 0], pose[mi, 1], reach[mi])
     if near is None or len(near.disc_d2) != n:
         cb = mi[q_c]
         if len(extra):
@@ -472,7 +564,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
             cb = np.concatenate([cb, mi[eb]])
             cc = np.concatenate([cc, len(geometry.circles) + ek])
         pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, mi[q_s], sg)
-        body_pairs = _body_pairs(pose, reach, moving, geometry.cell_m)
+        body_pairs = _body_pairs(pose, reach, moving)
 
     ratio = np.where(moving, path_m / (_SUBSTEP_FRACTION * radius), 0.0)
     n_sub = max(1, math.ceil(float(ratio.max())))

@@ -313,7 +313,7 @@ def test_body_pairs_of_a_crowd_are_exactly_the_pairs_within_reach(seed: int) -> 
     pose[: n // 10, 0] = pose[n // 10 : 2 * (n // 10), 0]  # shared x: ties in the sort
     reach = rng.uniform(0.1, 0.6, n)
     moving = rng.random(n) < 0.7
-    got = _body_pairs(pose, reach, moving, 2.0)
+    got = _body_pairs(pose, reach, moving)
     i, j = np.triu_indices(n, 1)
     near = np.hypot(*(pose[i, :2] - pose[j, :2]).T) <= reach[i] + reach[j]
     want = np.column_stack([i, j])[near & (moving[i] | moving[j])]
