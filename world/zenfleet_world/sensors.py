@@ -92,6 +92,9 @@ class RingTable:
     #: When every body has the same non-empty ring: its doubled sorted mounting angles (2S,),
     #: searched instead of ``ring_key`` (a tiny table, and no 4π·body offsets), else empty.
     ring_one_key: FloatArray = field(default_factory=lambda: np.zeros(0))
+    #: When ``ring_one_key`` is set and its angles are evenly spaced (to 1e-9 of a step): the
+    #: step (rad), else 0.
+    ring_step_rad: float = 0.0
     #: (N,) rays of each body (all its sensors').
     body_rays: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
     #: Rays per cone when every sensor has the same number (readings are then a row minimum
@@ -169,6 +172,7 @@ class RingTable:
             ray_cos=ray_cos,
             ray_sin=ray_sin,
             ring_one_key=keys[0] if same_ring else np.zeros(0),
+            ring_step_rad=_even_step(keys[0]) if same_ring else 0.0,
             body_rays=np.bincount(sensor_body, weights=rays, minlength=n).astype(np.intp),
             uniform_rays=uniform,
             rays_on_axes=bool(on_axes),
@@ -176,6 +180,14 @@ class RingTable:
                 int(counts[0]) if uniform and n and bool((counts == counts[0]).all()) else 0
             ),
         )
+
+
+def _even_step(doubled: FloatArray) -> float:
+    """The spacing (rad) of sorted angles ``doubled`` (2S,) if they are evenly spaced to 1e-9 of
+    a step (so an arithmetic window widened by 1e-6 of a step is a superset), else 0."""
+    step = 2.0 * np.pi / (len(doubled) // 2)
+    offsets = doubled - doubled[0] - step * np.arange(len(doubled))
+    return step if float(np.abs(offsets).max()) <= 1e-9 * step else 0.0
 
 
 def _point_segment_sq(points: FloatArray, segments: FloatArray) -> FloatArray:
@@ -205,18 +217,31 @@ def _to_sensors(
     axis ``u_i``; every point it reaches is then seen from the body centre ``c`` within ``F`` of
     ``u_i`` too (a sum of two vectors of a convex cone stays in it). The disc is seen from
     ``c`` within ``asin(r/d)`` of its bearing, so only sensors mounted within ``F + asin(r/d)``
-    of that bearing can see it: one ``searchsorted`` window over the body's sorted angles.
+    of that bearing can see it: one window over the body's sorted angles (``searchsorted``,
+    or arithmetic for an evenly spaced ring). A window may hold an extra sensor, never miss one.
     """
-    d = discs[item]
-    vx = d[:, 0] - pose[body, 0]
-    vy = d[:, 1] - pose[body, 1]
+    d = np.take(discs, item, axis=0)
+    at = np.take(pose, body, axis=0)
+    vx = d[:, 0] - at[:, 0]
+    vy = d[:, 1] - at[:, 1]
     dist = np.sqrt(vx * vx + vy * vy)
     half = np.arcsin(np.minimum(d[:, 2] / np.maximum(dist, 1e-300), 1.0))
     fov = table.body_half_fov[body]
     width = 2.0 * (fov + half) + 4.0 * _EPS
     everything = (dist <= d[:, 2]) | (fov >= 0.5 * np.pi) | (width >= 2.0 * np.pi)
-    lo = np.mod(np.arctan2(vy, vx) - pose[body, 2] - fov - half - 2.0 * _EPS, 2.0 * np.pi)
-    if len(table.ring_one_key):
+    lo = np.mod(np.arctan2(vy, vx) - at[:, 2] - fov - half - 2.0 * _EPS, 2.0 * np.pi)
+    if table.ring_step_rad:
+        # Evenly spaced shared ring: the window's first and last key by arithmetic, widened by
+        # a millionth of a step so that rounding can only add a sensor (whose rays then miss:
+        # the readings are the same), never drop one.
+        block = 2 * table.body_first[body]
+        last = 2 * table.body_count[body]
+        first_key = table.ring_one_key[0]
+        steps_lo = np.ceil((lo - first_key) / table.ring_step_rad - 1e-6)
+        steps_hi = np.floor((lo + width - first_key) / table.ring_step_rad + 1e-6) + 1.0
+        start = block + np.clip(steps_lo, 0.0, last).astype(np.intp)
+        stop = block + np.clip(steps_hi, 0.0, last).astype(np.intp)
+    elif len(table.ring_one_key):
         # Body b's block of ``ring_key`` starts at 2·body_first[b] and equals the shared ring.
         block = 2 * table.body_first[body]
         start = block + np.searchsorted(table.ring_one_key, lo, side="left")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -300,6 +301,70 @@ def test_dense_and_culled_casts_agree_bit_for_bit_and_match_brute_force(
         hits += sum(1 for r in w if r < spec.range_m)
     assert hits > 10
     assert dense[0][0] >= 0.0 and min(min(d) for d in dense) == 0.0  # someone touches
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_evenly_spaced_shared_ring_windows_are_supersets_and_read_the_same(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A crowd sharing one evenly spaced ring finds each item's sensors by arithmetic instead
+    of ``searchsorted``: every (sensor, item) pair of the searched window is in the arithmetic
+    one (bearings placed exactly on mounting angles and window edges included), and the culled
+    cast reads the same bytes either way and matches the brute force."""
+    rng = np.random.default_rng(500 + seed)
+    size = (20.0, 15.0)
+    obstacles = random_obstacles(rng, size=size, counts=(40, 12, 8), span_m=(1.0, 4.0, 2.0))
+    scenario = scene(obstacles, size=size)
+    geometry = build_geometry(scenario)
+    n = 60
+    pose = np.column_stack(
+        [rng.uniform(0.3, 19.7, n), rng.uniform(0.3, 14.7, n), rng.uniform(-4, 4, n)]
+    )
+    radius = np.full(n, 0.2)
+    count = int(rng.integers(3, 24))
+    spec = layout(
+        count,
+        range_m=float(rng.uniform(0.5, 3.0)),
+        fov_deg=float(rng.uniform(0.0, 60.0)),
+        rays=int(rng.integers(1, 4)),
+    )
+    table = sensors.RingTable.build([spec] * n)
+    searched = dataclasses.replace(table, ring_step_rad=0.0)
+    assert table.ring_step_rad == pytest.approx(2 * math.pi / count)
+
+    # Discs around every body: on each mounting angle's bearing, and points (radius 0) whose
+    # window starts or ends exactly on a mounting angle (bearing = angle ± (half fov + 2ε)).
+    angles = np.tile(np.asarray(spec.angles_rad), n)
+    edge = 0.5 * spec.fov_rad + 2e-9
+    body = np.tile(np.repeat(np.arange(n), count), 3)
+    bearing = pose[body, 2] + np.concatenate([angles, angles + edge, angles - edge])
+    dist = rng.uniform(0.3, 3.0, len(body))
+    radii = np.concatenate([rng.choice([0.0, 1e-9, 0.05, 0.3], n * count), np.zeros(2 * n * count)])
+    discs = np.column_stack(
+        [pose[body, 0] + dist * np.cos(bearing), pose[body, 1] + dist * np.sin(bearing), radii]
+    )
+    item = np.arange(len(body))
+    fast = set(zip(*sensors._to_sensors(table, pose, body, item, discs), strict=True))
+    slow = set(zip(*sensors._to_sensors(searched, pose, body, item, discs), strict=True))
+    assert slow <= fast
+    assert len(fast) <= 1.5 * len(slow)  # a superset by a few edge sensors, not everything
+
+    monkeypatch.setattr(sensors, "_FORCE_CULLED", True)
+    monkeypatch.setattr(sensors, "_DENSE_DISCS_MAX", 0)
+    movers = np.column_stack([rng.uniform(0, 20, 4), rng.uniform(0, 15, 4), np.full(4, 0.3)])
+    by_arithmetic = sensors.cast_flat(geometry, table, pose, radius, extra_circles=movers)
+    by_search = sensors.cast_flat(geometry, searched, pose, radius, extra_circles=movers)
+    assert by_arithmetic.tobytes() == by_search.tobytes()
+    want = brute_force(scenario, pose.tolist(), radius.tolist(), [spec] * n, movers.tolist())
+    assert by_arithmetic.tolist() == pytest.approx([r for w in want for r in w], abs=1e-9)
+    assert int((by_arithmetic < spec.range_m).sum()) > 20
+
+
+def test_unevenly_spaced_rings_use_the_searched_window() -> None:
+    assert sensors.RingTable.build([layout(8)] * 3).ring_step_rad == pytest.approx(math.pi / 4)
+    uneven = layout(3, angles=(0.0, 1.0, 2.5))
+    assert sensors.RingTable.build([uneven] * 3).ring_step_rad == 0.0
+    assert sensors.RingTable.build([layout(8), layout(6)]).ring_step_rad == 0.0
 
 
 def test_nothing_seen_reads_exactly_range_and_touching_reads_zero() -> None:
