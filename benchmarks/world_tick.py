@@ -42,9 +42,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from world_scenes import tick_scene
 
-from zenfleet_world.allocator import tune_malloc
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.scenario import Scenario, parse_scenario
+
+try:
+    from zenfleet_world.allocator import tune_malloc
+except ImportError:  # an older world tree (world_tick_ab.py --base): nothing to tune
+    tune_malloc = None
 
 COMPARE_N = 100
 COMPARE_BEAMS = 32
@@ -225,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     ticks = 10 if args.quick else 40
-    tuned = tune_malloc() if args.allocator == "tuned" else False
+    tuned = tune_malloc() if tune_malloc is not None and args.allocator == "tuned" else False
     load_start = os.getloadavg()[0]
     print(f"load average (1 min) at start: {load_start:.2f}")
     print(f"allocator: {'glibc malloc tuned' if tuned else 'default'}")

@@ -4,9 +4,11 @@
 
 Exports ``world/`` of ``--base`` (``git archive``) to a temporary folder and runs
 ``benchmarks/world_tick.py`` alternately with that tree and with this checkout first on
-``PYTHONPATH`` (base, current, base, current, ...), so both variants see the same machine load
-over the same minutes. Prints the median over the rounds of each variant's per-round medians
-(and minima), the ratio, and the load averages seen. Everything else (numpy, IR-SIM, the
+``PYTHONPATH`` (base, untuned, current, base, ...), so the variants see the same machine load
+over the same minutes; "untuned" is this checkout with glibc malloc left alone
+(``world_tick.py --allocator default``), "current" tuned as the world process runs. Prints
+the median over the rounds of each variant's per-round medians (and minima), the ratios, and
+the load averages seen. Everything else (numpy, IR-SIM, the
 scenes in ``benchmarks/world_scenes.py``) is shared.
 """
 
@@ -35,8 +37,17 @@ def export_world(commit: str, folder: Path) -> Path:
     return folder / "world"
 
 
-def run_once(world_root: Path, out: Path, *, quick: bool) -> dict[str, object]:
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "world_tick.py"), "--json", str(out)]
+def run_once(
+    world_root: Path, out: Path, *, quick: bool, allocator: str = "tuned"
+) -> dict[str, object]:
+    cmd = [
+        sys.executable,
+        str(ROOT / "benchmarks" / "world_tick.py"),
+        "--json",
+        str(out),
+        "--allocator",
+        allocator,
+    ]
     if quick:
         cmd.append("--quick")
     env = {**os.environ, "PYTHONPATH": str(world_root), "MPLBACKEND": "Agg"}
@@ -69,18 +80,33 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="world-ab-") as tmp:
         folder = Path(tmp)
-        variants = {"base": export_world(args.base, folder), "current": ROOT / "world"}
-        runs: dict[str, list[dict[str, object]]] = {"base": [], "current": []}
+        base_root = export_world(args.base, folder)
+        # (world tree, allocator): the base runs as its tree can (a tree without
+        # zenfleet_world.allocator stays untuned); "untuned" is this checkout with glibc
+        # malloc left alone, separating the code's gain from the allocator's.
+        variants = {
+            "base": (base_root, "tuned"),
+            "untuned": (ROOT / "world", "default"),
+            "current": (ROOT / "world", "tuned"),
+        }
+        runs: dict[str, list[dict[str, object]]] = {name: [] for name in variants}
         for r in range(args.rounds):
-            for name, root in variants.items():
-                runs[name].append(run_once(root, folder / f"{name}-{r}.json", quick=args.quick))
+            for name, (root, allocator) in variants.items():
+                path = folder / f"{name}-{r}.json"
+                runs[name].append(run_once(root, path, quick=args.quick, allocator=allocator))
                 print(f"round {r + 1}/{args.rounds}: {name} done", flush=True)
-    base, cur = summary(runs["base"]), summary(runs["current"])
-    print(f"{'median over rounds':42s} {'base':>10s} {'current':>10s} {'base/current':>13s}")
+    base, untuned, cur = (summary(runs[name]) for name in ("base", "untuned", "current"))
+    print(
+        f"{'median over rounds':42s} {'base':>10s} {'untuned':>10s} {'current':>10s} "
+        f"{'base/untuned':>13s} {'base/current':>13s}"
+    )
     for key in base:
-        if key in cur:
-            ratio = base[key] / cur[key] if cur[key] else float("nan")
-            print(f"{key:42s} {base[key]:10.2f} {cur[key]:10.2f} {ratio:12.2f}x")
+        if key in cur and key in untuned:
+            ratios = [base[key] / v[key] if v[key] else float("nan") for v in (untuned, cur)]
+            print(
+                f"{key:42s} {base[key]:10.2f} {untuned[key]:10.2f} {cur[key]:10.2f} "
+                f"{ratios[0]:12.2f}x {ratios[1]:12.2f}x"
+            )
     for name, variant in runs.items():
         ratios = [run["compare"].get("ratio_median") for run in variant]  # type: ignore[attr-defined]
         if all(isinstance(r, float) for r in ratios):
