@@ -52,15 +52,31 @@ _DENSE_PAIRS_MAX: Final = 256
 #: Up to this many (moving body, static object) pairs, static candidates come from dense
 #: distance tables instead of two grid queries (measured: beyond ~10 000 the grid wins).
 _DENSE_STATIC_MAX: Final = 8192
-#: Static objects binned by :func:`_static_bins`, per geometry and dilation (a memo).
-_STATIC_BINS: Final[weakref.WeakKeyDictionary[Geometry, dict[float, Grid]]] = (
-    weakref.WeakKeyDictionary()
-)
 #: Dilation of those bins beyond the largest reach (far above rounding), and its minimum.
 _BINS_SLACK_M: Final = 1e-6
 _BINS_MIN_M: Final = 1.0 / 64.0
 #: Largest number of cells per axis when binning body centres (:func:`_neighbour_candidates`).
 _MAX_NEIGHBOUR_CELLS: Final = 1 << 20
+
+
+class _GeometryMemo:
+    """What a step derives from an (immutable) geometry alone, kept across steps: the object
+    rows of :func:`_object_table` and the bins of :func:`_static_bins` per dilation."""
+
+    def __init__(self) -> None:
+        self.table: FloatArray | None = None
+        self.bins: dict[float, Grid] = {}
+
+
+_MEMO: Final[weakref.WeakKeyDictionary[Geometry, _GeometryMemo]] = weakref.WeakKeyDictionary()
+
+
+def _memo(geometry: Geometry) -> _GeometryMemo:
+    memo = _MEMO.get(geometry)
+    if memo is None:
+        memo = _GeometryMemo()
+        _MEMO[geometry] = memo
+    return memo
 
 
 def wrap_angle(angle_rad: FloatArray) -> FloatArray:
@@ -163,6 +179,15 @@ class _Arcs:
         out[:, 1] = y + dy
         return out, head
 
+    def along(self, idx: IntArray) -> _Along:
+        """The arcs of bodies ``idx`` (M,) as (M, 1) columns, to evaluate at (M, K) times."""
+        return _Along(
+            *(
+                a[idx][:, None]
+                for a in (self.x, self.y, self.phi, self.v, self.omega, self.sin_phi, self.cos_phi)
+            )
+        )
+
     def xy(self, idx: IntArray | None, t: float | FloatArray) -> FloatArray:
         """(M, 2) positions of bodies ``idx`` (None: all) at times ``t``."""
         return self._at(idx, t)[0]
@@ -175,6 +200,27 @@ class _Arcs:
         out[:, :2] = xy
         out[:, 2] = wrap_angle(head)
         return out
+
+
+@dataclass(frozen=True, eq=False)
+class _Along:
+    """Per-row arc terms (M, 1) of :class:`_Arcs` (a row per body, or per pair of a body)."""
+
+    x: FloatArray
+    y: FloatArray
+    phi: FloatArray
+    v: FloatArray
+    omega: FloatArray
+    sin_phi: FloatArray
+    cos_phi: FloatArray
+
+    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Positions ``(x, y)`` (M, K) of each row at its times ``t`` (M, K) (elementwise the
+        arithmetic of :meth:`_Arcs.xy`, so the same values)."""
+        dx, dy, _ = _arc(
+            self.v, self.omega, self.phi, sin_phi=self.sin_phi, cos_phi=self.cos_phi, t=t
+        )
+        return self.x + dx, self.y + dy
 
 
 def clamp_wheels(wheels: FloatArray, max_wheel_speed_mps: FloatArray) -> FloatArray:
@@ -217,78 +263,243 @@ class _StaticPairs:
     """Candidate (body, static object) pairs of one step: discs and segments, culled by reach.
 
     Discs are the scenario's circles followed by the extra circles (movers); segments are the
-    geometry's segments (walls, thin walls, polygon edges). ``obj`` orders objects (discs first)
-    so that ties between equal gaps resolve the same way every time.
+    geometry's segments (walls, thin walls, polygon edges). ``obj`` numbers objects (discs
+    first) so that ties between equal gaps resolve the same way every time.
+
+    Every object is held as a segment ``(x0, y0) + u·(dx, dy)``, u in [0, 1], with a radius
+    (see :func:`_object_table`): a disc is the segment of zero length at its centre (then
+    u = ±0 and the segment distance is exactly the distance to the centre, bit for bit), a
+    segment has radius 0. ``cols`` (P, 6) holds each pair's object row with the clearance
+    ``rsum`` = body radius + object radius in place of the object radius: one formula for
+    both kinds, fewer array operations per evaluation.
     """
 
-    def __init__(  # noqa: PLR0917 - internal
-        self,
-        discs: FloatArray,
-        segments: FloatArray,
-        cb: IntArray,
-        cc: IntArray,
-        sb: IntArray,
-        sg: IntArray,
-    ) -> None:
-        self.discs, self.segments = discs, segments
-        self.cb, self.cc, self.sb, self.sg = cb, cc, sb, sg
-        self.body = np.concatenate([cb, sb])
-        self.obj = np.concatenate([cc, len(discs) + sg])
+    def __init__(self, body: IntArray, obj: IntArray, cols: FloatArray) -> None:
+        self.body, self.obj, self.cols = body, obj, cols
+        # (P, 1) column views, so that gaps at K instants broadcast.
+        self.x0, self.y0 = cols[:, 0:1], cols[:, 1:2]
+        self.dx, self.dy = cols[:, 2:3], cols[:, 3:4]
+        self.safe, self.rsum = cols[:, 4:5], cols[:, 5:6]
+
+    @classmethod
+    def build(
+        cls, table: FloatArray, radius: FloatArray, body: IntArray, obj: IntArray
+    ) -> _StaticPairs:
+        """Pairs of ``body`` and ``obj`` (P,), objects rows of ``table`` (see
+        :func:`_object_table`), bodies of radii ``radius``."""
+        cols = table[obj]
+        cols[:, 5] += radius[body]
+        return cls(body, obj, cols)
+
+    def take(self, rows: IntArray) -> _StaticPairs:
+        """The pairs at ``rows``, in that order."""
+        return _StaticPairs(self.body[rows], self.obj[rows], self.cols[rows])
 
     def subset(self, bodies: BoolArray) -> tuple[_StaticPairs, IntArray]:
         """The pairs of the bodies marked in ``bodies`` (N,), and their rows in ``self``."""
-        keep_c = bodies[self.cb]
-        keep_s = bodies[self.sb]
-        rows = np.concatenate([np.flatnonzero(keep_c), len(self.cb) + np.flatnonzero(keep_s)])
-        sub = _StaticPairs(
-            self.discs,
-            self.segments,
-            self.cb[keep_c],
-            self.cc[keep_c],
-            self.sb[keep_s],
-            self.sg[keep_s],
-        )
-        return sub, rows
+        rows = np.flatnonzero(bodies[self.body])
+        return self.take(rows), rows
 
-    def gaps(self, xy: FloatArray, radius: FloatArray) -> FloatArray:
-        """Gap (m) of every pair with bodies at ``xy`` (N, 2); negative = overlap."""
-        d = self.discs[self.cc]
-        g_c = np.hypot(xy[self.cb, 0] - d[:, 0], xy[self.cb, 1] - d[:, 1]) - (
-            radius[self.cb] + d[:, 2]
-        )
-        g_s = _point_segment(xy[self.sb], self.segments[self.sg]) - radius[self.sb]
-        return np.concatenate([g_c, g_s])
-
-    def gaps_k(self, xy_k: FloatArray, row_of: IntArray, radius: FloatArray) -> FloatArray:
-        """Gaps (P, K) of every pair with body b at the K positions ``xy_k[row_of[b]]``
-        (``xy_k`` (H, K, 2) holds the sample positions of the H bodies in the pairs)."""
-        d = self.discs[self.cc]
-        pc = xy_k[row_of[self.cb]]
-        g_c = (
-            np.hypot(pc[..., 0] - d[:, None, 0], pc[..., 1] - d[:, None, 1])
-            - (radius[self.cb] + d[:, 2])[:, None]
-        )
-        if len(self.sg) == 0:
-            return g_c
-        seg = self.segments[self.sg][:, None, :]
-        ps = xy_k[row_of[self.sb]]
-        dx = seg[..., 2] - seg[..., 0]
-        dy = seg[..., 3] - seg[..., 1]
-        rx = ps[..., 0] - seg[..., 0]
-        ry = ps[..., 1] - seg[..., 1]
-        length2 = dx * dx + dy * dy
-        u = np.minimum(
-            np.maximum((rx * dx + ry * dy) / np.where(length2 > 0.0, length2, 1.0), 0.0), 1.0
-        )
-        g_s = np.hypot(rx - u * dx, ry - u * dy) - radius[self.sb][:, None]
-        if len(self.cc) == 0:
-            return g_s
-        return np.concatenate([g_c, g_s], axis=0)
+    def gaps(self, px: FloatArray, py: FloatArray) -> FloatArray:
+        """Gaps (P, K) m of every pair with its body at the K positions ``(px, py)`` (P, K);
+        negative = overlap. (The arithmetic of :func:`_point_segment`, then the clearance.)"""
+        rx = px - self.x0
+        ry = py - self.y0
+        u = rx * self.dx
+        u += ry * self.dy
+        u /= self.safe
+        np.maximum(u, 0.0, out=u)
+        np.minimum(u, 1.0, out=u)
+        rx -= u * self.dx
+        ry -= u * self.dy
+        out: FloatArray = np.hypot(rx, ry)
+        out -= self.rsum
+        return out
 
     def blocked_bodies(self, n: int, bad: BoolArray) -> BoolArray:
+        """(N,) bodies with at least one pair marked in ``bad`` (P,)."""
         out = np.zeros(n, dtype=np.bool_)
         out[self.body[bad]] = True
         return out
+
+
+def _disc_rows(discs: FloatArray) -> FloatArray:
+    """Rows ``[x0, y0, dx, dy, safe, r]`` (D, 6) of discs (D, 3): zero-length segments."""
+    out = np.zeros((len(discs), 6))
+    out[:, :2] = discs[:, :2]
+    out[:, 4] = 1.0
+    out[:, 5] = discs[:, 2]
+    return out
+
+
+def _segment_rows(segments: FloatArray) -> FloatArray:
+    """Rows ``[x0, y0, dx, dy, safe, 0]`` (M, 6) of segments (M, 4), ``safe`` the squared
+    length (1 where 0), as :func:`_point_segment` computes them."""
+    out = np.zeros((len(segments), 6))
+    out[:, :2] = segments[:, :2]
+    dx = segments[:, 2] - segments[:, 0]
+    dy = segments[:, 3] - segments[:, 1]
+    length2 = dx * dx + dy * dy
+    out[:, 2] = dx
+    out[:, 3] = dy
+    out[:, 4] = np.where(length2 > 0.0, length2, 1.0)
+    return out
+
+
+def _object_table(geometry: Geometry, extra: FloatArray) -> FloatArray:
+    """(K + X + M, 6) rows of the geometry's circles, the ``extra`` discs (X, 3), then the
+    geometry's segments, numbered like ``_StaticPairs.obj`` (the static rows are memoized)."""
+    memo = _memo(geometry)
+    if memo.table is None:
+        memo.table = np.concatenate(
+            [_disc_rows(geometry.circles), _segment_rows(geometry.segments)]
+        )
+    if len(extra) == 0:
+        return memo.table
+    k = len(geometry.circles)
+    return np.concatenate([memo.table[:k], _disc_rows(extra), memo.table[k:]])
+
+
+def _static_search(  # noqa: PLR0917 - internal
+    arcs: _Arcs,
+    pairs: _StaticPairs,
+    gap0: FloatArray,
+    hidx: IntArray,
+    t0: float,
+    t1: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Contact times of the H bodies ``hidx`` (sorted) that are blocked by a static pair at
+    the substep's end ``t1``, each along its own arc from ``t0``: the last free sample time
+    ``lo`` (H,), the first blocked one ``hi`` (H,), and the gaps (P,) of ``pairs`` (the pairs
+    of those bodies, with their gaps ``gap0`` (P, 1) at ``t0``) at their body's ``hi``.
+
+    The search: rounds of evenly spaced samples, each narrowing a body's bracket to the first
+    blocked sample (the same monotone assumption as bisection). A body already blocked at the
+    first sample of every round (typically one pushing against what it touches) ends at
+    ``lo = t0``, ``hi`` = the third such sample: those few times are the same for every body
+    (all start from [t0, t1]), so they are tested first for all at once, and only the other
+    bodies run the full search. Both give the same brackets, bit for bit.
+    """
+    h = len(hidx)
+    row_of = np.zeros(int(hidx[-1]) + 1, dtype=np.intp)
+    row_of[hidx] = np.arange(h)
+    prow = row_of[pairs.body]
+    along = arcs.along(pairs.body)
+    frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
+    chain = _first_samples(t0, t1)
+    times = np.broadcast_to(chain, (len(prow), _SEARCH_ROUNDS))
+    g_chain = pairs.gaps(*along.at(times))
+    bad_chain = np.zeros((h, _SEARCH_ROUNDS), dtype=np.bool_)
+    rows, cols = np.nonzero(_blocked(g_chain, gap0))
+    bad_chain[prow[rows], cols] = True
+    lo = np.full(h, t0)
+    hi = np.full(h, chain[-1])
+    rest = np.flatnonzero(~bad_chain.all(axis=1))
+    if len(rest) == 0:
+        out: FloatArray = g_chain[:, -1]
+        return lo, hi, out
+    # The others: the full search, from [t0, t1].
+    in_rest = np.zeros(h, dtype=np.bool_)
+    in_rest[rest] = True
+    rest_rows = np.flatnonzero(in_rest[prow])
+    rpairs = pairs.take(rest_rows)
+    r_along = arcs.along(rpairs.body)
+    r_gap0 = gap0[rest_rows]
+    r_row_of = np.zeros(h, dtype=np.intp)
+    r_row_of[rest] = np.arange(len(rest))
+    r_prow = r_row_of[prow[rest_rows]]
+    lo_r = np.full(len(rest), t0)
+    hi_r_all = np.full(len(rest), t1)
+    k = np.arange(len(rest))
+    for _ in range(_SEARCH_ROUNDS):
+        # K sample times per body in one vectorized evaluation; the first blocked sample
+        # brackets the contact.
+        times = lo_r[:, None] + (hi_r_all - lo_r)[:, None] * frac[None, :]
+        bad_pk = _blocked(rpairs.gaps(*r_along.at(times[r_prow])), r_gap0)
+        rows, cols = np.nonzero(bad_pk)
+        bad_h = np.zeros((len(rest), _SEARCH_SAMPLES), dtype=np.bool_)
+        bad_h[r_prow[rows], cols] = True
+        any_bad = bad_h.any(axis=1)
+        first = np.where(any_bad, bad_h.argmax(axis=1), _SEARCH_SAMPLES)
+        new_lo = np.where(first > 0, times[k, np.maximum(first - 1, 0)], lo_r)
+        hi_r_all = np.where(any_bad, times[k, np.minimum(first, _SEARCH_SAMPLES - 1)], hi_r_all)
+        lo_r = new_lo
+    lo[rest] = lo_r
+    hi[rest] = hi_r_all
+    # Gaps at each body's final ``hi``.
+    out = pairs.gaps(*along.at(hi[prow][:, None]))[:, 0]
+    return lo, hi, out
+
+
+def _first_samples(t0: float, t1: float) -> FloatArray:
+    """(rounds,) the search's bracket ends for a body (or body group) blocked at the first
+    sample of every round, starting from [t0, t1]: the bracket after round r is
+    [t0, out[r]] (the arithmetic of the search's sample times, so the same values)."""
+    frac0 = 1.0 / (_SEARCH_SAMPLES + 1)
+    out = np.empty(_SEARCH_ROUNDS)
+    hi = t1
+    for r in range(_SEARCH_ROUNDS):
+        hi = t0 + (hi - t0) * frac0
+        out[r] = hi
+    return out
+
+
+def _common_stop(  # noqa: PLR0917 - internal
+    arcs: _Arcs,
+    now: FloatArray,
+    stop_all: FloatArray,
+    members: IntArray,
+    movable: IntArray,
+    bad_pairs: IntArray,
+    bad_gap0: FloatArray,
+    radius: FloatArray,
+    t0: float,
+    t1: float,
+) -> float:
+    """The common stop time in [t0, t1] of the ``movable`` bodies (each at most its own stop
+    ``stop_all``) before the first contact of the ``bad_pairs`` (B, 2) (gaps ``bad_gap0`` at
+    ``t0``); the other ``members`` of those pairs stay at ``now``: the last free sample time.
+
+    Rounds of evenly spaced common sample times narrow the bracket to the first blocked one.
+    Pairs blocked at every round's first sample (bodies already pressed together) end at
+    ``t0``: those few times are tested first, and the full search runs only if one is free
+    (the same bracket, bit for bit).
+    """
+    mrow = np.zeros(len(now), dtype=np.intp)
+    mrow[members] = np.arange(len(members))
+    pi, pj = mrow[bad_pairs[:, 0]], mrow[bad_pairs[:, 1]]
+    r_sum = (radius[bad_pairs[:, 0]] + radius[bad_pairs[:, 1]])[:, None]
+    gap0 = bad_gap0[:, None]
+    mov_rows = mrow[movable]
+    along = arcs.along(movable)
+    stop_m = stop_all[movable][:, None]
+    x_now = now[members, 0][:, None]
+    y_now = now[members, 1][:, None]
+
+    def blocked_at(times: FloatArray) -> BoolArray:
+        """(K,) whether any pair is blocked with the movable bodies at min(own stop, t)."""
+        stops = np.minimum(stop_m, times[None, :])
+        px = np.repeat(x_now, len(times), axis=1)
+        py = np.repeat(y_now, len(times), axis=1)
+        px[mov_rows], py[mov_rows] = along.at(stops)
+        gaps = np.hypot(px[pi] - px[pj], py[pi] - py[pj]) - r_sum
+        out: BoolArray = np.any(_blocked(gaps, gap0), axis=0)
+        return out
+
+    if blocked_at(_first_samples(t0, t1)).all():
+        return float(t0)
+    lo_s, hi_s = float(t0), float(t1)
+    frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
+    for _ in range(_SEARCH_ROUNDS):
+        times = lo_s + (hi_s - lo_s) * frac
+        bad_k = blocked_at(times)
+        if bad_k.any():
+            first_k = int(bad_k.argmax())
+            lo_s = float(times[first_k - 1]) if first_k > 0 else lo_s
+            hi_s = float(times[first_k])
+        else:
+            lo_s = float(times[-1])
+    return lo_s
 
 
 def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
@@ -403,7 +614,7 @@ def _static_bins(geometry: Geometry, reach_m: float) -> Grid:
     with cells twice the dilation; memoized (the geometry is immutable).
     """
     dilation = 2.0 ** math.ceil(math.log2(max(reach_m + _BINS_SLACK_M, _BINS_MIN_M)))
-    per_geometry = _STATIC_BINS.setdefault(geometry, {})
+    per_geometry = _memo(geometry).bins
     grid = per_geometry.get(dilation)
     if grid is None:
         c, seg = geometry.circles, geometry.segments
@@ -518,7 +729,6 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         return StepResult(pose=pose, contact=contact, contacts=contacts)
 
     extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
-    discs = np.concatenate([geometry.circles, extra], axis=0) if len(extra) else geometry.circles
     labels = geometry.circle_labels + tuple(extra_labels) + geometry.segment_labels
     path_m = 0.5 * np.abs(wheels[:, 0] + wheels[:, 1]) * dt_s
     reach = np.where(moving, path_m, 0.0) + radius + 1e-9
@@ -536,11 +746,12 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         static_col = ~is_body & moving[q_all] & (d2_all <= lim_disc * lim_disc)
         cb = q_all[static_col]
         c_sel = c_all[static_col]
-        # Columns: static circles, then (skipping the bodies) the movers, as in ``discs``.
+        # Columns: static circles, then (skipping the bodies) the movers, as in
+        # ``_object_table``.
         cc = np.where(c_sel < k_static, c_sel, c_sel - n)
         q_s, sg = near.segment_pairs(float(reach.max()) + 2e-9)
         seg_keep = moving[q_s]
-        pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, q_s[seg_keep], sg[seg_keep])
+        sb, sg = q_s[seg_keep], sg[seg_keep]
         # Body pairs i < j, either moving (row-major, so sorted as _body_pairs'), from the
         # table's (symmetric) body block with a limit of twice the largest reach.
         bi = q_all[is_body]
@@ -563,8 +774,15 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
             eb, ek = np.nonzero(close)
             cb = np.concatenate([cb, mi[eb]])
             cc = np.concatenate([cc, len(geometry.circles) + ek])
-        pairs_all = _StaticPairs(discs, geometry.segments, cb, cc, mi[q_s], sg)
+        sb = mi[q_s]
         body_pairs = _body_pairs(pose, reach, moving)
+    n_discs = len(geometry.circles) + len(extra)
+    pairs_all = _StaticPairs.build(
+        _object_table(geometry, extra),
+        radius,
+        np.concatenate([cb, sb]),
+        np.concatenate([cc, n_discs + sg]),
+    )
 
     ratio = np.where(moving, path_m / (_SUBSTEP_FRACTION * radius), 0.0)
     n_sub = max(1, math.ceil(float(ratio.max())))
@@ -590,47 +808,22 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         # same values as evaluating them again at their stop time t1).
         end_pose = at(None if len(idx) == n else idx, t1)
         # Gaps at the start and at the end of the substep in one evaluation (elementwise the
-        # same arithmetic as ``gaps``).
+        # same arithmetic as evaluating each instant alone).
         both = np.repeat(cur[:, None, :2], 2, axis=1)
         both[idx, 1] = end_pose[:, :2]
-        gap_both = pairs.gaps_k(both, np.arange(n), radius)
+        at_pairs = both[pairs.body]
+        gap_both = pairs.gaps(at_pairs[..., 0], at_pairs[..., 1])
         gap0 = gap_both[:, 0]
         hit = pairs.blocked_bodies(n, _blocked(gap_both[:, 1], gap0))
         static_label = np.full(n, -1, dtype=np.intp)
         if hit.any():
             hidx = np.flatnonzero(hit)
             hpairs, rows = pairs.subset(hit)
-            hgap0 = gap0[rows]
-            lo_t = np.full(n, t0)
-            hi_t = np.full(n, t1)
-            frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
-            rep = np.repeat(hidx, _SEARCH_SAMPLES)
-            row_of = np.zeros(n, dtype=np.intp)
-            row_of[hidx] = np.arange(len(hidx))
-            pair_rows = row_of[hpairs.body]
-            for _ in range(_SEARCH_ROUNDS):
-                # K sample times per hit body in one vectorized evaluation; the first blocked
-                # sample brackets the contact (the same monotone assumption as bisection).
-                lo_h, hi_h = lo_t[hidx], hi_t[hidx]
-                times = lo_h[:, None] + (hi_h - lo_h)[:, None] * frac[None, :]
-                xy_k = arcs.xy(rep, times.ravel()).reshape(len(hidx), _SEARCH_SAMPLES, 2)
-                bad_pk = _blocked(hpairs.gaps_k(xy_k, row_of, radius), hgap0[:, None])
-                rows, cols = np.nonzero(bad_pk)
-                bad_h = np.zeros((len(hidx), _SEARCH_SAMPLES), dtype=np.bool_)
-                bad_h[pair_rows[rows], cols] = True
-                any_bad = bad_h.any(axis=1)
-                first = np.where(any_bad, bad_h.argmax(axis=1), _SEARCH_SAMPLES)
-                hk = np.arange(len(hidx))
-                new_lo = np.where(first > 0, times[hk, np.maximum(first - 1, 0)], lo_h)
-                new_hi = np.where(any_bad, times[hk, np.minimum(first, _SEARCH_SAMPLES - 1)], hi_h)
-                lo_t[hidx], hi_t[hidx] = new_lo, new_hi
-            xy = cur[:, :2].copy()
-            xy[hidx] = arcs.xy(hidx, hi_t[hidx])
-            g = hpairs.gaps(xy, radius)
-            bad = _blocked(g, hgap0)
-            bodies, rows_first = _first_per_body(hpairs.body[bad], g[bad], hpairs.obj[bad])
+            lo_h, _, g_hi = _static_search(arcs, hpairs, gap0[rows, None], hidx, t0, t1)
+            bad = _blocked(g_hi, gap0[rows])
+            bodies, rows_first = _first_per_body(hpairs.body[bad], g_hi[bad], hpairs.obj[bad])
             static_label[bodies] = hpairs.obj[bad][rows_first]
-            t_stop[hidx] = lo_t[hidx]
+            t_stop[hidx] = lo_h
 
         # --- body pairs: common time of first contact ----------------------------------------
         # Each moving body follows its arc up to its stop time; every other body stays put.
@@ -671,34 +864,9 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                 changed = members[in_idx[members]]
                 now[changed] = at(changed, stop_all[changed])
             else:
-                lo_s, hi_s = float(t0), float(t1)
-                frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
-                mrep = np.repeat(movable, _SEARCH_SAMPLES)
-                mrow = np.zeros(n, dtype=np.intp)
-                mrow[members] = np.arange(len(members))
-                pi, pj = mrow[bad_pairs[:, 0]], mrow[bad_pairs[:, 1]]
-                r_sum = (radius[bad_pairs[:, 0]] + radius[bad_pairs[:, 1]])[:, None]
-                for _ in range(_SEARCH_ROUNDS):
-                    # K common stop times at once: movable bodies at min(own stop, sample).
-                    times = lo_s + (hi_s - lo_s) * frac
-                    stops = np.minimum(stop_all[movable][:, None], times[None, :])
-                    pos_k = np.repeat(now[members, None, :2], _SEARCH_SAMPLES, axis=1)
-                    pos_k[mrow[movable]] = arcs.xy(mrep, stops.ravel()).reshape(
-                        len(movable), _SEARCH_SAMPLES, 2
-                    )
-                    gaps = (
-                        np.hypot(
-                            pos_k[pi, :, 0] - pos_k[pj, :, 0], pos_k[pi, :, 1] - pos_k[pj, :, 1]
-                        )
-                        - r_sum
-                    )
-                    bad_k = _blocked(gaps, bad_gap0[:, None]).any(axis=0)
-                    if bad_k.any():
-                        first_k = int(bad_k.argmax())
-                        lo_s = float(times[first_k - 1]) if first_k > 0 else lo_s
-                        hi_s = float(times[first_k])
-                    else:
-                        lo_s = float(times[-1])
+                lo_s = _common_stop(
+                    arcs, now, stop_all, members, movable, bad_pairs, bad_gap0, radius, t0, t1
+                )
                 stop_all[movable] = np.minimum(stop_all[movable], lo_s)
                 now[movable] = at(movable, stop_all[movable])
             body_stopped[members] = True

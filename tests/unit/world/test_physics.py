@@ -319,3 +319,95 @@ def test_body_pairs_of_a_crowd_are_exactly_the_pairs_within_reach(seed: int) -> 
     want = np.column_stack([i, j])[near & (moving[i] | moving[j])]
     assert len(want) > 50  # the crowd is dense enough that the test means something
     assert got.tolist() == want.tolist()
+
+
+def crowd_geometry(rng: np.random.Generator, n_circles: int, n_segments: int) -> Geometry:
+    size = 20.0
+    text = "".join(
+        f'[[obstacles]]\ntype = "circle"\ncenter = [{x}, {y}]\nradius = {r}\n'
+        for x, y, r in zip(
+            rng.uniform(1, size - 1, n_circles),
+            rng.uniform(1, size - 1, n_circles),
+            rng.uniform(0.1, 0.5, n_circles),
+            strict=True,
+        )
+    )
+    for x, y, dx, dy in rng.uniform([1, 1, -2, -2], [size - 3, size - 3, 2, 2], (n_segments, 4)):
+        text += f'[[obstacles]]\ntype = "segment"\nstart = [{x}, {y}]\nend = [{x + dx}, {y + dy}]\n'
+    text += '[[obstacles]]\ntype = "polygon"\npoints = [[5, 5], [6.5, 5.2], [5.5, 6.5]]\n'
+    return arena(text, size=(size, size))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_static_candidates_are_the_objects_within_reach(seed: int) -> None:
+    """The binned static candidates of many bodies against every (point, object) pair: all
+    pairs within reach, nothing beyond reach plus a rounding's width."""
+    from zenfleet_world.physics import _static_candidates
+
+    rng = np.random.default_rng(seed)
+    geometry = crowd_geometry(rng, 150, 40)
+    n = 400
+    x, y = rng.uniform(-1, 21, n), rng.uniform(-1, 21, n)
+    reach = rng.uniform(0.05, 0.6, n)
+    reach[:3] = [1.7, 0.0, 3.1]  # a far-reaching point widens the bins for everyone
+    q_c, cc, q_s, sg = _static_candidates(geometry, x, y, reach)
+    c = geometry.circles
+    disc_gap = np.hypot(x[:, None] - c[:, 0], y[:, None] - c[:, 1]) - c[:, 2] - reach[:, None]
+    got_c = set(zip(q_c.tolist(), cc.tolist(), strict=True))
+    assert set(zip(*np.nonzero(disc_gap <= 0.0), strict=True)) <= got_c
+    assert all(disc_gap[p, k] <= 1e-6 for p, k in got_c)
+    seg_gap = point_segment_distances(np.column_stack([x, y]), geometry.segments)
+    seg_gap -= reach[:, None]
+    got_s = set(zip(q_s.tolist(), sg.tolist(), strict=True))
+    assert set(zip(*np.nonzero(seg_gap <= 0.0), strict=True)) <= got_s
+    assert all(seg_gap[p, k] <= 1e-6 for p, k in got_s)
+    assert len(got_c) > 20 and len(got_s) > 20  # enough pairs for the test to mean something
+
+
+@pytest.mark.parametrize(("n", "n_circles", "dt"), [(40, 12, 0.1), (300, 120, 0.1), (60, 20, 1.0)])
+def test_first_sample_shortcut_changes_nothing(
+    monkeypatch: pytest.MonkeyPatch, n: int, n_circles: int, dt: float
+) -> None:
+    """Bodies pressed against what they touch are resolved from the first samples of each
+    search round; with that shortcut disabled (no first sample ever blocked, so every body
+    runs the full search) every step is the same, bit for bit: crowds pushing into obstacles,
+    walls, movers and each other, some frozen, small and many-body paths, several substeps."""
+    from zenfleet_world import physics
+
+    rng = np.random.default_rng(n)
+    geometry = crowd_geometry(rng, n_circles, 10)
+    pose0 = np.column_stack(
+        [rng.uniform(0.4, 19.6, n), rng.uniform(0.4, 19.6, n), rng.uniform(-4, 4, n)]
+    )
+    radius = rng.uniform(0.15, 0.3, n)
+    base = np.full(n, 0.3)
+    movers = np.column_stack([rng.uniform(0, 20, 3), rng.uniform(0, 20, 3), np.full(3, 0.4)])
+    frozen = rng.uniform(size=n) < 0.1
+    commands = [rng.uniform(-0.2, 1.0, size=(n, 2)) for _ in range(12)]
+
+    def run() -> tuple[list[bytes], list[list[tuple[int, str | int]]]]:
+        pose, poses, contacts = pose0, [], []
+        for wheels in commands:
+            result = step_bodies(
+                geometry,
+                pose,
+                wheels,
+                radius,
+                base,
+                dt,
+                frozen=frozen,
+                extra_circles=movers,
+                extra_labels=("m0", "m1", "m2"),
+            )
+            pose = result.pose
+            poses.append(pose.tobytes() + result.contact.tobytes())
+            contacts.append(result.contacts)
+        return poses, contacts
+
+    with_shortcut = run()
+    monkeypatch.setattr(physics, "_first_samples", lambda t0, t1: np.full(3, math.nan))
+    without = run()
+    assert with_shortcut == without
+    flat = [c for step in with_shortcut[1] for c in step]
+    assert sum(isinstance(o, int) for _, o in flat) > 5  # body pairs pressed together
+    assert sum(isinstance(o, str) for _, o in flat) > 5  # and bodies against scenery
