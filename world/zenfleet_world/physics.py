@@ -214,13 +214,25 @@ class _Along:
     sin_phi: FloatArray
     cos_phi: FloatArray
 
-    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Positions ``(x, y)`` (M, K) of each row at its times ``t`` (M, K) (elementwise the
-        arithmetic of :meth:`_Arcs.xy`, so the same values)."""
-        dx, dy, _ = _arc(
+    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Positions ``(x, y)`` and unwrapped headings (M, K) of each row at its times ``t``
+        (M, K) (elementwise the arithmetic of :meth:`_Arcs.pose`, so the same values)."""
+        dx, dy, head = _arc(
             self.v, self.omega, self.phi, sin_phi=self.sin_phi, cos_phi=self.cos_phi, t=t
         )
-        return self.x + dx, self.y + dy
+        return self.x + dx, self.y + dy, head
+
+    def take(self, rows: IntArray) -> _Along:
+        """The rows ``rows`` of these terms."""
+        return _Along(
+            self.x[rows],
+            self.y[rows],
+            self.phi[rows],
+            self.v[rows],
+            self.omega[rows],
+            self.sin_phi[rows],
+            self.cos_phi[rows],
+        )
 
 
 def clamp_wheels(wheels: FloatArray, max_wheel_speed_mps: FloatArray) -> FloatArray:
@@ -370,65 +382,90 @@ def _static_search(  # noqa: PLR0917 - internal
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Contact times of the H bodies ``hidx`` (sorted) that are blocked by a static pair at
     the substep's end ``t1``, each along its own arc from ``t0``: the last free sample time
-    ``lo`` (H,), the first blocked one ``hi`` (H,), and the gaps (P,) of ``pairs`` (the pairs
-    of those bodies, with their gaps ``gap0`` (P, 1) at ``t0``) at their body's ``hi``.
+    ``lo`` (H,), the poses (H, 3) there (heading wrapped), and the gaps (P,) of ``pairs``
+    (the pairs of those bodies, with their gaps ``gap0`` (P, 1) at ``t0``) at the first
+    blocked sample ``hi`` of their body.
 
     The search: rounds of evenly spaced samples, each narrowing a body's bracket to the first
     blocked sample (the same monotone assumption as bisection). A body already blocked at the
     first sample of every round (typically one pushing against what it touches) ends at
     ``lo = t0``, ``hi`` = the third such sample: those few times are the same for every body
-    (all start from [t0, t1]), so they are tested first for all at once, and only the other
-    bodies run the full search. Both give the same brackets, bit for bit.
+    (all start from [t0, t1]), so they are tested first for all at once (with ``t0`` itself,
+    for the poses), and only the other bodies run the full search. Both give the same
+    brackets, bit for bit; every position is the same elementwise arc evaluation as
+    :meth:`_Arcs.pose`.
     """
     h = len(hidx)
     row_of = np.zeros(int(hidx[-1]) + 1, dtype=np.intp)
     row_of[hidx] = np.arange(h)
     prow = row_of[pairs.body]
-    along = arcs.along(pairs.body)
-    frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
+    along = arcs.along(hidx)
     chain = _first_samples(t0, t1)
-    times = np.broadcast_to(chain, (len(prow), _SEARCH_ROUNDS))
-    g_chain = pairs.gaps(*along.at(times))
+    x, y, head = along.at(np.broadcast_to(np.append(chain, t0), (h, _SEARCH_ROUNDS + 1)))
+    g_chain = pairs.gaps(x[prow, :-1], y[prow, :-1])
     bad_chain = np.zeros((h, _SEARCH_ROUNDS), dtype=np.bool_)
     rows, cols = np.nonzero(_blocked(g_chain, gap0))
     bad_chain[prow[rows], cols] = True
-    lo = np.full(h, t0)
-    hi = np.full(h, chain[-1])
     rest = np.flatnonzero(~bad_chain.all(axis=1))
     if len(rest) == 0:
-        out: FloatArray = g_chain[:, -1]
-        return lo, hi, out
-    # The others: the full search, from [t0, t1].
-    in_rest = np.zeros(h, dtype=np.bool_)
+        return np.full(h, t0), _pose_columns(x[:, -1], y[:, -1], head[:, -1]), g_chain[:, -1]
+    lo = np.full(h, t0)
+    hi = np.full(h, chain[-1])
+    lo[rest], hi[rest] = _static_brackets(along, pairs, gap0, prow, rest, t0, t1)
+    # Poses at ``lo`` and positions at ``hi`` of every body, in one evaluation.
+    x, y, head = along.at(np.column_stack([lo, hi]))
+    g_hi = pairs.gaps(x[prow, 1:], y[prow, 1:])[:, 0]
+    return lo, _pose_columns(x[:, 0], y[:, 0], head[:, 0]), g_hi
+
+
+def _static_brackets(  # noqa: PLR0917 - internal
+    along: _Along,
+    pairs: _StaticPairs,
+    gap0: FloatArray,
+    prow: IntArray,
+    rest: IntArray,
+    t0: float,
+    t1: float,
+) -> tuple[FloatArray, FloatArray]:
+    """The full search of :func:`_static_search` for its bodies ``rest`` (rows of ``along``;
+    ``prow`` (P,) the row of each pair's body): the final brackets ``(lo, hi)`` (R,)."""
+    in_rest = np.zeros(len(along.x), dtype=np.bool_)
     in_rest[rest] = True
     rest_rows = np.flatnonzero(in_rest[prow])
     rpairs = pairs.take(rest_rows)
-    r_along = arcs.along(rpairs.body)
     r_gap0 = gap0[rest_rows]
-    r_row_of = np.zeros(h, dtype=np.intp)
+    r_row_of = np.zeros(len(along.x), dtype=np.intp)
     r_row_of[rest] = np.arange(len(rest))
     r_prow = r_row_of[prow[rest_rows]]
-    lo_r = np.full(len(rest), t0)
-    hi_r_all = np.full(len(rest), t1)
+    r_along = along.take(rest)
+    frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
+    lo = np.full(len(rest), t0)
+    hi = np.full(len(rest), t1)
     k = np.arange(len(rest))
     for _ in range(_SEARCH_ROUNDS):
         # K sample times per body in one vectorized evaluation; the first blocked sample
         # brackets the contact.
-        times = lo_r[:, None] + (hi_r_all - lo_r)[:, None] * frac[None, :]
-        bad_pk = _blocked(rpairs.gaps(*r_along.at(times[r_prow])), r_gap0)
+        times = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+        x, y, _ = r_along.at(times)
+        bad_pk = _blocked(rpairs.gaps(x[r_prow], y[r_prow]), r_gap0)
         rows, cols = np.nonzero(bad_pk)
         bad_h = np.zeros((len(rest), _SEARCH_SAMPLES), dtype=np.bool_)
         bad_h[r_prow[rows], cols] = True
         any_bad = bad_h.any(axis=1)
         first = np.where(any_bad, bad_h.argmax(axis=1), _SEARCH_SAMPLES)
-        new_lo = np.where(first > 0, times[k, np.maximum(first - 1, 0)], lo_r)
-        hi_r_all = np.where(any_bad, times[k, np.minimum(first, _SEARCH_SAMPLES - 1)], hi_r_all)
-        lo_r = new_lo
-    lo[rest] = lo_r
-    hi[rest] = hi_r_all
-    # Gaps at each body's final ``hi``.
-    out = pairs.gaps(*along.at(hi[prow][:, None]))[:, 0]
-    return lo, hi, out
+        new_lo = np.where(first > 0, times[k, np.maximum(first - 1, 0)], lo)
+        hi = np.where(any_bad, times[k, np.minimum(first, _SEARCH_SAMPLES - 1)], hi)
+        lo = new_lo
+    return lo, hi
+
+
+def _pose_columns(x: FloatArray, y: FloatArray, head: FloatArray) -> FloatArray:
+    """(M, 3) poses from positions and unwrapped headings (M,) (heading wrapped)."""
+    out = np.empty((len(x), 3))
+    out[:, 0] = x
+    out[:, 1] = y
+    out[:, 2] = wrap_angle(head)
+    return out
 
 
 def _first_samples(t0: float, t1: float) -> FloatArray:
@@ -455,10 +492,11 @@ def _common_stop(  # noqa: PLR0917 - internal
     radius: FloatArray,
     t0: float,
     t1: float,
-) -> float:
+) -> tuple[float, FloatArray | None]:
     """The common stop time in [t0, t1] of the ``movable`` bodies (each at most its own stop
     ``stop_all``) before the first contact of the ``bad_pairs`` (B, 2) (gaps ``bad_gap0`` at
-    ``t0``); the other ``members`` of those pairs stay at ``now``: the last free sample time.
+    ``t0``); the other ``members`` of those pairs stay at ``now``: the last free sample time,
+    and, when that is ``t0``, the movable bodies' poses (M, 3) there (else None).
 
     Rounds of evenly spaced common sample times narrow the bracket to the first blocked one.
     Pairs blocked at every round's first sample (bodies already pressed together) end at
@@ -476,30 +514,34 @@ def _common_stop(  # noqa: PLR0917 - internal
     x_now = now[members, 0][:, None]
     y_now = now[members, 1][:, None]
 
-    def blocked_at(times: FloatArray) -> BoolArray:
-        """(K,) whether any pair is blocked with the movable bodies at min(own stop, t)."""
+    def evaluate(times: FloatArray) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
+        """(K,) whether any pair is blocked with the movable bodies at min(own stop, t), and
+        the movable bodies' positions and unwrapped headings (M, K) there."""
         stops = np.minimum(stop_m, times[None, :])
+        xm, ym, head = along.at(stops)
         px = np.repeat(x_now, len(times), axis=1)
         py = np.repeat(y_now, len(times), axis=1)
-        px[mov_rows], py[mov_rows] = along.at(stops)
+        px[mov_rows], py[mov_rows] = xm, ym
         gaps = np.hypot(px[pi] - px[pj], py[pi] - py[pj]) - r_sum
         out: BoolArray = np.any(_blocked(gaps, gap0), axis=0)
-        return out
+        return out, xm, ym, head
 
-    if blocked_at(_first_samples(t0, t1)).all():
-        return float(t0)
+    # The first samples, and t0 itself (where such bodies stop: every stop is > t0).
+    bad, xm, ym, head = evaluate(np.append(_first_samples(t0, t1), t0))
+    if bad[:-1].all():
+        return float(t0), _pose_columns(xm[:, -1], ym[:, -1], head[:, -1])
     lo_s, hi_s = float(t0), float(t1)
     frac = np.arange(1, _SEARCH_SAMPLES + 1) / (_SEARCH_SAMPLES + 1)
     for _ in range(_SEARCH_ROUNDS):
         times = lo_s + (hi_s - lo_s) * frac
-        bad_k = blocked_at(times)
+        bad_k = evaluate(times)[0]
         if bad_k.any():
             first_k = int(bad_k.argmax())
             lo_s = float(times[first_k - 1]) if first_k > 0 else lo_s
             hi_s = float(times[first_k])
         else:
             lo_s = float(times[-1])
-    return lo_s
+    return lo_s, None
 
 
 def _point_segment(points: FloatArray, segments: FloatArray) -> FloatArray:
@@ -729,7 +771,6 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         return StepResult(pose=pose, contact=contact, contacts=contacts)
 
     extra = np.zeros((0, 3)) if extra_circles is None else np.asarray(extra_circles).reshape(-1, 3)
-    labels = geometry.circle_labels + tuple(extra_labels) + geometry.segment_labels
     path_m = 0.5 * np.abs(wheels[:, 0] + wheels[:, 1]) * dt_s
     reach = np.where(moving, path_m, 0.0) + radius + 1e-9
     mi = np.flatnonzero(moving)
@@ -815,11 +856,12 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         gap_both = pairs.gaps(at_pairs[..., 0], at_pairs[..., 1])
         gap0 = gap_both[:, 0]
         hit = pairs.blocked_bodies(n, _blocked(gap_both[:, 1], gap0))
-        static_label = np.full(n, -1, dtype=np.intp)
-        if hit.any():
+        any_hit = bool(hit.any())
+        if any_hit:
+            static_label = np.full(n, -1, dtype=np.intp)
             hidx = np.flatnonzero(hit)
             hpairs, rows = pairs.subset(hit)
-            lo_h, _, g_hi = _static_search(arcs, hpairs, gap0[rows, None], hidx, t0, t1)
+            lo_h, pose_lo, g_hi = _static_search(arcs, hpairs, gap0[rows, None], hidx, t0, t1)
             bad = _blocked(g_hi, gap0[rows])
             bodies, rows_first = _first_per_body(hpairs.body[bad], g_hi[bad], hpairs.obj[bad])
             static_label[bodies] = hpairs.obj[bad][rows_first]
@@ -837,12 +879,10 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         # are integrated again (the arc is elementwise, so this equals a full recompute).
         now = cur.copy()
         now[idx] = end_pose
-        if hit.any():
-            now[hidx] = at(hidx, stop_all[hidx])
-        in_idx = np.zeros(n, dtype=np.bool_)
-        in_idx[idx] = True
+        if any_hit:
+            now[hidx] = pose_lo
 
-        for _round in range(4 * n + 4):
+        for _round in range(4 * n + 4 if len(body_pairs) else 0):
             if _round == 0:
                 # Start and stop gaps in one evaluation (elementwise as ``_pair_gaps``).
                 pair_gap0, gap_now = _pair_gaps_2(cur, now, radius, body_pairs)
@@ -861,14 +901,14 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
             if _round >= 2 * n + 2 or len(movable) == 0:
                 # Fallback that always terminates: put the offenders back where they started.
                 stop_all[members] = t0
-                changed = members[in_idx[members]]
+                changed = members[active[members]]
                 now[changed] = at(changed, stop_all[changed])
             else:
-                lo_s = _common_stop(
+                lo_s, pose_s = _common_stop(
                     arcs, now, stop_all, members, movable, bad_pairs, bad_gap0, radius, t0, t1
                 )
                 stop_all[movable] = np.minimum(stop_all[movable], lo_s)
-                now[movable] = at(movable, stop_all[movable])
+                now[movable] = at(movable, stop_all[movable]) if pose_s is None else pose_s
             body_stopped[members] = True
             for i, j in bad_pairs:
                 pair = (int(i), int(j))
@@ -883,10 +923,12 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         else:
             cur[idx] = now[idx]
         # Only the bodies that hit something static and kept that stop time get a contact.
-        touched = idx[(static_label[idx] >= 0) & (t_final >= t_stop[idx])]
-        for i, label in zip(touched.tolist(), static_label[touched].tolist(), strict=True):
-            contacts.append((i, labels[label]))
-        contact[touched] = True
+        if any_hit:
+            touched = idx[(static_label[idx] >= 0) & (t_final >= t_stop[idx])]
+            labels = geometry.circle_labels + tuple(extra_labels) + geometry.segment_labels
+            for i, label in zip(touched.tolist(), static_label[touched].tolist(), strict=True):
+                contacts.append((i, labels[label]))
+            contact[touched] = True
         contact |= body_stopped
         if s < n_sub - 1:
             active[idx] = (t_final >= t1) & ~body_stopped[idx]
