@@ -216,7 +216,8 @@ class _Along:
 
     def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Positions ``(x, y)`` and unwrapped headings (M, K) of each row at its times ``t``
-        (M, K) (elementwise the arithmetic of :meth:`_Arcs.pose`, so the same values)."""
+        ((M, K), or (1, K): the same times for every row) (elementwise the arithmetic of
+        :meth:`_Arcs.pose`, so the same values)."""
         dx, dy, head = _arc(
             self.v, self.omega, self.phi, sin_phi=self.sin_phi, cos_phi=self.cos_phi, t=t
         )
@@ -401,7 +402,7 @@ def _static_search(  # noqa: PLR0917 - internal
     prow = row_of[pairs.body]
     along = arcs.along(hidx)
     chain = _first_samples(t0, t1)
-    x, y, head = along.at(np.broadcast_to(np.append(chain, t0), (h, _SEARCH_ROUNDS + 1)))
+    x, y, head = along.at(np.append(chain, t0)[None, :])
     g_chain = pairs.gaps(x[prow, :-1], y[prow, :-1])
     bad_chain = np.zeros((h, _SEARCH_ROUNDS), dtype=np.bool_)
     rows, cols = np.nonzero(_blocked(g_chain, gap0))
@@ -513,15 +514,19 @@ def _common_stop(  # noqa: PLR0917 - internal
     stop_m = stop_all[movable][:, None]
     x_now = now[members, 0][:, None]
     y_now = now[members, 1][:, None]
+    all_movable = len(movable) == len(members)  # (then mov_rows is 0, 1, ...)
 
     def evaluate(times: FloatArray) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         """(K,) whether any pair is blocked with the movable bodies at min(own stop, t), and
         the movable bodies' positions and unwrapped headings (M, K) there."""
         stops = np.minimum(stop_m, times[None, :])
         xm, ym, head = along.at(stops)
-        px = np.repeat(x_now, len(times), axis=1)
-        py = np.repeat(y_now, len(times), axis=1)
-        px[mov_rows], py[mov_rows] = xm, ym
+        if all_movable:
+            px, py = xm, ym
+        else:
+            px = np.repeat(x_now, len(times), axis=1)
+            py = np.repeat(y_now, len(times), axis=1)
+            px[mov_rows], py[mov_rows] = xm, ym
         gaps = np.hypot(px[pi] - px[pj], py[pi] - py[pj]) - r_sum
         out: BoolArray = np.any(_blocked(gaps, gap0), axis=0)
         return out, xm, ym, head
@@ -833,7 +838,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
 
     cur = pose.copy()
     active = moving.copy()
-    seen_pairs: set[tuple[int, int]] = set()
+    seen_pairs: set[tuple[int, ...]] = set()
     for s in range(n_sub):
         if not active.any():
             break
@@ -910,11 +915,10 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
                 stop_all[movable] = np.minimum(stop_all[movable], lo_s)
                 now[movable] = at(movable, stop_all[movable]) if pose_s is None else pose_s
             body_stopped[members] = True
-            for i, j in bad_pairs:
-                pair = (int(i), int(j))
-                if pair not in seen_pairs:
-                    seen_pairs.add(pair)
-                    contacts.append(pair)
+            # (Distinct pairs within a round: only earlier rounds and substeps can repeat one.)
+            fresh = [p for p in map(tuple, bad_pairs.tolist()) if p not in seen_pairs]
+            seen_pairs.update(fresh)
+            contacts.extend(fresh)
 
         # --- commit the substep --------------------------------------------------------------
         t_final = stop_all[idx]
@@ -926,8 +930,10 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         if any_hit:
             touched = idx[(static_label[idx] >= 0) & (t_final >= t_stop[idx])]
             labels = geometry.circle_labels + tuple(extra_labels) + geometry.segment_labels
-            for i, label in zip(touched.tolist(), static_label[touched].tolist(), strict=True):
-                contacts.append((i, labels[label]))
+            contacts.extend(
+                (i, labels[label])
+                for i, label in zip(touched.tolist(), static_label[touched].tolist(), strict=True)
+            )
             contact[touched] = True
         contact |= body_stopped
         if s < n_sub - 1:
