@@ -57,6 +57,7 @@ class AvoidanceParams:
     near_m: float = 0.5  # full weight ahead up to here
     influence_m: float = 1.3  # no weight ahead beyond here
     floor_m: float = 0.12  # clearance floor
+    floor_full_m: float = 0.0  # the floor's depth reaches 1 here (0: at contact)
     centre_m: float = 0.3  # both sides nearer than this: a corridor, centre in it
     centre_gain_per_m: float = 1.5  # Δφ_centre per metre of imbalance
     centre_max_rad: float = 0.35
@@ -421,7 +422,7 @@ def avoidance_step(
                 elif y_r < 0.0 and d < d_right:
                     d_right = d
     near = d_near < math.inf
-    floor = min(1.0, (floor_m - d_near) / floor_m) if near else 0.0
+    floor = min(1.0, (floor_m - d_near) / (floor_m - params.floor_full_m)) if near else 0.0
     dphi_centre = 0.0
     if max(d_left, d_right) < centre_m:
         # A corridor: steer toward its middle and along it (the mean distance of each side's

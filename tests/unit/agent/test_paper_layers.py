@@ -213,6 +213,41 @@ def test_an_obstacle_abeam_gives_a_0() -> None:
     assert weight == 0.0
 
 
+def _floor(distance_from_rim_m: float, **params: float) -> l1_avoidance.AvoidanceOutput:
+    # A point 69° off the heading: ahead (it pushes) and, from 0.1 m out, beside the swept
+    # path (no gate), so only the clearance floor can engage L1.
+    _, out = l1_avoidance.avoidance_step(
+        l1_avoidance.AvoidanceState(),
+        ring=_obstacle_at(1.2, 0.2 + distance_from_rim_m),
+        pose=(0.0, 0.0, 0.0),
+        radius_m=0.2,
+        goal_bearing_rad=0.0,
+        goal_distance_m=None,
+        dt_s=DT,
+        params=l1_avoidance.AvoidanceParams(**params),
+    )
+    return out
+
+
+def test_the_clearance_floor_depth_is_linear_from_floor_m_to_floor_full_m() -> None:
+    # Default (floor_full_m = 0): depth (floor_m - d) / floor_m, 1 only at contact.
+    assert _floor(0.06).floor == pytest.approx(0.5)
+    assert _floor(0.06).engaged
+    assert not _floor(0.13).engaged and _floor(0.13).floor == 0.0
+    # floor_full_m: the depth reaches 1 there and stays 1 inside it.
+    stiff = {"floor_m": 0.18, "floor_full_m": 0.1}
+    assert _floor(0.14, **stiff).floor == pytest.approx(0.5)
+    assert _floor(0.1, **stiff).floor == pytest.approx(1.0)
+    assert _floor(0.05, **stiff).floor == 1.0
+    assert not _floor(0.19, **stiff).engaged
+    # The depth is A's lower bound, and it tilts the target outward: a point on the left
+    # (θ < 0 in the convention) turns the robot right.
+    out = _floor(0.1, **stiff)
+    assert out.engaged and out.threat == 0.0
+    assert arbitration.obstacle_weight(out.theta, threat=out.threat, floor=out.floor) == 1.0
+    assert out.dphi < 0.0
+
+
 def test_the_passing_side_is_the_one_toward_the_goal() -> None:
     # Obstacle ahead, goal up-left: pass with the obstacle on the right (s = +1, turn left).
     assert _oa(0.0, goal_bearing=0.6).side == 1
