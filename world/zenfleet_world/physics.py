@@ -68,6 +68,8 @@ class _GeometryMemo:
         self.bins: dict[float, Grid] = {}
 
 
+#: Keyed by the geometry itself (``Geometry`` is ``eq=False``: hashed by identity), dropped
+#: with it.
 _MEMO: Final[weakref.WeakKeyDictionary[Geometry, _GeometryMemo]] = weakref.WeakKeyDictionary()
 
 
@@ -725,8 +727,10 @@ def _contact_order(item: tuple[int, str | int]) -> tuple[int, int, str, int]:
 def _first_per_body(body: IntArray, gap: FloatArray, obj: IntArray) -> tuple[IntArray, IntArray]:
     """For each body among ``body``, the row with the smallest gap (ties: smallest obj)."""
     order = np.lexsort((obj, gap, body))
-    bodies, first = np.unique(body[order], return_index=True)
-    return bodies, order[first]
+    by_body = body[order]
+    # The start of each body's run (np.unique(..., return_index=True) without its sort).
+    first = np.flatnonzero(np.concatenate([[True], by_body[1:] != by_body[:-1]]))
+    return by_body[first], order[first]
 
 
 def step_bodies(  # noqa: PLR0917 - positional order of the documented API
