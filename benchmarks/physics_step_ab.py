@@ -16,6 +16,9 @@ Then a whole-tick A/B: two engines of the same scene ticked alternately (sense +
 with the current one; their poses are compared after every tick.
 
 Separate processes are not compared: on a shared box their difference is mostly noise.
+``--cpu`` times with this thread's CPU time (``time.thread_time``) instead of the wall clock:
+on a box shared with other busy processes it leaves out the time this process waits for a
+core (which the wall clock charges to whichever variant was running).
 """
 
 from __future__ import annotations
@@ -48,6 +51,8 @@ from zenfleet_world.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 Call = tuple[tuple[Any, ...], dict[str, Any]]
+#: The clock of the timings (``--cpu``: this thread's CPU time).
+clock: Callable[[], float] = time.perf_counter
 
 
 def base_module(commit: str, folder: Path) -> ModuleType:
@@ -117,9 +122,9 @@ def step_ab(
             for name in names if rep % 2 == 0 else names[::-1]:
                 # A fresh copy of the proximity tables: they cache answers between calls.
                 kw = dict(kwargs, near=copy.deepcopy(kwargs["near"]))
-                t0 = time.perf_counter()
+                t0 = clock()
                 results[name] = variants[name](geometry, *args, **kw)
-                times[name].append(time.perf_counter() - t0)
+                times[name].append(clock() - t0)
             first, *others = results.values()
             if not all(same(first, other) for other in others):
                 raise SystemExit("the variants disagree: not bit-identical")
@@ -140,11 +145,11 @@ def tick_ab(
             for name in names if k % 2 == 0 else names[::-1]:
                 engine_module.step_bodies = variants[name]
                 engine = engines[name]
-                t0 = time.perf_counter()
+                t0 = clock()
                 engine.sense()
                 engine.step(wheels_for(engine, rngs[name]))
                 if k >= 3:
-                    times[name].append(time.perf_counter() - t0)
+                    times[name].append(clock() - t0)
             poses = [e.poses() for e in engines.values()]
             if any(p != poses[0] for p in poses[1:]):
                 raise SystemExit("the engines' poses differ: not bit-identical")
@@ -169,7 +174,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--base", required=True, help="commit whose physics.py is the base")
     parser.add_argument("--ticks", type=int, default=30, help="recorded steps per scene")
     parser.add_argument("--reps", type=int, default=3, help="runs of each variant per step")
+    parser.add_argument("--cpu", action="store_true", help="time with thread CPU time")
     args = parser.parse_args(argv)
+    global clock  # noqa: PLW0603 - one switch for the whole run
+    clock = time.thread_time if args.cpu else time.perf_counter
+    print(f"clock: {'thread CPU time' if args.cpu else 'wall clock'}")
     print(f"load average (1 min) at start: {os.getloadavg()[0]:.2f}")
     scenes = {
         "tick N=1000": tick_scene(1000),
