@@ -55,6 +55,9 @@ _DENSE_STATIC_MAX: Final = 8192
 #: Dilation of those bins beyond the largest reach (far above rounding), and its minimum.
 _BINS_SLACK_M: Final = 1e-6
 _BINS_MIN_M: Final = 1.0 / 64.0
+#: A body reaching further than this many times the mean reach is culled apart (see
+#: :func:`_typical_reach`).
+_FAR_FACTOR: Final = 4.0
 #: Largest number of cells per axis when binning body centres (:func:`_neighbour_candidates`).
 _MAX_NEIGHBOUR_CELLS: Final = 1 << 20
 
@@ -600,12 +603,28 @@ def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray) -> IntAr
         j = flat - i * n
         upper = i < j
         return np.column_stack([i[upper], j[upper]])
-    a, b = _neighbour_candidates(xy, 2.0 * float(reach.max()))
+    # Cells for the typical reach; the few bodies reaching further, if any, are paired with
+    # every body (so that one fast body does not widen everyone's cells).
+    typical = _typical_reach(reach)
+    a, b = _neighbour_candidates(xy, 2.0 * typical)
+    far = np.flatnonzero(reach > typical)
+    if len(far):
+        fa = np.repeat(far, n)
+        fb = np.tile(np.arange(n), len(far))
+        a, b = np.concatenate([a, fa[fa != fb]]), np.concatenate([b, fb[fa != fb]])
     keep = (moving[a] | moving[b]) & (np.hypot(*(xy[a] - xy[b]).T) <= reach[a] + reach[b])
     a, b = a[keep], b[keep]
-    # Each pair comes once: sorting the codes orders the pairs (i, j) lexicographically.
-    code = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
+    code = np.minimum(a, b) * n + np.maximum(a, b)
+    # Without far bodies each pair comes once: sorting the codes orders the pairs (i, j)
+    # lexicographically; with them, a pair can come twice.
+    code = np.unique(code) if len(far) else np.sort(code)
     return np.column_stack([code // n, code % n])
+
+
+def _typical_reach(reach: FloatArray) -> float:
+    """The largest reach (N,) m, unless a few bodies reach much further than the mean: then
+    ``_FAR_FACTOR`` × the mean (the culling treats those few apart)."""
+    return min(float(reach.max()), _FAR_FACTOR * float(reach.mean()))
 
 
 def _neighbour_candidates(xy: FloatArray, distance_m: float) -> tuple[IntArray, IntArray]:
@@ -654,13 +673,14 @@ def _neighbour_candidates(xy: FloatArray, distance_m: float) -> tuple[IntArray, 
     return order[q % n], order[pos]
 
 
-def _static_bins(geometry: Geometry, reach_m: float) -> Grid:
+def _static_bins(geometry: Geometry, reach_m: float) -> tuple[Grid, float]:
     """A grid of the geometry's circles (items 0..K−1) and segments (items K..), their boxes
     dilated by at least ``reach_m`` (+ a slack far above rounding), so that one cell lookup per
     body centre (:meth:`Grid.query_points`) finds every static object within that reach.
 
     Built once per geometry and dilation, a power of two (a few dilations serve every step),
-    with cells twice the dilation; memoized (the geometry is immutable).
+    with cells twice the dilation; memoized (the geometry is immutable). Returns the grid and
+    its dilation.
     """
     dilation = 2.0 ** math.ceil(math.log2(max(reach_m + _BINS_SLACK_M, _BINS_MIN_M)))
     per_geometry = _memo(geometry).bins
@@ -671,7 +691,7 @@ def _static_bins(geometry: Geometry, reach_m: float) -> Grid:
         hi = np.concatenate([c[:, :2] + c[:, 2:3], np.maximum(seg[:, :2], seg[:, 2:])])
         grid = Grid(lo - dilation, hi + dilation, cell_m=2.0 * dilation)
         per_geometry[dilation] = grid
-    return grid
+    return grid, dilation
 
 
 def _static_candidates(
@@ -682,11 +702,25 @@ def _static_candidates(
     width further (segments compared like :func:`~zenfleet_world.geometry.close_segments`).
 
     Candidates of one cell lookup per point (:func:`_static_bins`), then the exact test, so
-    that only pairs that could block are carried through the step's gap evaluations.
+    that only pairs that could block are carried through the step's gap evaluations. The
+    bins are dilated for the typical reach (:func:`_typical_reach`): the few points reaching
+    further, if any, query the geometry's culling grids with their own boxes instead, so that
+    one fast body does not widen everyone's candidates.
     """
     k = len(geometry.circles)
     xy = np.column_stack([x, y])
-    q, item = _static_bins(geometry, float(reach.max())).query_points(xy)
+    grid, dilation = _static_bins(geometry, _typical_reach(reach))
+    far = reach + _BINS_SLACK_M > dilation
+    if far.any():
+        ni, fi = np.flatnonzero(~far), np.flatnonzero(far)
+        q, item = grid.query_points(xy[ni])
+        box_lo, box_hi = xy[fi] - reach[fi, None], xy[fi] + reach[fi, None]
+        q_fc, fc = geometry.circle_grid.query(box_lo, box_hi)
+        q_fs, fs = geometry.segment_grid.query(box_lo, box_hi)
+        q = np.concatenate([ni[q], fi[q_fc], fi[q_fs]])
+        item = np.concatenate([item, fc, k + fs])
+    else:
+        q, item = grid.query_points(xy)
     is_circle = item < k
     q_c, cc = q[is_circle], item[is_circle]
     d = geometry.circles[cc]

@@ -302,9 +302,10 @@ def test_step_with_proximity_tables_equals_step_without(seed: int) -> None:
     assert contacts > 10  # crowded enough that contacts are exercised
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_body_pairs_of_a_crowd_are_exactly_the_pairs_within_reach(seed: int) -> None:
-    """The many-body path (a grid of the bodies) against every pair tested directly."""
+@pytest.mark.parametrize(("seed", "far"), [(0, False), (1, False), (2, False), (3, True)])
+def test_body_pairs_of_a_crowd_are_exactly_the_pairs_within_reach(seed: int, far: bool) -> None:
+    """The many-body path (bodies binned into cells; with ``far``, a few bodies reaching
+    much further than the rest, paired with everyone) against every pair tested directly."""
     from zenfleet_world.physics import _DENSE_PAIRS_MAX, _body_pairs
 
     rng = np.random.default_rng(seed)
@@ -312,6 +313,8 @@ def test_body_pairs_of_a_crowd_are_exactly_the_pairs_within_reach(seed: int) -> 
     pose = np.column_stack([rng.uniform(0, 30, n), rng.uniform(0, 30, n), np.zeros(n)])
     pose[: n // 10, 0] = pose[n // 10 : 2 * (n // 10), 0]  # shared x: ties in the sort
     reach = rng.uniform(0.1, 0.6, n)
+    if far:
+        reach[[5, 60, 61, 300]] = [3.0, 8.0, 2.5, 0.0]
     moving = rng.random(n) < 0.7
     got = _body_pairs(pose, reach, moving)
     i, j = np.triu_indices(n, 1)
