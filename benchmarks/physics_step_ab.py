@@ -15,7 +15,9 @@ Then a whole-tick A/B: two engines of the same scene ticked alternately (sense +
 ``world_tick.py``), one with the base ``step_bodies`` patched into the engine module, one
 with the current one; their poses are compared after every tick.
 
-Separate processes are not compared: on a shared box their difference is mostly noise.
+Separate processes are not compared: on a shared box their difference is mostly noise. glibc
+malloc is tuned as in the world process and ``world_tick.py`` (``--allocator default`` to
+leave it alone).
 ``--cpu`` times with this thread's CPU time (``time.thread_time``) instead of the wall clock:
 on a box shared with other busy processes it leaves out the time this process waits for a
 core (which the wall clock charges to whichever variant was running).
@@ -48,6 +50,11 @@ import zenfleet_world.engine as engine_module
 from zenfleet_world import physics
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.scenario import Scenario
+
+try:
+    from zenfleet_world.allocator import tune_malloc
+except ImportError:  # a world tree without it: nothing to tune
+    tune_malloc = None
 
 ROOT = Path(__file__).resolve().parent.parent
 Call = tuple[tuple[Any, ...], dict[str, Any]]
@@ -175,7 +182,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ticks", type=int, default=30, help="recorded steps per scene")
     parser.add_argument("--reps", type=int, default=3, help="runs of each variant per step")
     parser.add_argument("--cpu", action="store_true", help="time with thread CPU time")
+    parser.add_argument(
+        "--allocator",
+        choices=("tuned", "default"),
+        default="tuned",
+        help="glibc malloc as the world process runs it (tuned, as world_tick.py) or untouched",
+    )
     args = parser.parse_args(argv)
+    tuned = tune_malloc() if tune_malloc is not None and args.allocator == "tuned" else False
+    print(f"allocator: {'glibc malloc tuned' if tuned else 'default'}")
     global clock  # noqa: PLW0603 - one switch for the whole run
     clock = time.thread_time if args.cpu else time.perf_counter
     print(f"clock: {'thread CPU time' if args.cpu else 'wall clock'}")
