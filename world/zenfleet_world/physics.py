@@ -47,8 +47,9 @@ _SEARCH_SAMPLES: Final = 16
 _SUBSTEP_FRACTION: Final = 0.5
 
 _TWO_PI: Final = 2.0 * math.pi
-#: Up to this many bodies, candidate body pairs come from a dense distance table, not a grid.
-_DENSE_PAIRS_MAX: Final = 256
+#: Up to this many bodies, candidate body pairs come from a dense distance table, not cell
+#: bins (measured 2026-12-18, tuned malloc: 157 vs 233 µs at 128 bodies, 270 vs 242 µs at 192).
+_DENSE_PAIRS_MAX: Final = 160
 #: Up to this many (moving body, static object) pairs, static candidates come from dense
 #: distance tables instead of two grid queries (measured: beyond ~10 000 the grid wins).
 _DENSE_STATIC_MAX: Final = 8192
@@ -798,8 +799,9 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
     pair overlaps. A body that stops stays stopped for the rest of the step. Overlap is tested
     at substep ends, so a body grazing the tip of a segment may dip into it by at most ~3 % of
     its radius mid-substep; it can never cross a wall. Only pairs within reach of a body's
-    move (found on a grid, or in dense distance tables for small scenes) are tested.
-    Deterministic: no randomness, fixed order.
+    move (found in cell bins, or in dense distance tables for small scenes) are tested.
+    Deterministic: no randomness, fixed order; the result does not depend on which culling
+    path found the pairs (each finds a superset of the pairs that can block).
     """
     pose = np.array(pose, dtype=np.float64).reshape(-1, 3)
     n = len(pose)
