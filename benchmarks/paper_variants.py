@@ -56,7 +56,7 @@ def main(argv: list[str]) -> int:
         overrides = {}
         for item in filter(None, kv.split(",")):
             key, value = item.split(":")
-            overrides[key] = float(value)
+            overrides[key] = int(value) if key.endswith("_ticks") else float(value)
         register(name, overrides)
         variants.append(name)
     seeds = int(argv[1])
