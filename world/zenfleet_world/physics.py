@@ -51,9 +51,10 @@ _TWO_PI: Final = 2.0 * math.pi
 #: bins (measured 2026-12-18, tuned malloc: 157 vs 233 µs at 128 bodies, 270 vs 242 µs at 192).
 _DENSE_PAIRS_MAX: Final = 160
 #: Up to this many (moving body, static object) pairs, static candidates come from dense
-#: distance tables instead of two grid queries (measured: beyond ~10 000 the grid wins).
-_DENSE_STATIC_MAX: Final = 8192
-#: Dilation of those bins beyond the largest reach (far above rounding), and its minimum.
+#: distance tables instead of the bins of :func:`_static_bins` (measured 2026-12-18 against
+#: 584 objects: 162 vs 204 µs at 8176 pairs, 192 vs 206 µs at 11 680, 239 vs 205 at 17 520).
+_DENSE_STATIC_MAX: Final = 12288
+#: Dilation of the static bins beyond the largest reach (far above rounding), and its minimum.
 _BINS_SLACK_M: Final = 1e-6
 _BINS_MIN_M: Final = 1.0 / 64.0
 #: A body reaching further than this many times the mean reach is culled apart (see
@@ -845,7 +846,7 @@ def step_bodies(  # noqa: PLR0917 - positional order of the documented API
         keep_b = (bi < bj) & (moving[bi] | moving[bj]) & (d2_all[is_body] <= lim_body * lim_body)
         body_pairs = np.column_stack([bi[keep_b], bj[keep_b]])
     elif len(mi) * (len(geometry.circles) + len(geometry.segments)) <= _DENSE_STATIC_MAX:
-        # Small scenes: dense distance tables instead of two grid queries. Any superset of the
+        # Small scenes: dense distance tables instead of the bins. Any superset of the
         # pairs within reach gives the same step (a pair out of reach is never blocked).
         q_c, cc = close_discs(pose[mi, 0], pose[mi, 1], reach[mi], geometry.circles)
         q_s, sg = close_segments(pose[mi, 0], pose[mi, 1], reach[mi], geometry.segments)
