@@ -54,6 +54,8 @@ _DENSE_PAIRS_MAX: Final = 160
 #: distance tables instead of the bins of :func:`_static_bins` (measured 2026-12-18 against
 #: 584 objects: 162 vs 204 µs at 8176 pairs, 192 vs 206 µs at 11 680, 239 vs 205 at 17 520).
 _DENSE_STATIC_MAX: Final = 12288
+#: No extra discs.
+_NO_DISCS: Final = np.zeros((0, 3))
 #: Dilation of the static bins beyond the largest reach (far above rounding), and its minimum.
 _BINS_SLACK_M: Final = 1e-6
 _BINS_MIN_M: Final = 1.0 / 64.0
@@ -723,13 +725,13 @@ def _static_candidates(
         item = np.concatenate([item, fc, k + fs])
     else:
         q, item = grid.query_points(xy)
+    # The exact test for both kinds at once: the object rows (circles, then segments, as the
+    # bins number them) give the distance to each object's edge.
+    rows = _StaticPairs(q, item, _object_table(geometry, _NO_DISCS)[item])
+    near = rows.gaps(x[q][:, None], y[q][:, None])[:, 0] <= reach[q] + 2e-9
+    q, item = q[near], item[near]
     is_circle = item < k
-    q_c, cc = q[is_circle], item[is_circle]
-    d = geometry.circles[cc]
-    near_c = np.hypot(x[q_c] - d[:, 0], y[q_c] - d[:, 1]) <= reach[q_c] + d[:, 2] + 1e-9
-    q_s, sg = q[~is_circle], item[~is_circle] - k
-    near_s = _point_segment(xy[q_s], geometry.segments[sg]) <= reach[q_s] + 2e-9
-    return q_c[near_c], cc[near_c], q_s[near_s], sg[near_s]
+    return q[is_circle], item[is_circle], q[~is_circle], item[~is_circle] - k
 
 
 def _pair_gaps(pose: FloatArray, radius: FloatArray, pairs: IntArray) -> FloatArray:
