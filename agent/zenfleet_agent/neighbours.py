@@ -1,0 +1,105 @@
+"""Other agents as heard over Layer 6: their broadcast states turned into moving discs.
+
+Every agent publishes its state each tick (``zenfleet/agent/<id>/state``: the pose it sensed,
+its enables). A controller that wants to know where the others are going gets them as
+:class:`Neighbour` values — position extrapolated to the observing tick, velocity from two
+successive states, disc radius from the world's slots, and whether the other agent avoids
+obstacles itself (its broadcast ``enables.oa``).
+
+Which states count is fixed by the tick, so runs are reproducible: at tick k a neighbour is
+the state it broadcast for tick k − 1 (and k − 2 for the velocity). In lockstep only exactly
+that state counts — a faster agent's state for tick k may already have arrived, and ignoring
+it keeps the in-process and the distributed run identical; in realtime the newest state for
+a tick before k counts if it is at most ``max_age_s`` old (world time).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from zenfleet_protocol.messages import AgentState
+
+__all__ = ["Neighbour", "NeighbourTable"]
+
+#: States kept per agent: the two a tick needs, plus early arrivals of the next ticks.
+_KEPT_PER_AGENT = 4
+
+
+@dataclass(frozen=True, slots=True)
+class Neighbour:
+    """Another agent at the observing tick: centre ``(x_m, y_m)``, velocity ``(vx_mps,
+    vy_mps)`` (zero when only one state is known), disc ``radius_m``, and ``yields``: whether
+    it avoids obstacles itself (``oa`` enabled in its last state)."""
+
+    id: str
+    x_m: float
+    y_m: float
+    vx_mps: float
+    vy_mps: float
+    radius_m: float
+    yields: bool
+
+
+@dataclass
+class NeighbourTable:
+    """The recent broadcast states of the other agents, by id (bounded in size).
+
+    ``max_agents`` bounds how many ids are remembered (a flood of made-up ids cannot grow it
+    without limit: the id heard longest ago is forgotten first).
+    """
+
+    max_age_s: float = 0.5
+    max_agents: int = 4096
+    _states: dict[str, list[AgentState]] = field(default_factory=dict)
+
+    def hear(self, state: AgentState) -> None:
+        """Remember ``state`` (a duplicate or an older tick than all kept is ignored)."""
+        kept = self._states.pop(state.id, None)
+        if kept is None:
+            kept = []
+            if len(self._states) >= self.max_agents:
+                del self._states[next(iter(self._states))]
+        if all(s.tick != state.tick for s in kept):
+            kept.append(state)
+            kept.sort(key=lambda s: s.tick)
+            del kept[:-_KEPT_PER_AGENT]
+        self._states[state.id] = kept  # re-inserted: the dict is ordered by last heard
+
+    def forget(self, agent_id: str) -> None:
+        self._states.pop(agent_id, None)
+
+    def at(
+        self, tick: int, t_s: float, *, lockstep: bool, radius_of: Callable[[str], float]
+    ) -> tuple[Neighbour, ...]:
+        """The neighbours at ``tick`` (world time ``t_s``), in the order they were last heard.
+
+        ``radius_of(id)`` gives each agent's disc radius (m).
+        """
+        out = []
+        for agent_id, kept in self._states.items():
+            newest = None
+            for s in reversed(kept):
+                if s.tick < tick:
+                    newest = s
+                    break
+            if newest is None:
+                continue
+            age = t_s - newest.t
+            if (lockstep and newest.tick != tick - 1) or not 0.0 <= age <= self.max_age_s:
+                continue
+            vx = vy = 0.0
+            for s in kept:
+                if s.tick == newest.tick - 1:
+                    span = newest.t - s.t
+                    if 0.0 < span <= self.max_age_s:
+                        vx = (newest.pose[0] - s.pose[0]) / span
+                        vy = (newest.pose[1] - s.pose[1]) / span
+                    break
+            x = newest.pose[0] + vx * age
+            y = newest.pose[1] + vy * age
+            if not all(math.isfinite(v) for v in (x, y, vx, vy)):
+                continue
+            out.append(Neighbour(agent_id, x, y, vx, vy, radius_of(agent_id), newest.enables.oa))
+        return tuple(out)

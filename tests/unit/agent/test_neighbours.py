@@ -1,0 +1,80 @@
+"""Layer-6 neighbours: which broadcast state counts at a tick, velocities, bounds."""
+
+from __future__ import annotations
+
+import pytest
+
+from zenfleet_agent.neighbours import NeighbourTable
+from zenfleet_protocol.messages import AgentState, Arbitration, Enables
+
+DT = 0.05
+
+
+def state(agent_id: str, tick: int, x: float, *, oa: bool = False, y: float = 1.0) -> AgentState:
+    return AgentState(
+        tick=tick,
+        t=tick * DT,
+        id=agent_id,
+        pose=(x, y, 0.0),
+        status="driving",
+        goal=None,
+        enables=Enables(oa=oa),
+        arb=Arbitration(),
+        wheels_ref=(0.0, 0.0),
+        controller="paper",
+    )
+
+
+def radius(agent_id: str) -> float:
+    return {"m1": 0.2, "m2": 0.3}.get(agent_id, 0.1)
+
+
+def test_lockstep_uses_exactly_the_state_of_the_tick_before_and_its_predecessor() -> None:
+    table = NeighbourTable()
+    for tick, x in [(3, 1.00), (4, 1.02), (5, 1.04), (6, 1.10)]:  # tick 6 arrived early
+        table.hear(state("m1", tick, x))
+    (n,) = table.at(6, 6 * DT, lockstep=True, radius_of=radius)
+    # State 5 at x = 1.04, velocity from 4 -> 5 (0.4 m/s), extrapolated one tick to t(6).
+    assert n.vx_mps == pytest.approx(0.4) and n.vy_mps == pytest.approx(0.0)
+    assert n.x_m == pytest.approx(1.04 + 0.4 * DT) and n.y_m == 1.0
+    assert (n.id, n.radius_m, n.yields) == ("m1", 0.2, False)
+
+
+def test_lockstep_without_the_state_of_the_tick_before_hears_nobody() -> None:
+    table = NeighbourTable()
+    table.hear(state("m1", 3, 1.0))
+    assert table.at(5, 5 * DT, lockstep=True, radius_of=radius) == ()
+    # Realtime takes the newest earlier state while it is young enough.
+    (n,) = table.at(5, 5 * DT, lockstep=False, radius_of=radius)
+    assert n.x_m == 1.0 and n.vx_mps == 0.0  # one state: no velocity
+    assert table.at(20, 20 * DT, lockstep=False, radius_of=radius) == ()  # 0.85 s old
+
+
+def test_one_state_gives_no_velocity_and_yielding_comes_from_the_broadcast_oa() -> None:
+    table = NeighbourTable()
+    table.hear(state("m2", 9, 2.0, oa=True))
+    (n,) = table.at(10, 10 * DT, lockstep=True, radius_of=radius)
+    assert (n.x_m, n.vx_mps, n.yields, n.radius_m) == (2.0, 0.0, True, 0.3)
+
+
+def test_duplicates_are_ignored_and_only_a_few_states_per_agent_are_kept() -> None:
+    table = NeighbourTable()
+    table.hear(state("m1", 4, 1.0))
+    table.hear(state("m1", 4, 9.0))  # a heartbeat repeating tick 4: the first one stays
+    (n,) = table.at(5, 5 * DT, lockstep=True, radius_of=radius)
+    assert n.x_m == 1.0
+    for tick in range(5, 30):
+        table.hear(state("m1", tick, 1.0 + tick))
+    assert table.at(5, 5 * DT, lockstep=True, radius_of=radius) == ()  # tick 4 forgotten
+    assert len(table.at(30, 30 * DT, lockstep=True, radius_of=radius)) == 1
+
+
+def test_the_table_is_bounded_forgetting_the_agent_heard_longest_ago() -> None:
+    table = NeighbourTable(max_agents=3)
+    for i in range(5):
+        table.hear(state(f"a{i}", 1, float(i)))
+    table.hear(state("a2", 1, 2.0))
+    heard = {n.id for n in table.at(2, 2 * DT, lockstep=True, radius_of=radius)}
+    assert heard == {"a2", "a3", "a4"}
+    table.forget("a3")
+    assert {n.id for n in table.at(2, 2 * DT, lockstep=True, radius_of=radius)} == {"a2", "a4"}
