@@ -20,6 +20,7 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 import numpy.typing as npt
 
+from zenfleet_agent.neighbours import Neighbour
 from zenfleet_protocol.messages import Arbitration, Enables
 
 StateT = TypeVar("StateT")
@@ -51,6 +52,8 @@ class Observation:
 
     ``ranges_m`` has shape (S,) matching ``Platform.sensor_angles_rad``; a reading equal to the
     sensor range means nothing seen. ``pose`` is (x_m, y_m, heading_rad) in the world frame.
+    ``neighbours``: the other agents as heard over Layer 6 (:mod:`zenfleet_agent.neighbours`;
+    empty for controllers that do not ask for them, see ``controllers.uses_neighbours``).
     """
 
     tick: int
@@ -61,6 +64,7 @@ class Observation:
     goal: tuple[float, float] | None
     goal_tolerance_m: float
     enables: Enables
+    neighbours: tuple[Neighbour, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

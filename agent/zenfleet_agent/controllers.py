@@ -1,7 +1,8 @@
 """Controllers selectable by name (``zenfleet agent --controller NAME``, ``zenfleet bench``).
 
 ``paper`` (the default) is the layered controller of the paper with our completions;
-``paper-static`` the same without the velocity-aware prediction (the paper-only ablation);
+``paper-static`` the same without velocity awareness (the paper-only ablation: no prediction,
+no mover shield);
 ``apf``, ``orca`` and ``straight`` are the baselines it is measured against, ``gotogoal`` the
 walking skeleton's.
 ``orca`` is offered only when its optional dependency (``pyrvo``, extra ``orca``) imports.
@@ -32,6 +33,16 @@ _FACTORIES: dict[str, Callable[[Platform], Controller[Any]]] = {
 }
 if orca.available():
     _FACTORIES["orca"] = orca.Orca
+
+
+#: Controllers that read ``Observation.neighbours`` (the agent then listens to the others'
+#: broadcast states; for the rest it would be traffic for nothing).
+_USES_NEIGHBOURS = frozenset({"paper"})
+
+
+def uses_neighbours(name: str) -> bool:
+    """Whether the controller called ``name`` reads the other agents' broadcast states."""
+    return name in _USES_NEIGHBOURS
 
 
 def controller_names() -> tuple[str, ...]:

@@ -4,8 +4,10 @@ Per tick: L3 enables decide which layers run; L1 (obstacle avoidance) and L2 (dr
 goal) each produce a desired orientation change; arbitration fuses them by geometry (eq. 26–27)
 into φ_ref, which is smoothed, and a speed v_ref; L0 turns (v_ref, φ_ref) into wheel references
 (eq. 2–10), capped so the robot never drives into a point it sees in its path. Beyond the
-paper: a goal latch (``arrived``), and a progress monitor that reports ``blocked`` and stops
-when the robot made no progress for ``stuck_after_s`` (the U-trap).
+paper: a goal latch (``arrived``), a progress monitor that reports ``blocked`` and stops
+when the robot made no progress for ``stuck_after_s`` (the U-trap), and the mover shield,
+which checks the command against the non-yielding movers heard over Layer 6
+(``Observation.neighbours``, :mod:`zenfleet_agent.paper_layers.mover_shield`).
 
 All the layers' internals are exposed in ``ControlOutput.arb`` (A, B, Δφ_OA, Δφ_DTG, φ_ref,
 v_ref) and ``wheels_ref_mps``.
@@ -41,6 +43,8 @@ from zenfleet_agent.paper_layers.l1_avoidance import (
     ring_points,
 )
 from zenfleet_agent.paper_layers.l2_goal import GoalParams, GoalState, goal_step
+from zenfleet_agent.paper_layers.mover_shield import ShieldParams, shield
+from zenfleet_agent.paper_layers.prediction import Ring
 from zenfleet_protocol.messages import Arbitration
 
 
@@ -65,6 +69,9 @@ class PaperParams:
     arrive_hysteresis: float = 2.0  # stay arrived until distance > this * tolerance
     stuck_after_s: float = 30.0
     progress_m: float = 0.25
+    # Beyond the paper: the command checked against non-yielding movers heard over Layer 6
+    # (paper_layers/mover_shield.py); None = off.
+    shield: ShieldParams | None = field(default_factory=ShieldParams)
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,12 +91,13 @@ class PaperState:
 
 
 def static_params() -> PaperParams:
-    """The ablation: everything as ``paper`` but L1 without velocity-aware prediction."""
+    """The ablation: everything as ``paper`` but without velocity awareness (no prediction
+    in L1, no mover shield)."""
     base = PaperParams()
     avoidance = dataclasses.replace(
         base.avoidance, prediction=dataclasses.replace(base.avoidance.prediction, horizons_s=())
     )
-    return dataclasses.replace(base, avoidance=avoidance)
+    return dataclasses.replace(base, avoidance=avoidance, shield=None)
 
 
 #: L1's output when it does not run (``oa`` disabled).
@@ -149,6 +157,7 @@ class PaperController:
         goal_bearing = math.atan2(goal[1] - y, goal[0] - x)
         oa = NO_AVOIDANCE
         avoidance = state.avoidance
+        ring: Ring = ()
         if layers.oa:
             ring = ring_points(
                 obs.ranges_m.tolist(),
@@ -225,6 +234,17 @@ class PaperController:
         wheels = saturate_wheels(
             *wheels_from_controls(u1, u2), max_wheel_speed_mps=pf.max_wheel_speed_mps
         )
+        if p.shield is not None and obs.neighbours and layers.oa:
+            wheels, _ = shield(
+                wheels,
+                pose=obs.pose,
+                radius_m=pf.radius_m,
+                wheel_base_m=pf.wheel_base_m,
+                max_wheel_speed_mps=pf.max_wheel_speed_mps,
+                neighbours=obs.neighbours,
+                echoes=[q for q in ring if q is not None],
+                params=p.shield,
+            )
         new_state = PaperState(
             motion=motion,
             avoidance=avoidance,

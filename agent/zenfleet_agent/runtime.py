@@ -38,6 +38,7 @@ from zenfleet_agent.layers import (
     Outgoing,
     UserLayer,
 )
+from zenfleet_agent.neighbours import NeighbourTable
 from zenfleet_protocol.messages import (
     AgentEvent,
     AgentState,
@@ -118,6 +119,7 @@ class AgentRuntime:
     _events: list[AgentEvent] = field(default_factory=list)
     _outgoing: list[Outgoing] = field(default_factory=list)
     _controller_failed: bool = False
+    _neighbours: NeighbourTable = field(default_factory=NeighbourTable)
     _layer_snapshot: dict[str, Any] = field(default_factory=dict)
     _stack: LayerStack = field(init=False)
 
@@ -196,6 +198,23 @@ class AgentRuntime:
         """The newest broadcast state of a watched agent."""
         self._stack.on_peer_state(state, now_s)
 
+    def on_neighbour_state(self, state: AgentState) -> None:
+        """Another agent's broadcast state (Layer 6), for the controller's
+        ``Observation.neighbours``; this agent's own state is ignored."""
+        if state.id != self.agent_id:
+            self._neighbours.hear(state)
+
+    def _neighbour_radius(self, agent_id: str) -> float:
+        info = self._info
+        slot = info.agents.get(agent_id) if info is not None else None
+        if slot is not None:
+            return slot.body.radius
+        body = info.defaults.get("body") if info is not None else None
+        radius = body.get("radius") if isinstance(body, dict) else None
+        if isinstance(radius, float) and radius > 0.0:
+            return radius
+        return self._slot.platform.radius_m if self._slot is not None else 0.0
+
     def on_message(self, subject: str, data: dict[str, Any]) -> None:
         """An agent-to-agent message on ``msg/<subject>``: logged, then handed to every layer."""
         self._record("msg", {"subject": subject, "data": data})
@@ -263,6 +282,12 @@ class AgentRuntime:
             goal=self._goal,
             goal_tolerance_m=control.goal_tolerance_m,
             enables=dataclasses.replace(control.enables, drive=drive),
+            neighbours=self._neighbours.at(
+                packet.tick,
+                packet.t,
+                lockstep=self._info is not None and self._info.mode == "lockstep",
+                radius_of=self._neighbour_radius,
+            ),
         )
         try:
             slot.controller_state, output = slot.controller.step(slot.controller_state, obs)

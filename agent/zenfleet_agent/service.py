@@ -2,7 +2,8 @@
 
 Callbacks only hand samples over (:class:`~zenfleet_protocol.channels.Latest` for the periodic
 sensor stream and the watched agents' states, :class:`~zenfleet_protocol.channels.Inbox` for
-the world's liveliness, ``@ctl`` queries and ``msg/**`` messages); the main loop decodes,
+the world's liveliness, ``@ctl`` queries, ``msg/**`` messages and, for controllers that read
+them, every other agent's state); the main loop decodes,
 steps the runtime, commits the Layer-4 records of the iteration (one transaction) and only
 then publishes and answers the commands, so whatever anyone saw is in memory. ``@log``
 queries are answered on their own thread (:mod:`zenfleet_agent.logserver`). A bad message is
@@ -23,6 +24,7 @@ from typing import TypeVar
 import msgpack
 import zenoh
 
+from zenfleet_agent.controllers import uses_neighbours
 from zenfleet_agent.logserver import LogServer
 from zenfleet_agent.memory import Memory
 from zenfleet_agent.runtime import AgentRuntime, Outputs, SlotError
@@ -41,6 +43,9 @@ from zenfleet_protocol.process import RuntimeFailure, StopFlag
 log = logging.getLogger("zenfleet.agent")
 
 _MSG_MARK = "/msg/"
+#: Other agents' states held between two loop passes (one per agent and tick; beyond, the
+#: oldest go first).
+_NEIGHBOUR_INBOX = 8192
 T = TypeVar("T")
 
 
@@ -117,6 +122,8 @@ def run_agent(
     world_liveliness: Inbox[zenoh.SampleKind] = Inbox(64)
     commands: Inbox[zenoh.Query] = Inbox(256)
     messages: Inbox[tuple[str, bytes]] = Inbox(256)
+    # Every other agent's state each tick, when the controller reads them (Layer 6).
+    neighbour_states: Inbox[tuple[str, bytes]] = Inbox(_NEIGHBOUR_INBOX)
     bad = _BadInput()
     wake = threading.Event()
 
@@ -143,6 +150,16 @@ def run_agent(
         keys.agent_msg(agent_id),
         lambda sample: messages.put((str(sample.key_expr), sample.payload.to_bytes())),
     )
+    # Declared before the liveliness token: a lockstep world starts once every slot's token is
+    # up, so no state of tick 0 is missed.
+    neighbour_sub = (
+        session.declare_subscriber(
+            keys.ALL_AGENT_STATES,
+            lambda sample: neighbour_states.put((str(sample.key_expr), sample.payload.to_bytes())),
+        )
+        if uses_neighbours(runtime.controller_name)
+        else None
+    )
     peers = _Peers(session)
     log_server = LogServer(session, agent_id, memory.path)
     token = session.liveliness().declare_token(keys.alive_agent(agent_id))
@@ -154,9 +171,12 @@ def run_agent(
             raise RuntimeFailure(f"memory {memory.path}: cannot write: {exc}") from None
 
     def publish(out: Outputs) -> None:
+        # The state before the wheels: the world's next packet follows from the wheels, so
+        # through one router every agent hears this state before that packet (lockstep
+        # neighbours, zenfleet_agent.neighbours).
+        state_pub.put(out.state.encode())
         if out.wheels is not None:
             wheels_pub.put(out.wheels.encode())
-        state_pub.put(out.state.encode())
         for event in out.events:
             events_pub.put(event.encode())
         for message in out.messages:
@@ -203,6 +223,18 @@ def run_agent(
             finally:
                 query.drop()
 
+    def take_neighbour_states() -> None:
+        for key, payload in neighbour_states.drain():
+            try:
+                sender = keys.parse_agent_key(key).agent_id
+                state = AgentState.decode(payload)
+                if state.id != sender:
+                    raise ProtocolError(f"state of {state.id!r} published as {sender!r}")
+            except (keys.InvalidIdError, ProtocolError) as exc:
+                bad.report("neighbour state", exc)
+                continue
+            runtime.on_neighbour_state(state)
+
     def take_messages(now: float) -> None:
         for key, payload in messages.drain():
             subject = key.partition(_MSG_MARK)[2]
@@ -242,6 +274,7 @@ def run_agent(
             now = clock()
             replies = take_commands()
             take_messages(now)
+            take_neighbour_states()
             out: Outputs | None = None
             if payload is not None and runtime.has_world:
                 try:
@@ -270,6 +303,8 @@ def run_agent(
         peers.close()
         for handle in (sensor_sub, world_sub, msg_sub):
             handle.undeclare()
+        if neighbour_sub is not None:
+            neighbour_sub.undeclare()
         ctl.undeclare()
         for query in commands.drain():
             query.drop()

@@ -2,7 +2,8 @@
 
 Hypothesis generates the payloads (random bytes, msgpack of random structures, valid messages
 with one field replaced by junk); they are published on the keys the world and the agent
-read, while the fleet runs. Afterwards both processes must still be alive, still ticking,
+read (its sensors, wheels, and another agent's state, which the agent hears as a Layer-6
+neighbour), while the fleet runs. Afterwards both processes must still be alive, still ticking,
 and the agent's state must still be valid and sensible.
 """
 
@@ -18,7 +19,14 @@ from hypothesis import strategies as st
 
 from fleet_harness import Fleet, wait_until
 from zenfleet_protocol import keys
-from zenfleet_protocol.messages import AgentState, SensorPacket, WheelCommand, WorldState
+from zenfleet_protocol.messages import (
+    AgentState,
+    Arbitration,
+    Enables,
+    SensorPacket,
+    WheelCommand,
+    WorldState,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -39,6 +47,19 @@ VALID_SENSORS = SensorPacket(
     tick=1, t=0.05, pose=(1.0, 1.5, 0.0), wheels=(0.0, 0.0), ranges=(2.0,) * 16, contact=False
 ).encode()
 VALID_WHEELS = WheelCommand(tick=0, wheels=(0.5, 0.5)).encode()
+# Another agent's state, far away (the agent listens to every agent's state: Layer 6).
+VALID_STATE = AgentState(
+    tick=1,
+    t=0.05,
+    id="ghost",
+    pose=(50.0, 50.0, 0.0),
+    status="driving",
+    goal=None,
+    enables=Enables(oa=False),
+    arb=Arbitration(),
+    wheels_ref=(0.0, 0.0),
+    controller="paper",
+).encode()
 
 
 def _mutated(valid: bytes) -> st.SearchStrategy[bytes]:
@@ -60,6 +81,7 @@ PAYLOADS = st.one_of(
     JUNK.map(lambda x: bytes(msgpack.packb(x, use_bin_type=True))),
     _mutated(VALID_SENSORS),
     _mutated(VALID_WHEELS),
+    _mutated(VALID_STATE),
 )
 
 
@@ -83,7 +105,12 @@ def test_the_world_and_an_agent_survive_garbage_on_their_keys(fleet: Fleet) -> N
         timeout_s=30,
         what="a1 driving",
     )
-    targets = [keys.agent_sensors("a1"), keys.agent_wheels("a1"), keys.agent_wheels("ghost")]
+    targets = [
+        keys.agent_sensors("a1"),
+        keys.agent_wheels("a1"),
+        keys.agent_wheels("ghost"),
+        keys.agent_state("ghost"),
+    ]
 
     @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
     @given(payload=PAYLOADS, target=st.sampled_from(targets))

@@ -25,9 +25,9 @@ import numpy as np
 import numpy.typing as npt
 
 from zenfleet_agent.controller import Controller, Platform
-from zenfleet_agent.controllers import make_controller
+from zenfleet_agent.controllers import make_controller, uses_neighbours
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
-from zenfleet_protocol.messages import SensorPacket, WheelCommand, WorldInfo
+from zenfleet_protocol.messages import AgentState, SensorPacket, WheelCommand, WorldInfo
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.info import world_info
 from zenfleet_world.scenario import Scenario
@@ -139,9 +139,17 @@ def run_in_process(
     with_goal = [a.id for a in scenario.agents if a.goal is not None]
     mover_log: list[tuple[tuple[float, float, float], ...]] = []
     tick = 0
+    # Layer 6 as over Zenoh: at tick k every agent has heard the others' states of tick k-1
+    # (zenfleet_agent.neighbours), each through its wire form.
+    heard: list[AgentState] = []
+    listeners = [runtimes[i] for i in ids if uses_neighbours(names[i])]
     while tick < limit:
         mover_log.append(engine.movers())
         readings = engine.sense()
+        for state in heard:
+            for runtime in listeners:
+                runtime.on_neighbour_state(state)
+        heard = []
         commands: dict[str, tuple[float, float]] = {}
         for agent_id in ids:
             reading = readings[agent_id]
@@ -163,6 +171,7 @@ def run_in_process(
             a = out.state.arb
             arb_log[agent_id].append((a.A, a.B, a.dphi_oa, a.dphi_dtg, a.phi_ref, a.v_ref))
             status_log[agent_id].append(out.state.status)
+            heard.append(AgentState.decode(out.state.encode()))
         for agent_id, other in engine.step(commands):
             contacts[agent_id].append((tick, other))
         tick += 1

@@ -1,12 +1,16 @@
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 
+from zenfleet_agent.controller import ControlOutput, Observation, stopped
 from zenfleet_agent.controllers import make_controller
 from zenfleet_agent.runtime import AgentRuntime, SlotError
 from zenfleet_protocol.messages import (
+    AgentState,
+    Arbitration,
     BodyInfo,
     Enables,
     SensorLayout,
@@ -120,3 +124,62 @@ def test_world_lost_stops_and_forgets_the_world() -> None:
     assert out.state.status == "no-world" and out.wheels is not None
     assert out.wheels.wheels == (0.0, 0.0)
     assert not runtime.has_world
+
+
+class _Spy:
+    """A controller that records what it observed."""
+
+    name = "spy"
+
+    def __init__(self) -> None:
+        self.seen: list[Observation] = []
+
+    def initial_state(self) -> None:
+        return None
+
+    def step(self, state: None, obs: Observation) -> tuple[None, ControlOutput]:
+        self.seen.append(obs)
+        return None, stopped("idle")
+
+
+def _neighbour_state(agent_id: str, tick: int, x: float, *, oa: bool = False) -> AgentState:
+    return AgentState(
+        tick=tick,
+        t=tick * 0.05,
+        id=agent_id,
+        pose=(x, 0.5, 0.0),
+        status="driving",
+        goal=None,
+        enables=Enables(oa=oa),
+        arb=Arbitration(),
+        wheels_ref=(0.0, 0.0),
+        controller="paper",
+    )
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_broadcast_states_of_the_others_reach_the_controller_as_neighbours(mode: str) -> None:
+    spy = _Spy()
+    runtime = AgentRuntime(agent_id="a1", controller_name="spy", make_controller=lambda p: spy)
+    info = _info()
+    slot_m1 = dataclasses.replace(
+        info.agents["a1"], body=BodyInfo(radius=0.35, wheel_base=0.3, max_wheel_speed=0.5)
+    )
+    runtime.on_world_info(
+        dataclasses.replace(info, mode=mode, agents={**info.agents, "m1": slot_m1})
+    )
+    for tick, x in [(3, 2.0), (4, 2.02)]:
+        runtime.on_neighbour_state(_neighbour_state("m1", tick, x))
+        runtime.on_neighbour_state(_neighbour_state("a1", tick, 9.0))  # its own: ignored
+    runtime.on_neighbour_state(_neighbour_state("j9", 4, 4.0, oa=True))  # a joiner: no slot
+    runtime.on_sensors(_packet(5), now_s=0.0)
+    neighbours = {n.id: n for n in spy.seen[-1].neighbours}
+    assert set(neighbours) == {"m1", "j9"}
+    m1, j9 = neighbours["m1"], neighbours["j9"]
+    assert (m1.radius_m, m1.yields) == (0.35, False)
+    assert m1.vx_mps == pytest.approx(0.4) and m1.x_m == pytest.approx(2.02 + 0.4 * 0.05)
+    assert (j9.radius_m, j9.yields, j9.vx_mps) == (0.2, True, 0.0)  # its own radius
+    runtime.on_sensors(_packet(7), now_s=0.1)
+    # Two ticks later nobody broadcast tick 6: lockstep hears nobody, realtime extrapolates.
+    later = spy.seen[-1].neighbours
+    assert later == () if mode == "lockstep" else len(later) == 2
