@@ -107,6 +107,9 @@ class Geometry:
     circle_sense_grid: Grid = field(init=False, repr=False)
     segment_sense_grid: Grid = field(init=False, repr=False)
     polygon_rim_grid: Grid = field(init=False, repr=False)
+    #: Tables other modules derive from this geometry alone, built on first use and kept with
+    #: it (the geometry never changes), by the deriving module's name.
+    derived: dict[str, object] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         # Culling grids, built once per scenario (see zenfleet_world.spatial).

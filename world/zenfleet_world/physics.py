@@ -12,7 +12,6 @@ something (a respawn, a later mover) can escape.
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 from typing import Final
 
@@ -27,7 +26,7 @@ from zenfleet_world.geometry import (
     close_discs,
     close_segments,
 )
-from zenfleet_world.spatial import Grid, expand
+from zenfleet_world.spatial import Grid, neighbour_pairs
 
 __all__ = [
     "StepResult",
@@ -62,8 +61,6 @@ _BINS_MIN_M: Final = 1.0 / 64.0
 #: A body reaching further than this many times the mean reach is culled apart (see
 #: :func:`_typical_reach`).
 _FAR_FACTOR: Final = 4.0
-#: Largest number of cells per axis when binning body centres (:func:`_neighbour_candidates`).
-_MAX_NEIGHBOUR_CELLS: Final = 1 << 20
 
 
 class _GeometryMemo:
@@ -75,16 +72,12 @@ class _GeometryMemo:
         self.bins: dict[float, Grid] = {}
 
 
-#: Keyed by the geometry itself (``Geometry`` is ``eq=False``: hashed by identity), dropped
-#: with it.
-_MEMO: Final[weakref.WeakKeyDictionary[Geometry, _GeometryMemo]] = weakref.WeakKeyDictionary()
-
-
 def _memo(geometry: Geometry) -> _GeometryMemo:
-    memo = _MEMO.get(geometry)
-    if memo is None:
+    """This module's tables of ``geometry``, kept in ``geometry.derived``."""
+    memo = geometry.derived.get(__name__)
+    if not isinstance(memo, _GeometryMemo):
         memo = _GeometryMemo()
-        _MEMO[geometry] = memo
+        geometry.derived[__name__] = memo
     return memo
 
 
@@ -610,7 +603,7 @@ def _body_pairs(pose: FloatArray, reach: FloatArray, moving: BoolArray) -> IntAr
     # Cells for the typical reach; the few bodies reaching further, if any, are paired with
     # every body (so that one fast body does not widen everyone's cells).
     typical = _typical_reach(reach)
-    a, b = _neighbour_candidates(xy, 2.0 * typical)
+    a, b = neighbour_pairs(xy, 2.0 * typical)
     far = np.flatnonzero(reach > typical)
     if len(far):
         fa = np.repeat(far, n)
@@ -629,52 +622,6 @@ def _typical_reach(reach: FloatArray) -> float:
     """The largest reach (N,) m, unless a few bodies reach much further than the mean: then
     ``_FAR_FACTOR`` × the mean (the culling treats those few apart)."""
     return min(float(reach.max()), _FAR_FACTOR * float(reach.mean()))
-
-
-def _neighbour_candidates(xy: FloatArray, distance_m: float) -> tuple[IntArray, IntArray]:
-    """Index pairs ``(a, b)``, each unordered pair of points at most once and never a point
-    with itself, that include every pair of points (N, 2) within ``distance_m`` per axis.
-
-    The points are binned into square cells of (at least) that edge, so such a pair lies in
-    the same cell or in neighbouring ones; each cell is matched with itself and with the four
-    neighbours after it (right; and below-left, below, below-right in the next row), so every
-    neighbouring pair of cells is visited once. One sort by cell code and a few
-    ``searchsorted`` calls: no grid of boxes built per step.
-    """
-    # A margin far above the rounding of the cell arithmetic; cells are widened (still a
-    # superset) if the points are so spread out that the cell codes could overflow.
-    # (Reductions and arithmetic on contiguous columns: several times faster than on the
-    # strided (N, 2) view.)
-    x = np.ascontiguousarray(xy[:, 0])
-    y = np.ascontiguousarray(xy[:, 1])
-    x0, y0 = float(x.min()), float(y.min())
-    extent = max(float(x.max()) - x0, float(y.max()) - y0)
-    cell = max(distance_m * (1.0 + 1e-9) + 1e-9, extent / _MAX_NEIGHBOUR_CELLS)
-    cx = np.floor((x - x0) / cell).astype(np.intp)
-    cy = np.floor((y - y0) / cell).astype(np.intp)
-    # One empty column on each side, so that the neighbours of a row's first or last cell
-    # never wrap into another row's cells.
-    width = int(cx.max()) + 3
-    code = cy * width + cx + 1
-    # Any order by code will do (each pair is still visited once); small codes sort as
-    # uint16, numpy's radix sort (several times faster than sorting intp).
-    small = (int(cy.max()) + 1) * width <= 1 << 16
-    order = np.argsort(code.astype(np.uint16) if small else code, kind="stable")
-    sorted_code = code[order]
-    n = len(xy)
-    # Same cell (the points after this one) and the right neighbour: one contiguous run of
-    # codes; the three cells of the next row: another.
-    # (Integer codes: the first position of code c is the end of the run of codes <= c - 1,
-    # so one searchsorted answers all three bounds.)
-    bounds = np.searchsorted(
-        sorted_code,
-        np.concatenate([sorted_code + 1, sorted_code + width + 1, sorted_code + width - 2]),
-        side="right",
-    )
-    ends = bounds[: 2 * n]
-    starts = np.concatenate([np.arange(1, n + 1, dtype=np.intp), bounds[2 * n :]])
-    q, pos = expand(starts, ends - starts)
-    return order[q % n], order[pos]
 
 
 def _static_bins(geometry: Geometry, reach_m: float) -> tuple[Grid, float]:

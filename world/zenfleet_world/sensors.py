@@ -35,7 +35,7 @@ from zenfleet_world.geometry import (
 )
 from zenfleet_world.noise import normals, uniforms
 from zenfleet_world.scenario import SensorSpec
-from zenfleet_world.spatial import Grid, expand
+from zenfleet_world.spatial import Grid, expand, neighbour_pairs
 
 __all__ = ["FaultTable", "RingTable", "apply_faults", "cast_flat", "cast_ranges", "ray_offsets"]
 
@@ -485,12 +485,24 @@ def cast_flat(
         lim = reach[:, None] + dynamic[None, :, 2] + _EPS
         b_d, c_d = np.nonzero(dx * dx + dy * dy <= lim * lim)
     else:
-        dyn_grid = Grid(
-            dynamic[:, :2] - dynamic[:, 2:3] - far,
-            dynamic[:, :2] + dynamic[:, 2:3] + far,
-            cell_m=geometry.cell_m,
-        )
-        b_d, c_d = dyn_grid.query_points(centre)
+        # Many bodies: body-body candidates from one sort of the centres (each unordered pair
+        # once, taken both ways; no grid of boxes built per tick), movers from their own grid.
+        n = len(centre)
+        a, o = neighbour_pairs(centre, far + float(radius_m.max()))
+        b_parts, c_parts = [a, o], [o, a]
+        if not exclude_self:
+            b_parts.append(np.arange(n, dtype=np.intp))
+            c_parts.append(np.arange(n, dtype=np.intp))
+        if len(extra):
+            mover_grid = Grid(
+                extra[:, :2] - extra[:, 2:3] - far,
+                extra[:, :2] + extra[:, 2:3] + far,
+                cell_m=geometry.cell_m,
+            )
+            q, m = mover_grid.query_points(centre)
+            b_parts.append(q)
+            c_parts.append(m + n)
+        b_d, c_d = np.concatenate(b_parts), np.concatenate(c_parts)
     b = np.concatenate([b_s, b_d])
     c = np.concatenate([c_s, c_d + n_static])
     # Squared distances against (reach + r + ε)²: no square root per candidate.

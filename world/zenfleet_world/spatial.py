@@ -17,10 +17,12 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
-__all__ = ["Grid", "expand"]
+__all__ = ["Grid", "expand", "neighbour_pairs"]
 
 #: Upper bound on cells per axis, so that a huge arena with a small cell stays cheap.
 _MAX_CELLS_PER_AXIS: Final = 512
+#: Largest number of cells per axis when binning points (:func:`neighbour_pairs`).
+_MAX_NEIGHBOUR_CELLS: Final = 1 << 20
 
 
 def expand(starts: IntArray, counts: IntArray) -> tuple[IntArray, IntArray]:
@@ -37,6 +39,52 @@ def expand(starts: IntArray, counts: IntArray) -> tuple[IntArray, IntArray]:
     shift = np.asarray(starts, dtype=np.intp) - (np.cumsum(counts) - counts)
     pos = np.arange(total, dtype=np.intp) + np.repeat(shift, counts)
     return row, pos
+
+
+def neighbour_pairs(xy: FloatArray, distance_m: float) -> tuple[IntArray, IntArray]:
+    """Index pairs ``(a, b)``, each unordered pair of points at most once and never a point
+    with itself, that include every pair of points (N, 2) within ``distance_m`` per axis.
+
+    The points are binned into square cells of (at least) that edge, so such a pair lies in
+    the same cell or in neighbouring ones; each cell is matched with itself and with the four
+    neighbours after it (right; and below-left, below, below-right in the next row), so every
+    neighbouring pair of cells is visited once. One sort by cell code and a few
+    ``searchsorted`` calls: no grid of boxes built per step.
+    """
+    # A margin far above the rounding of the cell arithmetic; cells are widened (still a
+    # superset) if the points are so spread out that the cell codes could overflow.
+    # (Reductions and arithmetic on contiguous columns: several times faster than on the
+    # strided (N, 2) view.)
+    x = np.ascontiguousarray(xy[:, 0])
+    y = np.ascontiguousarray(xy[:, 1])
+    x0, y0 = float(x.min()), float(y.min())
+    extent = max(float(x.max()) - x0, float(y.max()) - y0)
+    cell = max(distance_m * (1.0 + 1e-9) + 1e-9, extent / _MAX_NEIGHBOUR_CELLS)
+    cx = np.floor((x - x0) / cell).astype(np.intp)
+    cy = np.floor((y - y0) / cell).astype(np.intp)
+    # One empty column on each side, so that the neighbours of a row's first or last cell
+    # never wrap into another row's cells.
+    width = int(cx.max()) + 3
+    code = cy * width + cx + 1
+    # Any order by code will do (each pair is still visited once); small codes sort as
+    # uint16, numpy's radix sort (several times faster than sorting intp).
+    small = (int(cy.max()) + 1) * width <= 1 << 16
+    order = np.argsort(code.astype(np.uint16) if small else code, kind="stable")
+    sorted_code = code[order]
+    n = len(xy)
+    # Same cell (the points after this one) and the right neighbour: one contiguous run of
+    # codes; the three cells of the next row: another.
+    # (Integer codes: the first position of code c is the end of the run of codes <= c - 1,
+    # so one searchsorted answers all three bounds.)
+    bounds = np.searchsorted(
+        sorted_code,
+        np.concatenate([sorted_code + 1, sorted_code + width + 1, sorted_code + width - 2]),
+        side="right",
+    )
+    ends = bounds[: 2 * n]
+    starts = np.concatenate([np.arange(1, n + 1, dtype=np.intp), bounds[2 * n :]])
+    q, pos = expand(starts, ends - starts)
+    return order[q % n], order[pos]
 
 
 class Grid:

@@ -360,6 +360,36 @@ def test_evenly_spaced_shared_ring_windows_are_supersets_and_read_the_same(
     assert int((by_arithmetic < spec.range_m).sum()) > 20
 
 
+@pytest.mark.parametrize("exclude_self", [True, False])
+def test_crowd_candidates_from_the_sorted_centres_equal_the_dense_table(
+    exclude_self: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Bodies and movers found through the per-tick crowd path (body pairs from one sort of the
+    centres, movers from their own grid) read the same bytes as through the dense table of
+    every (body, disc) pair, with and without each body's own disc."""
+    rng = np.random.default_rng(77)
+    size = (16.0, 12.0)
+    scenario = scene(random_obstacles(rng, size=size, counts=(20, 6, 4), span_m=(1.0, 3.0, 2.0)))
+    geometry = build_geometry(scenario)
+    n = 120
+    pose = np.column_stack(
+        [rng.uniform(0.3, 15.7, n), rng.uniform(0.3, 11.7, n), rng.uniform(-4, 4, n)]
+    )
+    radius = rng.uniform(0.1, 0.3, n)
+    table = sensors.RingTable.build([layout(12, range_m=1.5)] * n)
+    movers = np.column_stack([rng.uniform(0, 16, 5), rng.uniform(0, 12, 5), np.full(5, 0.3)])
+    monkeypatch.setattr(sensors, "_FORCE_CULLED", True)
+    dense = sensors.cast_flat(
+        geometry, table, pose, radius, extra_circles=movers, exclude_self=exclude_self
+    )
+    monkeypatch.setattr(sensors, "_DENSE_DISCS_MAX", 0)
+    crowd = sensors.cast_flat(
+        geometry, table, pose, radius, extra_circles=movers, exclude_self=exclude_self
+    )
+    assert dense.tobytes() == crowd.tobytes()
+    assert int((dense < 1.5).sum()) > 100
+
+
 def test_unevenly_spaced_rings_use_the_searched_window() -> None:
     assert sensors.RingTable.build([layout(8)] * 3).ring_step_rad == pytest.approx(math.pi / 4)
     uneven = layout(3, angles=(0.0, 1.0, 2.5))

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zenfleet_world.spatial import Grid, expand
+from zenfleet_world.spatial import Grid, expand, neighbour_pairs
 
 
 def test_expand() -> None:
@@ -49,3 +50,28 @@ def test_queries_find_every_overlapping_item(
         for k in range(n_items):
             if np.all(lo[k] - r <= pts[i]) and np.all(pts[i] <= hi[k] + r):
                 assert (i, k) in found
+
+
+@pytest.mark.parametrize(
+    ("n", "distance_m", "spread_m"),
+    [(2, 1.0, 3.0), (300, 0.7, 20.0), (50, 5.0, 4.0), (200, 1e-3, 1e6)],
+)
+def test_neighbour_pairs_holds_every_close_pair_once_and_no_point_with_itself(
+    n: int, distance_m: float, spread_m: float
+) -> None:
+    rng = np.random.default_rng(n)
+    xy = rng.uniform(-spread_m, spread_m, (n, 2))
+    xy[1] = xy[0] + 0.999999 * distance_m  # a pair just within the distance on both axes
+    a, b = neighbour_pairs(xy, distance_m)
+    pairs = [(min(i, j), max(i, j)) for i, j in zip(a.tolist(), b.tolist(), strict=True)]
+    assert all(i != j for i, j in pairs)
+    assert len(pairs) == len(set(pairs))  # each unordered pair at most once
+    close = {
+        (i, j)
+        for i in range(n)
+        for j in range(i + 1, n)
+        if np.all(np.abs(xy[i] - xy[j]) <= distance_m)
+    }
+    assert close <= set(pairs)
+    assert (0, 1) in close
+    assert len(close) > 0 and len(pairs) < max(4 * len(close), 40)  # not every pair
