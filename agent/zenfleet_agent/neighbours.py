@@ -16,7 +16,7 @@ a tick before k counts if it is at most ``max_age_s`` old (world time).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 
 from zenfleet_protocol.messages import AgentState
@@ -69,6 +69,17 @@ class NeighbourTable:
 
     def forget(self, agent_id: str) -> None:
         self._states.pop(agent_id, None)
+
+    def missing(self, tick: int, *, expected: Collection[str] = ()) -> frozenset[str]:
+        """Who should have broadcast tick ``tick − 1`` by now but has not been heard for it:
+        every agent heard for tick ``tick − 2``, and ``expected`` (the world's slots before
+        the first states). Lockstep waits for these a moment (the agent service), so a late
+        state cannot change the run."""
+        heard_before = {
+            i for i, kept in self._states.items() if any(s.tick == tick - 2 for s in kept)
+        }
+        heard_now = {i for i, kept in self._states.items() if any(s.tick == tick - 1 for s in kept)}
+        return frozenset((heard_before | set(expected)) - heard_now)
 
     def at(
         self, tick: int, t_s: float, *, lockstep: bool, radius_of: Callable[[str], float]

@@ -204,6 +204,15 @@ class AgentRuntime:
         if state.id != self.agent_id:
             self._neighbours.hear(state)
 
+    def missing_neighbours(self, tick: int) -> frozenset[str]:
+        """In a lockstep world: the other agents whose state of tick ``tick − 1`` should
+        have arrived but has not (see ``NeighbourTable.missing``); empty in realtime."""
+        info = self._info
+        if info is None or info.mode != "lockstep":
+            return frozenset()
+        slots = set(info.agents) - {self.agent_id} if tick == 1 else ()
+        return self._neighbours.missing(tick, expected=slots)
+
     def _neighbour_radius(self, agent_id: str) -> float:
         info = self._info
         slot = info.agents.get(agent_id) if info is not None else None

@@ -56,6 +56,8 @@ class AgentTiming:
     heartbeat_s: float = 0.1
     #: How long one world/info query may take.
     info_timeout_s: float = 1.0
+    #: Lockstep: how long a packet waits for a neighbour's late state of the tick before.
+    neighbour_wait_s: float = 0.5
 
 
 class _BadInput:
@@ -235,6 +237,24 @@ def run_agent(
                 continue
             runtime.on_neighbour_state(state)
 
+    def await_neighbours(tick: int) -> None:
+        # Lockstep: the states of tick - 1 normally arrive before the packet of tick (see
+        # publish()); if one is late, wait for it a moment rather than run without it.
+        deadline = clock() + timing.neighbour_wait_s
+        while runtime.missing_neighbours(tick) and not stop.is_set():
+            left = deadline - clock()
+            if left <= 0.0:
+                missing = ", ".join(sorted(runtime.missing_neighbours(tick))[:5])
+                log.info(
+                    "tick %d: no state of tick %d from %s; going on without",
+                    tick,
+                    tick - 1,
+                    missing,
+                )
+                return
+            neighbour_states.wait(left)
+            take_neighbour_states()
+
     def take_messages(now: float) -> None:
         for key, payload in messages.drain():
             subject = key.partition(_MSG_MARK)[2]
@@ -278,7 +298,10 @@ def run_agent(
             out: Outputs | None = None
             if payload is not None and runtime.has_world:
                 try:
-                    out = runtime.on_sensors(SensorPacket.decode(payload), now)
+                    packet = SensorPacket.decode(payload)
+                    if neighbour_sub is not None:
+                        await_neighbours(packet.tick)
+                    out = runtime.on_sensors(packet, clock())
                 except (ProtocolError, SlotError) as exc:
                     bad.report("sensor packet", exc)
             if out is None and (replies or now - last_heartbeat >= timing.heartbeat_s):

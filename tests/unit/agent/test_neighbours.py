@@ -78,3 +78,15 @@ def test_the_table_is_bounded_forgetting_the_agent_heard_longest_ago() -> None:
     assert heard == {"a2", "a3", "a4"}
     table.forget("a3")
     assert {n.id for n in table.at(2, 2 * DT, lockstep=True, radius_of=radius)} == {"a2", "a4"}
+
+
+def test_missing_names_who_was_heard_the_tick_before_but_not_for_the_last_tick() -> None:
+    table = NeighbourTable()
+    table.hear(state("m1", 3, 1.0))
+    table.hear(state("m2", 3, 2.0))
+    table.hear(state("m1", 4, 1.1))
+    assert table.missing(5) == {"m2"}  # m1 sent tick 4, m2 only tick 3
+    assert table.missing(5, expected={"s9"}) == {"m2", "s9"}
+    table.hear(state("m2", 4, 2.0))
+    assert table.missing(5) == frozenset()
+    assert table.missing(7) == frozenset()  # nobody heard for tick 5: nobody to wait for

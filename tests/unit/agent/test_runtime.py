@@ -183,3 +183,19 @@ def test_broadcast_states_of_the_others_reach_the_controller_as_neighbours(mode:
     # Two ticks later nobody broadcast tick 6: lockstep hears nobody, realtime extrapolates.
     later = spy.seen[-1].neighbours
     assert later == () if mode == "lockstep" else len(later) == 2
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_lockstep_names_the_neighbours_whose_last_state_is_late(mode: str) -> None:
+    runtime = AgentRuntime(agent_id="a1", controller_name="spy", make_controller=lambda p: _Spy())
+    info = _info()
+    slots = {**info.agents, "m1": info.agents["a1"], "m2": info.agents["a1"]}
+    runtime.on_world_info(dataclasses.replace(info, mode=mode, agents=slots))
+    lockstep = mode == "lockstep"
+    # Tick 1: every other slot should have sent tick 0.
+    assert runtime.missing_neighbours(1) == ({"m1", "m2"} if lockstep else frozenset())
+    runtime.on_neighbour_state(_neighbour_state("m1", 0, 1.0))
+    runtime.on_neighbour_state(_neighbour_state("m2", 0, 2.0))
+    assert runtime.missing_neighbours(1) == frozenset()
+    runtime.on_neighbour_state(_neighbour_state("m1", 1, 1.0))
+    assert runtime.missing_neighbours(2) == ({"m2"} if lockstep else frozenset())
