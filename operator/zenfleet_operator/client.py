@@ -326,13 +326,16 @@ class FleetClient:
         query to the router, joined with the tokens the liveliness subscription has seen.
 
         Both are needed: Zenoh 1.10 answers an occasional liveliness query with nothing (about
-        one in ten, measured, in a busy client session), and right after the session opened
-        the subscription may not have its history yet. While neither names an agent, both
-        are asked again (woken by the subscription) until ``timeout_s``.
+        one in ten, measured, in a busy client session) or with only some of the tokens (seen
+        once in CI: one of two live agents), and right after the session opened the
+        subscription may not have its history yet. So the query is asked twice and the
+        answers joined; while nothing names an agent, both are asked again (woken by the
+        subscription) until ``timeout_s``.
         """
         deadline = self._clock() + timeout_s
+        found: set[str] = set()
+        asked = 0
         while True:
-            found: set[str] = set()
             remaining = max(0.01, deadline - self._clock())
             for reply in self.session.liveliness().get(keys.ALL_ALIVE_AGENTS, timeout=remaining):
                 if reply.ok is None:
@@ -341,12 +344,14 @@ class FleetClient:
                     found.add(keys.parse_alive_agent(str(reply.ok.key_expr)))
                 except keys.InvalidIdError:
                     self.rejected["liveliness"] += 1
+            asked += 1
             with self._live_lock:
                 self._fold_liveliness()
                 found |= self._live_tokens
-            if found or self._clock() >= deadline:
+            if (found and asked >= 2) or self._clock() >= deadline:
                 return tuple(sorted(found))
-            self._alive.wait(min(0.1, max(0.0, deadline - self._clock())))
+            if not found:
+                self._alive.wait(min(0.1, max(0.0, deadline - self._clock())))
 
     def discover(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> list[AgentView]:
         """The live agents, each with its latest state if one arrives within ``timeout_s``."""
