@@ -18,15 +18,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fleet_harness import Fleet, wait_until
+from message_fixtures import agent_state
 from zenfleet_protocol import keys
-from zenfleet_protocol.messages import (
-    AgentState,
-    Arbitration,
-    Enables,
-    SensorPacket,
-    WheelCommand,
-    WorldState,
-)
+from zenfleet_protocol.messages import AgentState, SensorPacket, WheelCommand, WorldState
 
 pytestmark = pytest.mark.integration
 
@@ -48,18 +42,7 @@ VALID_SENSORS = SensorPacket(
 ).encode()
 VALID_WHEELS = WheelCommand(tick=0, wheels=(0.5, 0.5)).encode()
 # Another agent's state, far away (the agent listens to every agent's state: Layer 6).
-VALID_STATE = AgentState(
-    tick=1,
-    t=0.05,
-    id="ghost",
-    pose=(50.0, 50.0, 0.0),
-    status="driving",
-    goal=None,
-    enables=Enables(oa=False),
-    arb=Arbitration(),
-    wheels_ref=(0.0, 0.0),
-    controller="paper",
-).encode()
+VALID_STATE = agent_state("ghost", 1, (50.0, 50.0, 0.0)).encode()
 
 
 def _mutated(valid: bytes) -> st.SearchStrategy[bytes]:

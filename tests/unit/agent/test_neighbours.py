@@ -4,25 +4,15 @@ from __future__ import annotations
 
 import pytest
 
+from message_fixtures import agent_state
 from zenfleet_agent.neighbours import NeighbourTable
-from zenfleet_protocol.messages import AgentState, Arbitration, Enables
+from zenfleet_protocol.messages import AgentState
 
 DT = 0.05
 
 
 def state(agent_id: str, tick: int, x: float, *, oa: bool = False, y: float = 1.0) -> AgentState:
-    return AgentState(
-        tick=tick,
-        t=tick * DT,
-        id=agent_id,
-        pose=(x, y, 0.0),
-        status="driving",
-        goal=None,
-        enables=Enables(oa=oa),
-        arb=Arbitration(),
-        wheels_ref=(0.0, 0.0),
-        controller="paper",
-    )
+    return agent_state(agent_id, tick, (x, y, 0.0), oa=oa, dt_s=DT)
 
 
 def radius(agent_id: str) -> float:

@@ -5,12 +5,12 @@ import math
 
 import pytest
 
+from message_fixtures import agent_state
 from zenfleet_agent.controller import ControlOutput, Observation, stopped
 from zenfleet_agent.controllers import make_controller
 from zenfleet_agent.runtime import AgentRuntime, SlotError
 from zenfleet_protocol.messages import (
     AgentState,
-    Arbitration,
     BodyInfo,
     Enables,
     SensorLayout,
@@ -143,18 +143,7 @@ class _Spy:
 
 
 def _neighbour_state(agent_id: str, tick: int, x: float, *, oa: bool = False) -> AgentState:
-    return AgentState(
-        tick=tick,
-        t=tick * 0.05,
-        id=agent_id,
-        pose=(x, 0.5, 0.0),
-        status="driving",
-        goal=None,
-        enables=Enables(oa=oa),
-        arb=Arbitration(),
-        wheels_ref=(0.0, 0.0),
-        controller="paper",
-    )
+    return agent_state(agent_id, tick, (x, 0.5, 0.0), oa=oa)
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

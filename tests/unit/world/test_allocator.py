@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from zenfleet_world.allocator import tune_malloc
+from zenfleet_world.allocator import _glibc_mallopt, tune_malloc
 
 # Run in a fresh interpreter: the tuning is process-wide and must not leak into the test
 # process. Prints how many bytes of mmapped blocks one 8 MiB array added (mallinfo2's hblkhd).
@@ -31,13 +31,7 @@ print(applied, libc.mallinfo2().hblkhd - before)
 
 
 def _glibc() -> bool:
-    import ctypes
-
-    try:
-        ctypes.CDLL(None).gnu_get_libc_version  # noqa: B018 - probe
-    except (OSError, AttributeError):
-        return False
-    return sys.platform.startswith("linux")
+    return _glibc_mallopt() is not None
 
 
 def _probe(mode: str) -> tuple[str, int]:
