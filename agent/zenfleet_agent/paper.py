@@ -242,7 +242,7 @@ class PaperController:
                 wheel_base_m=pf.wheel_base_m,
                 max_wheel_speed_mps=pf.max_wheel_speed_mps,
                 neighbours=obs.neighbours,
-                echoes=[q for q in ring if q is not None],
+                echoes=ring,
                 params=p.shield,
             )
         new_state = PaperState(

@@ -208,10 +208,14 @@ class AgentRuntime:
         """In a lockstep world: the other agents whose state of tick ``tick − 1`` should
         have arrived but has not (see ``NeighbourTable.missing``); empty in realtime."""
         info = self._info
-        if info is None or info.mode != "lockstep":
+        if info is None or not self._lockstep:
             return frozenset()
         slots = set(info.agents) - {self.agent_id} if tick == 1 else ()
         return self._neighbours.missing(tick, expected=slots)
+
+    @property
+    def _lockstep(self) -> bool:
+        return self._info is not None and self._info.mode == "lockstep"
 
     def _neighbour_radius(self, agent_id: str) -> float:
         info = self._info
@@ -294,7 +298,7 @@ class AgentRuntime:
             neighbours=self._neighbours.at(
                 packet.tick,
                 packet.t,
-                lockstep=self._info is not None and self._info.mode == "lockstep",
+                lockstep=self._lockstep,
                 radius_of=self._neighbour_radius,
             ),
         )

@@ -72,11 +72,12 @@ def shield(
     wheel_base_m: float,
     max_wheel_speed_mps: float,
     neighbours: Sequence[Neighbour],
-    echoes: Sequence[complex],
+    echoes: Sequence[complex | None],
     params: ShieldParams,
 ) -> tuple[tuple[float, float], bool]:
     """``(wheels (vR, vL) m/s, whether the shield replaced the command)``; see the module
-    docstring. ``echoes`` are this tick's sensed points (x + iy, world frame)."""
+    docstring. ``echoes``: this tick's ring of sensed points (x + iy, world frame; None where a
+    sensor sees nothing)."""
     x, y, phi = pose
     movers = movers_near(neighbours, x=x, y=y, params=params)
     if not movers:
@@ -113,8 +114,9 @@ def shield(
         gap = np.minimum(gap, d)
     if gap[0] >= params.margin_m:
         return wheels_mps, False
-    if echoes:
-        points = np.asarray(echoes, dtype=np.complex128)
+    seen_points = [p for p in echoes if p is not None]
+    if seen_points:
+        points = np.asarray(seen_points, dtype=np.complex128)
         soon = t <= params.echo_horizon_s
         dx = rx[:, soon, None] - points.real
         dy = ry[:, soon, None] - points.imag

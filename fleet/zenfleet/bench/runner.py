@@ -171,7 +171,8 @@ def run_in_process(
             a = out.state.arb
             arb_log[agent_id].append((a.A, a.B, a.dphi_oa, a.dphi_dtg, a.phi_ref, a.v_ref))
             status_log[agent_id].append(out.state.status)
-            heard.append(AgentState.decode(out.state.encode()))
+            if listeners:
+                heard.append(AgentState.decode(out.state.encode()))
         for agent_id, other in engine.step(commands):
             contacts[agent_id].append((tick, other))
         tick += 1
