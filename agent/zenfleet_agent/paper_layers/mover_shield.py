@@ -19,8 +19,9 @@ controller is checked before it is sent:
    margin, the one with the largest gap.
 
 Reactive neighbours are left to L1 (both sides avoid; a shield on both would make them yield
-to each other and deadlock — measured on the circle swap). With no non-yielding mover within
-``range_m`` the function returns the command unchanged without any arithmetic.
+to each other — the circle swap, seeds 0–9: 57/60 robots home instead of 59/60). With no
+non-yielding mover within ``range_m`` the function returns the command unchanged without any
+arithmetic.
 """
 
 from __future__ import annotations
