@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed-stamp
 
 .PHONY: run test lint typecheck imports pytest clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml hatch_build.py agent/zenfleet_agent/paper_layers/_l1_kernel.c
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "zenfleet needs Python >= 3.11")'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip

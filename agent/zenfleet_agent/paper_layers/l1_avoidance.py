@@ -21,14 +21,22 @@ per-call cost dominated): a world point is a ``complex`` x + iy, ``abs`` of a di
 C library's ``hypot`` (as ``np.hypot``), and the two sums that have an order (eq. 11's force,
 the corridor window's means) add in the order numpy did, so the step reproduces the former
 vectorised code to the last bit (tests/unit/agent/test_paper_layers.py checks the orders).
+
+The per-point loop (:func:`scan_points`), :func:`ring_points` and :func:`corridor_window` also
+exist compiled (``_l1_kernel.c``, built by hatch_build.py), doing the same IEEE operations in
+the same order: the Python code here is the reference and the fallback when the kernel is not
+built (``ZENFLEET_L1_KERNEL=0`` selects it too); tests/unit/agent/test_l1_kernel.py proves the
+two equal to the bit.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from itertools import chain
+from types import ModuleType
 
 import numpy as np
 import numpy.typing as npt
@@ -43,6 +51,28 @@ BoolArray = npt.NDArray[np.bool_]
 #: The point memory: per tick slot the world points (x + iy) of that tick's echoes, in sensor
 #: order.
 Memory = tuple[tuple[complex, ...], ...]
+
+#: What :func:`scan_points` finds: (d_ahead, d_near, d_left, d_right, gates, force), gates the
+#: (d, gate) of the points with a positive gate, force eq. 11's (F_x, F_y) or None when no
+#: point pushes.
+Scan = tuple[float, float, float, float, list[tuple[float, float]], tuple[float, float] | None]
+
+
+def load_kernel() -> ModuleType | None:
+    """The compiled kernel (``_l1_kernel.c``, built by hatch_build.py), or None when it is not
+    built or ``ZENFLEET_L1_KERNEL=0``: every function here then runs its pure-Python reference,
+    which the kernel reproduces to the bit (tests/unit/agent/test_l1_kernel.py)."""
+    if os.environ.get("ZENFLEET_L1_KERNEL", "1") == "0":
+        return None
+    try:
+        from zenfleet_agent.paper_layers import _l1_kernel
+    except ImportError:
+        return None
+    return _l1_kernel
+
+
+#: The kernel this process uses (None: the pure-Python reference). Tests swap it.
+KERNEL = load_kernel()
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,6 +186,12 @@ def ring_points(
     ``ranges_m[i]`` lies that far out along its axis; a reading at (or beyond) the range, or
     not finite, sees nothing.
     """
+    if KERNEL is not None:
+        compiled: list[complex | None] | None = KERNEL.ring_points(
+            ranges_m, angles_rad, pose, radius_m, range_m
+        )
+        if compiled is not None:  # None: an input the kernel does not take (not all floats)
+            return compiled
     x, y, phi = pose
     limit = range_m * (1.0 - 1e-9)
     cos, sin, low = math.cos, math.sin, -math.inf
@@ -306,6 +342,12 @@ def corridor_window(
     x, y, phi = pose
     centre, rot = complex(x, y), complex(math.cos(phi), -math.sin(phi))
     window_x, window_d = params.centre_window_m, 2.0 * params.centre_m
+    if KERNEL is not None:
+        compiled: tuple[list[float], list[float]] | None = KERNEL.corridor_window(
+            points, centre, rot, radius_m, window_x, window_d, params.min_distance_m
+        )
+        if compiled is not None:
+            return compiled
     left: list[float] = []
     right: list[float] = []
     for p in points:
@@ -334,6 +376,71 @@ def remember(state: AvoidanceState, ring: Ring, memory_ticks: int) -> tuple[Memo
         slots, slot = list(state.memory), state.slot
     slots[slot] = echoes
     return tuple(slots), (slot + 1) % memory_ticks
+
+
+def scan_points(  # noqa: PLR0917 - called with the kernel's positional arguments
+    points: list[complex],
+    centre: complex,
+    rot: complex,
+    radius: float,
+    behind_back: float,
+    behind: float,
+    lane: float,
+    half: float,
+    fade: float,
+    outside: float,
+    influence: float,
+    span: float,
+    floor_m: float,
+    min_d: float,
+    centre_m: float,
+    close: float,
+    beyond: float,
+    neg_k: float,
+) -> Scan:
+    """The per-point loop of :func:`avoidance_step` (its docstring gives the rules), the
+    pure-Python reference: ``rel * rot`` = x_r + i y_r of ``rel = p − centre``; the other
+    arguments are the thresholds ``avoidance_step`` derives from its parameters. The kernel's
+    ``scan`` (``_l1_kernel.c``) does the same IEEE operations in the same order."""
+    d_ahead = d_near = d_left = d_right = math.inf
+    terms = [0j] * len(points)  # eq. 11's term of each point that pushes (x_r > 0, d < influence)
+    pushing = False
+    gates: list[tuple[float, float]] = []  # (d, gate) of the points with a positive gate
+    for i, p in enumerate(points):
+        rel = p - centre
+        q = rel * rot
+        x_r = q.real
+        if x_r <= behind_back:
+            continue  # behind the robot: in no gate, path, floor, corridor or window
+        y_r = q.imag
+        dist = abs(rel)  # the C library's hypot, as np.hypot
+        d = dist - radius
+        if d < min_d:  # noqa: PLR1730 - the hot loop: max() is a call
+            d = min_d
+        if x_r > 0.0:
+            a_y = y_r if y_r >= 0.0 else -y_r
+            if a_y < lane and d < d_ahead:
+                d_ahead = d
+            if d < influence:
+                terms[i] = neg_k / (d * d) / dist * rel  # repulsion() (dist > 0: x_r > 0)
+                pushing = True
+                if a_y < outside and dist <= beyond:
+                    lateral = 1.0 - (a_y - half) / fade
+                    if lateral > 0.0:
+                        reach = (influence - d) / span
+                        gate = lateral if lateral < 1.0 else 1.0
+                        gates.append((d, gate * reach if reach < 1.0 else gate))
+        if d < close:  # the floor and the corridor test only look this near
+            if d < floor_m and x_r > behind and d < d_near:
+                d_near = d
+            if d < centre_m and x_r < radius:  # beside (|x_r| < radius), near enough to count
+                if y_r > 0.0:
+                    if d < d_left:  # noqa: PLR1730 - the hot loop: min() is a call
+                        d_left = d
+                elif y_r < 0.0 and d < d_right:
+                    d_right = d
+    force = repulsive_force(terms) if pushing else None
+    return d_ahead, d_near, d_left, d_right, gates, force
 
 
 def avoidance_step(
@@ -384,43 +491,11 @@ def avoidance_step(
     close = max(floor_m, centre_m)
     beyond = math.inf if goal_distance_m is None else goal_distance_m + radius_m
     neg_k = -params.k_rep
-    d_ahead = d_near = d_left = d_right = math.inf
-    terms = [0j] * len(points)  # eq. 11's term of each point that pushes (x_r > 0, d < influence)
-    pushing = False
-    gates: list[tuple[float, float]] = []  # (d, gate) of the points with a positive gate
-    for i, p in enumerate(points):
-        rel = p - centre
-        q = rel * rot
-        x_r = q.real
-        if x_r <= behind_back:
-            continue  # behind the robot: in no gate, path, floor, corridor or window
-        y_r = q.imag
-        dist = abs(rel)  # the C library's hypot, as np.hypot
-        d = dist - radius
-        if d < min_d:  # noqa: PLR1730 - the hot loop: max() is a call
-            d = min_d
-        if x_r > 0.0:
-            a_y = y_r if y_r >= 0.0 else -y_r
-            if a_y < lane and d < d_ahead:
-                d_ahead = d
-            if d < influence:
-                terms[i] = neg_k / (d * d) / dist * rel  # repulsion() (dist > 0: x_r > 0)
-                pushing = True
-                if a_y < outside and dist <= beyond:
-                    lateral = 1.0 - (a_y - half) / fade
-                    if lateral > 0.0:
-                        reach = (influence - d) / span
-                        gate = lateral if lateral < 1.0 else 1.0
-                        gates.append((d, gate * reach if reach < 1.0 else gate))
-        if d < close:  # the floor and the corridor test only look this near
-            if d < floor_m and x_r > behind and d < d_near:
-                d_near = d
-            if d < centre_m and x_r < radius:  # beside (|x_r| < radius), near enough to count
-                if y_r > 0.0:
-                    if d < d_left:  # noqa: PLR1730 - the hot loop: min() is a call
-                        d_left = d
-                elif y_r < 0.0 and d < d_right:
-                    d_right = d
+    args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, outside)
+    limits = (influence, span, floor_m, min_d, centre_m, close, beyond, neg_k)
+    # The compiled loop when built (None: an input it does not take), else the reference.
+    found = None if KERNEL is None else KERNEL.scan(*args, *limits)
+    d_ahead, d_near, d_left, d_right, gates, force = found or scan_points(*args, *limits)
     near = d_near < math.inf
     floor = min(1.0, (floor_m - d_near) / (floor_m - params.floor_full_m)) if near else 0.0
     dphi_centre = 0.0
@@ -445,7 +520,7 @@ def avoidance_step(
     # The gates decide *whether* L1 acts (and A); the direction of the force is the paper's
     # eq. 11 over every point ahead within reach, so that a wall's normal comes from its
     # nearest point rather than from where the swept path meets it.
-    if not ((gates or near) and pushing):
+    if not ((gates or near) and force is not None):
         free = state.free_ticks + 1
         side = 0 if free >= params.side_release_ticks else state.side
         out = AvoidanceOutput(False, 0.0, 0.0, 0.0, d_ahead, 0.0, side, 0.0, dphi_centre)
@@ -460,7 +535,7 @@ def avoidance_step(
             ),
             out,
         )
-    f_x, f_y = repulsive_force(terms)
+    f_x, f_y = force
     magnitude, theta, _, _ = decompose_force(f_x, f_y, phi)
     theta_obs = wrap_angle(phi - theta)
     side = state.side

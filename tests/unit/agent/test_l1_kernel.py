@@ -1,0 +1,403 @@
+"""The compiled L1 kernel (agent/zenfleet_agent/paper_layers/_l1_kernel.c) against its
+pure-Python references in l1_avoidance.py: bit-identical results (floats equal *and* of the
+same sign, NaN where NaN, the same exception where the reference raises) on random inputs
+including ±0.0, points on the robot's centre, huge and tiny values, infinities and NaNs.
+
+The kernel under test is the one the package imports; when it is not built (a machine without
+a compiler at install time) the tests compile it from source into a temporary directory, so
+the equivalence tests always run. In CI (``CI=true``) the package's own kernel must be built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.util
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+from unittest import mock
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from zenfleet_agent.paper_layers import l1_avoidance as l1
+from zenfleet_agent.paper_layers.prediction import PredictionParams
+
+ROOT = Path(__file__).resolve().parents[3]
+SOURCE = ROOT / "agent" / "zenfleet_agent" / "paper_layers" / "_l1_kernel.c"
+
+
+def compiled_from_source(directory: Path) -> ModuleType:
+    """The kernel compiled by hatch_build.py's own function into ``directory``."""
+    spec = importlib.util.spec_from_file_location("zenfleet_hatch_build", ROOT / "hatch_build.py")
+    assert spec is not None and spec.loader is not None
+    hook = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hook)
+    built = hook.compile_kernel(directory)
+    spec = importlib.util.spec_from_file_location("zenfleet_agent.paper_layers._l1_kernel", built)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def kernel(tmp_path_factory: pytest.TempPathFactory) -> ModuleType:
+    if l1.KERNEL is not None:
+        return l1.KERNEL
+    return compiled_from_source(tmp_path_factory.mktemp("kernel"))
+
+
+def running(kernel: ModuleType | None) -> Any:
+    """l1_avoidance running on ``kernel`` (None: the pure-Python reference)."""
+    return mock.patch.object(l1, "KERNEL", kernel)
+
+
+def test_the_package_kernel_is_built_from_the_current_source() -> None:
+    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()
+    if os.environ.get("CI") == "true":
+        # CI must exercise the fast path: the editable install has to have built it.
+        assert l1.KERNEL is not None, "CI=true but the compiled L1 kernel is not importable"
+    if l1.KERNEL is not None:
+        assert l1.KERNEL.source_sha256 == digest, "stale kernel: rebuild (make / hatch_build.py)"
+    else:
+        assert (
+            os.environ.get("ZENFLEET_L1_KERNEL") == "0"
+            or importlib.util.find_spec("zenfleet_agent.paper_layers._l1_kernel") is None
+        )
+
+
+def test_the_switch_selects_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ZENFLEET_L1_KERNEL", "0")
+    assert l1.load_kernel() is None
+    monkeypatch.setenv("ZENFLEET_L1_KERNEL", "1")
+    built = importlib.util.find_spec("zenfleet_agent.paper_layers._l1_kernel") is not None
+    assert (l1.load_kernel() is not None) == built
+
+
+def same(a: Any, b: Any) -> bool:
+    """Bit-identical values: the same types, floats equal with the same sign (NaN = NaN)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, float):
+        if math.isnan(a) or math.isnan(b):
+            return math.isnan(a) and math.isnan(b)
+        return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+    if isinstance(a, complex):
+        return same(a.real, b.real) and same(a.imag, b.imag)
+    if isinstance(a, tuple | list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+    if dataclasses.is_dataclass(a):
+        return all(same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    return bool(a == b)
+
+
+def outcome(call: Callable[[], Any]) -> tuple[str, Any]:
+    """("ok", result) or ("raised", exception type) — what the reference does, the kernel must."""
+    try:
+        return ("ok", call())
+    except (ArithmeticError, ValueError) as error:
+        return ("raised", type(error))
+
+
+def assert_same(kernel_call: Callable[[], Any], reference_call: Callable[[], Any]) -> None:
+    got, want = outcome(kernel_call), outcome(reference_call)
+    assert got[0] == want[0], (got, want)
+    if got[0] == "raised":
+        assert got[1] is want[1]
+    else:
+        assert same(got[1], want[1]), (got[1], want[1])
+
+
+# Floats that stress the IEEE details: ordinary values, signed zeros, tiny and huge magnitudes,
+# infinities and NaN.
+SPECIAL = st.sampled_from(
+    [0.0, -0.0, 1e-300, -1e-300, 5e-324, 1e300, -1e300, 1.7e308, math.inf, -math.inf, math.nan]
+)
+ordinary = st.floats(-6.0, 6.0)
+value = ordinary | SPECIAL | st.floats(allow_nan=True, allow_infinity=True)
+threshold = st.floats(0.0, 2.0) | SPECIAL
+
+
+@st.composite
+def scenes(draw: st.DrawFn) -> tuple[list[complex], complex, complex]:
+    """Points around a robot centre, some exactly on it, with a rotation (cos φ, −sin φ)."""
+    centre = complex(draw(ordinary | SPECIAL), draw(ordinary | SPECIAL))
+    phi = draw(st.floats(-10.0, 10.0) | SPECIAL)
+    rot = complex(math.cos(phi), -math.sin(phi)) if math.isfinite(phi) else complex(phi, phi)
+    near = st.builds(
+        lambda dx, dy: complex(centre.real + dx, centre.imag + dy),
+        st.floats(-2.0, 2.0) | st.sampled_from([0.0, -0.0]),
+        st.floats(-2.0, 2.0) | st.sampled_from([0.0, -0.0]),
+    )
+    anywhere = st.builds(complex, value, value)
+    on_centre = st.just(centre)
+    count = draw(st.sampled_from([0, 1, 5, 72, 120, 257, 300]))
+    points = draw(st.lists(near | anywhere | on_centre, min_size=min(count, 8), max_size=count))
+    return points, centre, rot
+
+
+def typical_limits(radius: float, goal_m: float | None) -> tuple[float, ...]:
+    """The thresholds avoidance_step derives from the default parameters."""
+    p = l1.AvoidanceParams()
+    half = radius + p.lateral_margin_m
+    return (
+        radius,
+        -radius,
+        -0.25 * radius,
+        radius + 0.5 * p.lateral_margin_m,
+        half,
+        p.lateral_fade_m,
+        half + p.lateral_fade_m * (1.0 + 1e-6),
+        p.influence_m,
+        p.influence_m - p.near_m,
+        p.floor_m,
+        p.min_distance_m,
+        p.centre_m,
+        max(p.floor_m, p.centre_m),
+        math.inf if goal_m is None else goal_m + radius,
+        -p.k_rep,
+    )
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    scene=scenes(),
+    radius=st.floats(0.05, 0.5) | st.sampled_from([0.0, -0.0]),
+    goal=st.none() | st.floats(0.0, 5.0),
+)
+def test_scan_is_the_reference_loop_with_the_default_thresholds(
+    kernel: ModuleType,
+    scene: tuple[list[complex], complex, complex],
+    radius: float,
+    goal: float | None,
+) -> None:
+    points, centre, rot = scene
+    args = (points, centre, rot, *typical_limits(radius, goal))
+    assert_same(lambda: kernel.scan(*args), lambda: l1.scan_points(*args))
+
+
+@settings(max_examples=400, deadline=None)
+@given(scene=scenes(), limits=st.lists(threshold | value, min_size=15, max_size=15))
+def test_scan_is_the_reference_loop_with_any_thresholds(
+    kernel: ModuleType, scene: tuple[list[complex], complex, complex], limits: list[float]
+) -> None:
+    # Zero fades, spans and distance floors take the reference's ZeroDivisionError paths.
+    points, centre, rot = scene
+    args = (points, centre, rot, *limits)
+    assert_same(lambda: kernel.scan(*args), lambda: l1.scan_points(*args))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    scene=scenes(),
+    changes=st.dictionaries(st.integers(0, 14), threshold | value, max_size=4),
+)
+def test_scan_is_the_reference_loop_with_some_thresholds_changed(
+    kernel: ModuleType, scene: tuple[list[complex], complex, complex], changes: dict[int, float]
+) -> None:
+    points, centre, rot = scene
+    limits = [changes.get(i, v) for i, v in enumerate(typical_limits(0.2, 3.0))]
+    args = (points, centre, rot, *limits)
+    assert_same(lambda: kernel.scan(*args), lambda: l1.scan_points(*args))
+
+
+# Positions in typical_limits: fade, span, the distance floor.
+FADE, SPAN, MIN_D = 5, 8, 10
+
+
+@pytest.mark.parametrize(
+    ("changes", "point"),
+    [
+        ({FADE: 0.0}, 1.0 + 0.21j),  # beside the lane: the fade divides
+        ({SPAN: 0.0}, 1.0 + 0.0j),  # ahead within reach: the span divides
+        ({MIN_D: 0.0}, 0.2 + 0.0j),  # on the rim with no floor: 1/d² with d = 0
+        ({MIN_D: 1e-170}, 0.2 + 0.0j),  # d² underflows to 0
+        ({}, 1.0 + 0.0j),  # the control: no division by zero
+    ],
+)
+def test_scan_raises_where_the_reference_divides_by_zero(
+    kernel: ModuleType, changes: dict[int, float], point: complex
+) -> None:
+    limits = [changes.get(i, v) for i, v in enumerate(typical_limits(0.2, 3.0))]
+    args = ([2 + 0j, point, 0.5 + 0j], 0j, 1 + 0j, *limits)
+    assert_same(lambda: kernel.scan(*args), lambda: l1.scan_points(*args))
+    if changes:
+        with pytest.raises(ZeroDivisionError):
+            kernel.scan(*args)
+
+
+def test_scan_raises_where_abs_overflows(kernel: ModuleType) -> None:
+    args = ([1.7e308 + 1.7e308j], 0j, 1 + 0j, *typical_limits(0.2, None))
+    with pytest.raises(OverflowError):
+        l1.scan_points(*args)
+    with pytest.raises(OverflowError):
+        kernel.scan(*args)
+
+
+def test_scan_finds_the_benchmark_scene_exactly(kernel: ModuleType) -> None:
+    # A fixed scene (the force sum's 4-way order with a tail, gates, a side point) as a
+    # regression anchor beside the random ones.
+    pts = [complex(2.0 + 0.3 * math.cos(k), 3.0 + 0.9 * math.sin(3 * k)) for k in range(75)]
+    args = (pts, complex(2.0, 3.0), complex(math.cos(0.1), -math.sin(0.1)))
+    found = kernel.scan(*args, *typical_limits(0.2, 7.0))
+    assert same(found, l1.scan_points(*args, *typical_limits(0.2, 7.0)))
+    assert found[5] is not None and found[4]  # it pushes and gates: the whole loop ran
+
+
+@pytest.mark.parametrize(
+    "points",
+    [
+        [1 + 0j, 2],  # an int among the points
+        [1 + 0j, 2.0],  # a float
+        (1 + 0j, 2 + 0j),  # a tuple, not a list
+    ],
+)
+def test_scan_declines_inputs_it_does_not_reproduce(kernel: ModuleType, points: Any) -> None:
+    args = (points, 0j, 1 + 0j, *typical_limits(0.2, None))
+    assert kernel.scan(*args) is None
+    numpy_limit = (*typical_limits(0.2, None)[:-1], np.float64(-1.0))
+    assert kernel.scan([1 + 0j], 0j, 1 + 0j, *numpy_limit) is None
+    assert kernel.scan([1 + 0j], 0j, 1 + 0j, *typical_limits(0.2, None)[:-1], -1) is None
+
+
+def reference_ring(*args: Any, **kwargs: Any) -> list[complex | None]:
+    with running(None):
+        return l1.ring_points(*args, **kwargs)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    ranges=st.lists(st.floats(-1.0, 2.5) | SPECIAL | value, min_size=16, max_size=16),
+    angles=st.lists(st.floats(-7.0, 7.0) | SPECIAL, min_size=16, max_size=16),
+    pose=st.tuples(ordinary | SPECIAL, ordinary | SPECIAL, st.floats(-10.0, 10.0) | SPECIAL),
+    radius=st.floats(0.0, 0.5) | SPECIAL,
+    range_m=st.floats(0.0, 3.0) | SPECIAL,
+)
+def test_ring_points_are_the_reference(
+    kernel: ModuleType,
+    *,
+    ranges: list[float],
+    angles: list[float],
+    pose: tuple[float, float, float],
+    radius: float,
+    range_m: float,
+) -> None:
+    def ring(call: Callable[..., Any]) -> Callable[[], Any]:
+        return lambda: call(ranges, angles, pose=pose, radius_m=radius, range_m=range_m)
+
+    with running(kernel):
+        assert_same(ring(l1.ring_points), ring(reference_ring))
+    assert_same(
+        lambda: kernel.ring_points(ranges, angles, pose, radius, range_m), ring(reference_ring)
+    )
+
+
+def test_ring_points_take_the_reference_for_other_inputs(kernel: ModuleType) -> None:
+    angles = np.array([2 * math.pi * i / 16 for i in range(16)])
+    ranges = np.linspace(0.1, 2.5, 16)
+    pose = (1.0, 2.0, 0.3)
+    # numpy arrays, ints, a list pose: the kernel declines, ring_points gives the reference's.
+    assert kernel.ring_points(ranges, angles, pose, 0.2, 2.0) is None
+    assert kernel.ring_points(ranges.tolist(), angles.tolist(), [1.0, 2.0, 0.3], 0.2, 2.0) is None
+    assert kernel.ring_points([1] * 16, angles.tolist(), pose, 0.2, 2.0) is None
+    want = reference_ring(ranges.tolist(), angles.tolist(), pose=pose, radius_m=0.2, range_m=2.0)
+    with running(kernel):
+        got = l1.ring_points(ranges, angles, pose=pose, radius_m=0.2, range_m=2.0)
+        assert same(got, want) and sum(p is not None for p in got) == 12
+        with pytest.raises(ValueError, match="zip"):
+            l1.ring_points([1.0] * 15, angles.tolist(), pose=pose, radius_m=0.2, range_m=2.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    scene=scenes(),
+    pose_phi=st.floats(-10.0, 10.0),
+    radius=st.floats(0.0, 0.5) | SPECIAL,
+    window=st.floats(0.0, 2.0) | SPECIAL,
+    centre_m=st.floats(0.0, 1.0) | SPECIAL,
+    min_d=st.floats(0.0, 0.1) | SPECIAL,
+)
+def test_corridor_window_is_the_reference(
+    kernel: ModuleType,
+    *,
+    scene: tuple[list[complex], complex, complex],
+    pose_phi: float,
+    radius: float,
+    window: float,
+    centre_m: float,
+    min_d: float,
+) -> None:
+    points, centre, _ = scene
+    pose = (centre.real, centre.imag, pose_phi)
+    params = l1.AvoidanceParams(centre_window_m=window, centre_m=centre_m, min_distance_m=min_d)
+
+    def window_on(choice: ModuleType | None) -> Callable[[], tuple[list[float], list[float]]]:
+        def call() -> tuple[list[float], list[float]]:
+            with running(choice):
+                return l1.corridor_window(points, pose, radius_m=radius, params=params)
+
+        return call
+
+    assert_same(window_on(kernel), window_on(None))
+
+
+ANGLES = [2 * math.pi * i / 16 for i in range(16)]
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    ticks=st.lists(
+        st.tuples(
+            st.lists(st.floats(0.0, 2.0) | st.sampled_from([0.0, -0.0, math.inf, math.nan])),
+            st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-4.0, 4.0)),
+        ),
+        min_size=1,
+        max_size=12,
+    ),
+    goal=st.none() | st.tuples(st.floats(-3.0, 3.0), st.floats(0.0, 5.0)),
+    predicting=st.booleans(),
+    centre_m=st.sampled_from([0.3, 0.6]),
+)
+def test_avoidance_steps_are_the_reference(
+    kernel: ModuleType,
+    ticks: list[tuple[list[float], tuple[float, float, float]]],
+    goal: tuple[float, float] | None,
+    predicting: bool,
+    centre_m: float,
+) -> None:
+    # Whole L1 ticks, prediction and corridors included: every state and output field equal.
+    prediction = PredictionParams() if predicting else PredictionParams(horizons_s=())
+    params = l1.AvoidanceParams(prediction=prediction, centre_m=centre_m)
+
+    def run() -> list[tuple[l1.AvoidanceState, l1.AvoidanceOutput]]:
+        state, seen = l1.AvoidanceState(), []
+        for sensed, pose in ticks:
+            ranges = (sensed + [2.0] * 16)[:16]
+            ring = l1.ring_points(ranges, ANGLES, pose=pose, radius_m=0.2, range_m=2.0)
+            bearing = None if goal is None else goal[0]
+            distance = None if goal is None else goal[1]
+            state, out = l1.avoidance_step(
+                state,
+                ring=ring,
+                pose=pose,
+                radius_m=0.2,
+                goal_bearing_rad=bearing,
+                goal_distance_m=distance,
+                dt_s=0.05,
+                params=params,
+            )
+            seen.append((state, out))
+        return seen
+
+    with running(kernel):
+        got = run()
+    with running(None):
+        want = run()
+    assert same(got, want)
