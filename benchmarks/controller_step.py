@@ -13,6 +13,11 @@ so every layer (L0, L1 with prediction, L2, arbitration) does its full work.
 ``paper_layers/`` of git revision REV into a temporary package and times its ``paper`` and
 ``paper-static`` next to the current ones, interleaved in the same run (before/after on the
 same machine load). Both are checked to give the same output on the benchmark observation.
+(The base runs pure Python: its copy of the compiled L1 kernel is not built.)
+
+``--reference`` also times the current ``paper`` and ``paper-static`` with L1's pure-Python
+reference instead of the compiled kernel (``paper_layers/_l1_kernel.c``), interleaved, and
+checks their outputs equal.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import sys
 import tempfile
 import timeit
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +118,19 @@ def base_controllers(rev: str) -> dict[str, Controller[Any]]:
     }
 
 
+def on_reference(call: Callable[[], Any]) -> Callable[[], Any]:
+    """``call`` with L1's pure-Python reference instead of the compiled kernel."""
+
+    def run() -> Any:
+        kernel, l1_avoidance.KERNEL = l1_avoidance.KERNEL, None
+        try:
+            return call()
+        finally:
+            l1_avoidance.KERNEL = kernel
+
+    return run
+
+
 def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
     """Median and least µs of the parts of one ``paper`` step on the benchmark observation."""
     controller = PaperController(PLATFORM)
@@ -139,11 +158,34 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
             params=params,
         )
 
+    x, y, phi = pose
+    centre, rot = complex(x, y), complex(math.cos(phi), -math.sin(phi))
+    memory, _ = l1_avoidance.remember(state.avoidance, ring, p.avoidance.memory_ticks)
+    _, predicted = predict(state.avoidance.tracks, ring, dt_s=0.05, params=p.avoidance.prediction)
+    points = [q for slot in memory for q in slot] + predicted  # what paper's loop sees
+    a = p.avoidance
+    half = 0.2 + a.lateral_margin_m
+    scan_args = (
+        *(points, centre, rot, 0.2, -0.2, -0.05, 0.2 + 0.5 * a.lateral_margin_m, half),
+        *(a.lateral_fade_m, half + a.lateral_fade_m * (1.0 + 1e-6), a.influence_m),
+        *(a.influence_m - a.near_m, a.floor_m, a.min_distance_m, a.centre_m),
+        *(max(a.floor_m, a.centre_m), 7.2, -a.k_rep),
+    )
+    kernel = l1_avoidance.KERNEL
+
+    def ring_call() -> Any:
+        return l1_avoidance.ring_points(
+            RANGES.tolist(), angles, pose=pose, radius_m=0.2, range_m=2.0
+        )
+
     parts: dict[str, Callable[[], Any]] = {
         "whole step": lambda: controller.step(state, obs),
+        "whole step, pure-Python L1": on_reference(lambda: controller.step(state, obs)),
         "step with oa disabled (no L1)": lambda: controller.step(state, blind),
-        "L1 ring_points": lambda: l1_avoidance.ring_points(
-            RANGES.tolist(), angles, pose=pose, radius_m=0.2, range_m=2.0
+        "L1 ring_points": ring_call,
+        "L1 ring_points, pure-Python reference": on_reference(ring_call),
+        f"L1 per-point loop ({len(points)} points), reference": lambda: l1_avoidance.scan_points(
+            *scan_args
         ),
         "L1 avoidance_step": l1(p.avoidance),
         "L1 avoidance_step without prediction": l1(static),
@@ -164,6 +206,8 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
             params=p.motion,
         ),
     }
+    if kernel is not None:
+        parts[f"L1 per-point loop ({len(points)} points), kernel"] = lambda: kernel.scan(*scan_args)
     runs: dict[str, list[float]] = {name: [] for name in parts}
     for _ in range(repeat):
         for name, call in parts.items():
@@ -204,16 +248,28 @@ def load_average() -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--base", metavar="REV", help="also time REV's paper controllers")
+    parser.add_argument(
+        "--reference", action="store_true", help="also time paper with L1's pure-Python path"
+    )
     parser.add_argument("--repeat", type=int, default=15)
     parser.add_argument("--breakdown", action="store_true", help="time paper's parts instead")
     args = parser.parse_args()
     if args.breakdown:
         parts = breakdown(args.repeat)
         print(f"median of {args.repeat} runs of 200 calls; load average {load_average()}")
+        print(f"compiled L1 kernel: {'built' if l1_avoidance.KERNEL else 'NOT built'}")
         for name, (median, least) in parts.items():
             print(f"{name:40s} median {median:8.1f} µs (least disturbed run {least:6.1f})")
         return 0
+    kernel = "built" if l1_avoidance.KERNEL is not None else "NOT built (pure Python)"
+    print(f"compiled L1 kernel: {kernel}")
     calls = {name: warmed(make_controller(name, PLATFORM)) for name in controller_names()}
+    if args.reference:
+        for name in ("paper", "paper-static"):
+            call, out = on_reference(partial(warmed, make_controller(name, PLATFORM)))()
+            same = "identical" if out == calls[name][1] else "DIFFERENT"
+            print(f"{name} with the pure-Python L1: output {same} to the kernel's")
+            calls[f"{name} (pure-Python L1)"] = (on_reference(call), out)
     if args.base:
         base = {name: warmed(c) for name, c in base_controllers(args.base).items()}
         for name, (_, out) in base.items():
