@@ -284,7 +284,7 @@ def main() -> int:
     print(f"median of {args.repeat} runs of 200 steps; load average {load_average()}")
     for name, times in runs.items():
         median, least = statistics.median(times) * 1e6, min(times) * 1e6
-        print(f"{name:22s} median {median:8.1f} µs per step (least disturbed run {least:6.1f})")
+        print(f"{name:30s} median {median:8.1f} µs per step (least disturbed run {least:6.1f})")
     return 0
 
 
