@@ -36,3 +36,4 @@ pytest: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis .import_linter_cache
+	rm -f agent/zenfleet_agent/paper_layers/_l1_kernel*.so
