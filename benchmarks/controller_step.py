@@ -13,7 +13,8 @@ so every layer (L0, L1 with prediction, L2, arbitration) does its full work.
 ``paper_layers/`` of git revision REV into a temporary package and times its ``paper`` and
 ``paper-static`` next to the current ones, interleaved in the same run (before/after on the
 same machine load). Both are checked to give the same output on the benchmark observation.
-(The base runs pure Python: its copy of the compiled L1 kernel is not built.)
+(The base runs pure Python unless its ``_l1_kernel.c`` is the current one: then it runs the
+kernel built from it, copied into the temporary package.)
 
 ``--reference`` also times the current ``paper`` and ``paper-static`` with L1's pure-Python
 reference instead of the compiled kernel (``paper_layers/_l1_kernel.c``), interleaved, and
@@ -26,6 +27,7 @@ import argparse
 import importlib
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -60,6 +62,7 @@ RANGES = np.array(
     [0.9, 1.2, 2.0, 2.0, 0.6, 0.55, 2.0, 2.0, 2.0, 2.0, 2.0, 1.4, 0.35, 0.3, 0.5, 0.8]
 )
 REPO = Path(__file__).resolve().parents[1]
+KERNEL_SOURCE = REPO / "agent" / "zenfleet_agent" / "paper_layers" / "_l1_kernel.c"
 BASE_PACKAGE = "zf_base_paper"
 
 
@@ -101,13 +104,20 @@ def base_controllers(rev: str) -> dict[str, Controller[Any]]:
         capture_output=True,
         text=True,
     ).stdout.split()
+    sources: dict[Path, str] = {}
     for path in ["agent/zenfleet_agent/paper.py", *listing]:
         text = subprocess.run(
             ["git", "show", f"{rev}:{path}"], cwd=REPO, check=True, capture_output=True, text=True
         ).stdout
+        sources[REPO / path] = text
         text = text.replace("zenfleet_agent.paper_layers", f"{BASE_PACKAGE}.paper_layers")
         text = text.replace("zenfleet_agent.paper ", f"{BASE_PACKAGE}.paper ")
         (root / path.removeprefix("agent/zenfleet_agent/")).write_text(text)
+    kernel = l1_avoidance.KERNEL
+    built = Path(kernel.__file__) if kernel is not None and kernel.__file__ else None
+    if built is not None and sources.get(KERNEL_SOURCE) == KERNEL_SOURCE.read_text():
+        # The same kernel source: the base runs the kernel built from it, as the current code.
+        shutil.copy(built, root / "paper_layers" / built.name)
     sys.path.insert(0, str(root.parent))
     paper = importlib.import_module(f"{BASE_PACKAGE}.paper")
     return {
@@ -272,6 +282,8 @@ def main() -> int:
             calls[f"{name} (pure-Python L1)"] = (on_reference(call), out)
     if args.base:
         base = {name: warmed(c) for name, c in base_controllers(args.base).items()}
+        base_l1 = sys.modules[f"{BASE_PACKAGE}.paper_layers.l1_avoidance"]
+        print(f"{args.base}: compiled L1 kernel {'in use' if base_l1.KERNEL else 'NOT in use'}")
         for name, (_, out) in base.items():
             now = calls[name.split("@")[0]][1]
             same = "identical" if out == now else "DIFFERENT"
