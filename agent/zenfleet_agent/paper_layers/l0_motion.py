@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from zenfleet_agent.controller import wrap_angle
 
@@ -32,9 +33,12 @@ class MotionParams:
     max_lead_m: float = 0.05
 
 
-@dataclass(frozen=True, slots=True)
-class MotionState:
-    """Memory of L0 between ticks: the reference point and σ^(k-1)."""
+class MotionState(NamedTuple):
+    """Memory of L0 between ticks: the reference point and σ^(k-1).
+
+    Built every tick, so an immutable ``NamedTuple`` (made by ``tuple.__new__``, a fraction
+    of a frozen dataclass's ``__init__``); parameters stay frozen dataclasses.
+    """
 
     x_ref_m: float
     y_ref_m: float

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from zenfleet_agent.controller import wrap_angle
 from zenfleet_agent.paper_layers.l0_motion import lyapunov_step
@@ -32,10 +33,10 @@ class GoalParams:
     u_limit: float = 2.0  # anti-wind-up, as in L1
 
 
-@dataclass(frozen=True, slots=True)
-class GoalState:
+class GoalState(NamedTuple):
     """Eq. 23's u^(k-1) and e^(k-1); ``active`` is False until the first step (and after a
-    reset), so the memory starts from rest."""
+    reset), so the memory starts from rest. Immutable; a ``NamedTuple`` because it is built
+    every tick (see :class:`~zenfleet_agent.paper_layers.l0_motion.MotionState`)."""
 
     u_r: float = 0.0
     u_phi: float = 0.0

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 #: One entry per sensor in ring order: the world point of its echo, or None (nothing seen).
 Ring = Sequence[complex | None]
@@ -41,10 +42,9 @@ class PredictionParams:
     max_speed_mps: float = 1.5
 
 
-@dataclass(frozen=True, slots=True)
-class Tracks:
+class Tracks(NamedTuple):
     """Last tick's clusters: centroids (x, y) in m and smoothed velocities (vx, vy) in m/s,
-    one pair per cluster."""
+    one pair per cluster. Immutable; a ``NamedTuple`` because it is built every tick."""
 
     centroids: tuple[tuple[float, float], ...]
     velocities: tuple[tuple[float, float], ...]
