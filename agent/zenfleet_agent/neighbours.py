@@ -10,7 +10,8 @@ Which states count is fixed by the tick, so runs are reproducible: at tick k a n
 the state it broadcast for tick k − 1 (and k − 2 for the velocity). In lockstep only exactly
 that state counts — a faster agent's state for tick k may already have arrived, and ignoring
 it keeps the in-process and the distributed run identical; in realtime the newest state for
-a tick before k counts if it is at most ``max_age_s`` old (world time).
+a tick before k counts if it is at most ``max_age_s`` old (world time). A state of tick 0
+gives a position but never a velocity (``FIRST_VELOCITY_TICK``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,12 @@ __all__ = ["Neighbour", "NeighbourTable"]
 
 #: States kept per agent: the two a tick needs, plus early arrivals of the next ticks.
 _KEPT_PER_AGENT = 4
+
+#: The oldest tick whose state gives a velocity. The states of tick 0 are published while the
+#: other agents' subscriptions may still be on their way to the publisher (a sample for which
+#: a Zenoh session knows no subscriber yet is not sent), so some agents hear them and some do
+#: not; a velocity from them would make a lockstep run differ from the in-process one.
+FIRST_VELOCITY_TICK = 1
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,7 +91,9 @@ class NeighbourTable:
     def at(
         self, tick: int, t_s: float, *, lockstep: bool, radius_of: Callable[[str], float]
     ) -> tuple[Neighbour, ...]:
-        """The neighbours at ``tick`` (world time ``t_s``), in the order they were last heard.
+        """The neighbours at ``tick`` (world time ``t_s``), sorted by id: the order (and so
+        every sum a controller makes over them) does not depend on the order the states
+        arrived in, which differs between the in-process and the distributed run.
 
         ``radius_of(id)`` gives each agent's disc radius (m).
         """
@@ -102,7 +111,7 @@ class NeighbourTable:
                 continue
             vx = vy = 0.0
             for s in kept:
-                if s.tick == newest.tick - 1:
+                if s.tick == newest.tick - 1 and s.tick >= FIRST_VELOCITY_TICK:
                     span = newest.t - s.t
                     if 0.0 < span <= self.max_age_s:
                         vx = (newest.pose[0] - s.pose[0]) / span
@@ -113,4 +122,4 @@ class NeighbourTable:
             if not all(math.isfinite(v) for v in (x, y, vx, vy)):
                 continue
             out.append(Neighbour(agent_id, x, y, vx, vy, radius_of(agent_id), newest.enables.oa))
-        return tuple(out)
+        return tuple(sorted(out, key=lambda n: n.id))

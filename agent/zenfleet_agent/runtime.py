@@ -210,7 +210,8 @@ class AgentRuntime:
         info = self._info
         if info is None or not self._lockstep:
             return frozenset()
-        slots = set(info.agents) - {self.agent_id} if tick == 1 else ()
+        # Until the states of tick 1 have been heard, "who broadcasts" is the world's slots.
+        slots = set(info.agents) - {self.agent_id} if tick <= 2 else ()
         return self._neighbours.missing(tick, expected=slots)
 
     @property

@@ -80,3 +80,29 @@ def test_missing_names_who_was_heard_the_tick_before_but_not_for_the_last_tick()
     table.hear(state("m2", 4, 2.0))
     assert table.missing(5) == frozenset()
     assert table.missing(7) == frozenset()  # nobody heard for tick 5: nobody to wait for
+
+
+def test_the_neighbours_come_sorted_by_id_whatever_order_their_states_arrived_in() -> None:
+    # The controller sums over them (L1's foresight points): the in-process and the
+    # distributed run hear the same states in different orders and must give the same bits.
+    heard = [state("m2", 4, 2.0), state("a1", 4, 1.0), state("m1", 4, 3.0)]
+    seen = []
+    for order in (heard, heard[::-1], heard[1:] + heard[:1]):
+        table = NeighbourTable()
+        for s in order:
+            table.hear(s)
+        seen.append(table.at(5, 5 * DT, lockstep=True, radius_of=radius))
+    assert [n.id for n in seen[0]] == ["a1", "m1", "m2"]
+    assert seen[0] == seen[1] == seen[2]
+
+
+def test_the_state_of_tick_0_gives_a_position_but_never_a_velocity() -> None:
+    # Tick 0's states may reach some agents and not others (published while subscriptions
+    # are still propagating), so no velocity comes from them, in-process or distributed.
+    table = NeighbourTable()
+    for tick, x in [(0, 1.0), (1, 1.02), (2, 1.04)]:
+        table.hear(state("m1", tick, x))
+    (at_2,) = table.at(2, 2 * DT, lockstep=True, radius_of=radius)
+    assert at_2.x_m == 1.02 and at_2.vx_mps == 0.0
+    (at_3,) = table.at(3, 3 * DT, lockstep=True, radius_of=radius)
+    assert at_3.vx_mps == pytest.approx(0.4)
