@@ -5,9 +5,11 @@ goal) each produce a desired orientation change; arbitration fuses them by geome
 into φ_ref, which is smoothed, and a speed v_ref; L0 turns (v_ref, φ_ref) into wheel references
 (eq. 2–10), capped so the robot never drives into a point it sees in its path. Beyond the
 paper: a goal latch (``arrived``), a progress monitor that reports ``blocked`` and stops
-when the robot made no progress for ``stuck_after_s`` (the U-trap), and the mover shield,
-which checks the command against the non-yielding movers heard over Layer 6
-(``Observation.neighbours``, :mod:`zenfleet_agent.paper_layers.mover_shield`).
+when the robot made no progress for ``stuck_after_s`` (the U-trap), and two uses of the
+other agents heard over Layer 6 (``Observation.neighbours``): L1 also avoids where the moving
+ones will be (:mod:`zenfleet_agent.paper_layers.neighbour_prediction`), and the mover shield
+checks the command against the non-yielding ones
+(:mod:`zenfleet_agent.paper_layers.mover_shield`).
 
 All the layers' internals are exposed in ``ControlOutput.arb`` (A, B, Δφ_OA, Δφ_DTG, φ_ref,
 v_ref) and ``wheels_ref_mps``.
@@ -44,6 +46,10 @@ from zenfleet_agent.paper_layers.l1_avoidance import (
 )
 from zenfleet_agent.paper_layers.l2_goal import GoalParams, GoalState, goal_step
 from zenfleet_agent.paper_layers.mover_shield import ShieldParams, shield
+from zenfleet_agent.paper_layers.neighbour_prediction import (
+    NeighbourPredictionParams,
+    predicted_points,
+)
 from zenfleet_agent.paper_layers.prediction import Ring
 from zenfleet_protocol.messages import Arbitration
 
@@ -72,6 +78,9 @@ class PaperParams:
     # Beyond the paper: the command checked against non-yielding movers heard over Layer 6
     # (paper_layers/mover_shield.py); None = off.
     shield: ShieldParams | None = field(default_factory=ShieldParams)
+    # Beyond the paper: L1 also avoids where the moving Layer-6 neighbours will be
+    # (paper_layers/neighbour_prediction.py); None = off.
+    foresight: NeighbourPredictionParams | None = field(default_factory=NeighbourPredictionParams)
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,13 +100,9 @@ class PaperState:
 
 
 def static_params() -> PaperParams:
-    """The ablation: everything as ``paper`` but without velocity awareness (no prediction
-    in L1, no mover shield)."""
-    base = PaperParams()
-    avoidance = dataclasses.replace(
-        base.avoidance, prediction=dataclasses.replace(base.avoidance.prediction, horizons_s=())
-    )
-    return dataclasses.replace(base, avoidance=avoidance, shield=None)
+    """The ablation: everything as ``paper`` but without velocity awareness (no Layer-6
+    foresight in L1, no mover shield; the echo tracker is off in both)."""
+    return dataclasses.replace(PaperParams(), shield=None, foresight=None)
 
 
 #: L1's output when it does not run (``oa`` disabled).
@@ -166,6 +171,16 @@ class PaperController:
                 radius_m=pf.radius_m,
                 range_m=pf.sensor_range_m,
             )
+            foreseen: list[complex] = []
+            if p.foresight is not None and obs.neighbours:
+                v = 0.5 * (obs.wheels_mps[0] + obs.wheels_mps[1])
+                foreseen = predicted_points(
+                    obs.neighbours,
+                    x_m=x,
+                    y_m=y,
+                    params=p.foresight,
+                    robot_velocity_mps=(v * math.cos(phi), v * math.sin(phi)),
+                )
             avoidance, oa = avoidance_step(
                 avoidance,
                 ring=ring,
@@ -175,6 +190,7 @@ class PaperController:
                 goal_distance_m=distance if layers.dtg else None,
                 dt_s=pf.dt_s,
                 params=p.avoidance,
+                predicted=foreseen,
             )
         A = obstacle_weight(oa.theta, threat=oa.threat, floor=oa.floor) if oa.engaged else 0.0
         urgent = oa.floor > p.urgent_floor

@@ -82,12 +82,15 @@ class AvoidanceParams:
     k_rep: float = 1.0  # "A" of eq. 11 (renamed: A is the arbitration weight of eq. 26)
     D_r_per_s: float = 4.0  # eq. 16
     D_phi_per_s: float = 4.0
-    lateral_margin_m: float = 0.02  # the swept path is radius + margin wide on each side
+    lateral_margin_m: float = 0.1  # the swept path is radius + margin wide on each side
     lateral_fade_m: float = 0.05  # gate falls linearly to 0 over this much more
     near_m: float = 0.5  # full weight ahead up to here
     influence_m: float = 1.3  # no weight ahead beyond here
     floor_m: float = 0.12  # clearance floor
     floor_full_m: float = 0.0  # the floor's depth reaches 1 here (0: at contact)
+    # A passage whose edges lie in the swept path's margin on both sides but outside a
+    # path this much wider than the body: the narrower path is used (>= lateral: never).
+    passage_margin_m: float = 0.02
     centre_m: float = 0.3  # both sides nearer than this: a corridor, centre in it
     centre_gain_per_m: float = 1.5  # Δφ_centre per metre of imbalance
     centre_max_rad: float = 0.35
@@ -100,7 +103,9 @@ class AvoidanceParams:
     side_release_ticks: int = 20  # free ticks before the passing side is forgotten
     side_switch_rad: float = 0.35  # re-choose the side once the obstacle is this far across
     u_limit: float = 2.0  # |u| of eq. 16 in units of (1 + dt·D)/dt: anti-wind-up
-    prediction: PredictionParams = field(default_factory=PredictionParams)
+    # The echo tracker (prediction.py), off: it sees static scenery move, and the Layer-6
+    # foresight (neighbour_prediction.py) replaces it where the movers are agents.
+    prediction: PredictionParams = field(default_factory=lambda: PredictionParams(horizons_s=()))
 
 
 @dataclass(frozen=True, slots=True)
@@ -365,6 +370,37 @@ def corridor_window(
     return left, right
 
 
+def straddled(
+    points: Sequence[complex],
+    centre: complex,
+    rot: complex,
+    *,
+    inner_m: float,
+    outer_m: float,
+    reach_m: float,
+    beyond_m: float,
+) -> bool:
+    """Whether points ahead (x_r > 0), nearer than ``reach_m`` to the centre and not beyond
+    ``beyond_m``, lie with inner_m ≤ |y_r| < outer_m on *both* sides of the heading axis
+    (``rel * rot`` = x_r + i y_r, as in :func:`scan_points`): the edges of a passage that a
+    path of half-width ``inner_m`` would clear."""
+    left = right = False
+    for p in points:
+        rel = p - centre
+        q = rel * rot
+        if q.real <= 0.0 or not inner_m <= abs(q.imag) < outer_m:
+            continue
+        if abs(rel) >= reach_m or abs(rel) > beyond_m:
+            continue
+        if q.imag > 0.0:
+            left = True
+        else:
+            right = True
+        if left and right:
+            return True
+    return False
+
+
 def remember(state: AvoidanceState, ring: Ring, memory_ticks: int) -> tuple[Memory, int]:
     """The point memory with this tick's echoes written into the oldest slot, and the slot the
     next tick writes. A new ring size (or no memory yet) starts an empty memory."""
@@ -453,10 +489,13 @@ def avoidance_step(
     goal_distance_m: float | None,
     dt_s: float,
     params: AvoidanceParams,
+    predicted: Sequence[complex] = (),
 ) -> tuple[AvoidanceState, AvoidanceOutput]:
     """One tick of L1 from this tick's echoes (see :func:`ring_points`).
 
-    The points are the memory's (slot order) and, with prediction, the predicted ones. In the
+    The points are the memory's (slot order), then, with the echo tracker, its predicted
+    ones, then ``predicted`` (world points x + iy from elsewhere: the Layer-6 neighbours'
+    predicted rims, :mod:`.neighbour_prediction`). In the
     robot frame (x_r ahead, y_r left; d = max(distance − radius, min_distance) from the rim):
 
     - the *swept-path gate* of a point ahead (x_r > 0) is 1 inside the body-width path
@@ -476,8 +515,9 @@ def avoidance_step(
     points = list(chain.from_iterable(memory))
     tracks = state.tracks
     if params.prediction.horizons_s:
-        tracks, predicted = predict(tracks, ring, dt_s=dt_s, params=params.prediction)
-        points += predicted
+        tracks, echo_predicted = predict(tracks, ring, dt_s=dt_s, params=params.prediction)
+        points += echo_predicted
+    points += predicted
     c, s = math.cos(phi), math.sin(phi)
     centre, rot = complex(x, y), complex(c, -s)  # rel * rot = x_r + i y_r: x_r = rel·(c, s)
     radius, behind_back = radius_m, -radius_m
@@ -496,6 +536,18 @@ def avoidance_step(
     # The compiled loop when built (None: an input it does not take), else the reference.
     found = None if KERNEL is None else KERNEL.scan(*args, *limits)
     d_ahead, d_near, d_left, d_right, gates, force = found or scan_points(*args, *limits)
+    narrow = radius_m + params.passage_margin_m
+    if gates and narrow < half:
+        inner = narrow + fade * (1.0 + 1e-6)
+        reach = radius_m + influence
+        if straddled(
+            points, centre, rot, inner_m=inner, outer_m=outside, reach_m=reach, beyond_m=beyond
+        ):
+            # A passage the wide path would not enter but the narrow one clears: thread it.
+            lane, half = radius_m + 0.5 * params.passage_margin_m, narrow
+            args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, inner)
+            found = None if KERNEL is None else KERNEL.scan(*args, *limits)
+            d_ahead, d_near, d_left, d_right, gates, force = found or scan_points(*args, *limits)
     near = d_near < math.inf
     floor = min(1.0, (floor_m - d_near) / (floor_m - params.floor_full_m)) if near else 0.0
     dphi_centre = 0.0

@@ -214,8 +214,9 @@ def test_an_obstacle_abeam_gives_a_0() -> None:
 
 
 def _floor(distance_from_rim_m: float, **params: float) -> l1_avoidance.AvoidanceOutput:
-    # A point 69° off the heading: ahead (it pushes) and, from 0.1 m out, beside the swept
-    # path (no gate), so only the clearance floor can engage L1.
+    # A point 69° off the heading: ahead (it pushes) and, from 0.1 m out, beside a swept
+    # path 2 cm wider than the body (no gate), so only the clearance floor can engage L1.
+    params = {"lateral_margin_m": 0.02, **params}
     _, out = l1_avoidance.avoidance_step(
         l1_avoidance.AvoidanceState(),
         ring=_obstacle_at(1.2, 0.2 + distance_from_rim_m),
@@ -227,6 +228,48 @@ def _floor(distance_from_rim_m: float, **params: float) -> l1_avoidance.Avoidanc
         params=l1_avoidance.AvoidanceParams(**params),
     )
     return out
+
+
+def _passage(points: list[complex], **params: float) -> l1_avoidance.AvoidanceOutput:
+    _, out = l1_avoidance.avoidance_step(
+        l1_avoidance.AvoidanceState(),
+        ring=points,
+        pose=(0.0, 0.0, 0.0),
+        radius_m=0.2,
+        goal_bearing_rad=0.0,
+        goal_distance_m=None,
+        dt_s=DT,
+        params=l1_avoidance.AvoidanceParams(floor_m=0.0, **params),
+    )
+    return out
+
+
+def test_the_wide_swept_path_keeps_a_berth_but_threads_a_passage_the_narrow_one_clears() -> None:
+    # 0.6 m ahead, 0.28 m off the axis: inside the wide path (0.2 + 0.1 m) but beyond the
+    # narrow one and its fade (0.2 + 0.02 + 0.05 m).
+    left, right = complex(0.6, 0.28), complex(0.6, -0.28)
+    assert _passage([left]).engaged  # one edge only: an obstacle to keep a berth from
+    assert _passage([right]).engaged
+    assert not _passage([left, right]).engaged  # both edges: a passage, threaded
+    # Without the switch the wide path does not enter it.
+    assert _passage([left, right], passage_margin_m=0.1).engaged
+    # Something in the narrow path still counts inside a passage.
+    assert _passage([left, right, complex(0.6, 0.05)]).engaged
+
+
+def test_straddled_needs_passage_edges_ahead_on_both_sides_within_reach() -> None:
+    def straddled(points: list[complex], beyond_m: float = math.inf) -> bool:
+        return l1_avoidance.straddled(
+            points, 0j, 1 + 0j, inner_m=0.27, outer_m=0.35, reach_m=1.5, beyond_m=beyond_m
+        )
+
+    assert straddled([0.6 + 0.28j, 0.6 - 0.3j])
+    assert not straddled([0.6 + 0.28j, 0.6 + 0.3j])  # one side
+    assert not straddled([0.6 + 0.28j, -0.6 - 0.3j])  # one edge behind
+    assert not straddled([0.6 + 0.28j, 0.6 - 0.36j])  # outside the wide band
+    assert not straddled([0.6 + 0.28j, 0.6 - 0.2j])  # inside the narrow path: not an edge
+    assert not straddled([1.6 + 0.28j, 1.6 - 0.3j])  # beyond reach
+    assert not straddled([0.6 + 0.28j, 0.6 - 0.3j], beyond_m=0.5)  # beyond the goal
 
 
 def test_the_clearance_floor_depth_is_linear_from_floor_m_to_floor_full_m() -> None:
