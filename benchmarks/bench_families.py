@@ -26,11 +26,11 @@ from zenfleet_agent.controllers import controller_names
 #: (controller, case label prefix or "*") -> seeds
 PLAN: list[tuple[str, str, int]] = [
     ("paper", "paper-", 1),  # no sensor noise in the paper scenarios: every seed is the same run
-    ("paper", "clutter", 5),
+    ("paper", "circle", 20),
     ("paper", "*", 5),
-    ("paper-static", "crossing", 5),
-    ("paper-static", "movers", 5),
-    ("paper-static", "paper-moving", 1),
+    ("paper-static", "paper-", 1),
+    ("paper-static", "circle", 20),
+    ("paper-static", "*", 5),
     ("apf", "paper-", 1),
     ("apf", "clutter", 10),
     ("apf", "*", 3),
@@ -38,7 +38,10 @@ PLAN: list[tuple[str, str, int]] = [
     ("orca", "*", 3),
     ("straight", "paper-", 1),
     ("straight", "*", 2),
-    ("paper-clutter100", "clutter", 100),  # the issue's >= 100-seed clutter target, last
+    # The issue's >= 100-seed targets (clutter; four movers), last; "-100" is dropped.
+    ("paper-100", "clutter", 100),
+    ("paper-100", "movers", 100),
+    ("paper-100", "crossing", 100),
 ]
 
 
@@ -68,7 +71,7 @@ def main() -> int:
                 continue
             started = time.perf_counter()
             collected: list[AgentMetrics] = []
-            real = controller.removesuffix("-clutter100")
+            real = controller.removesuffix("-100")
             for seed in range(n):
                 result = run_in_process(case.make(seed), controller=real, seed=seed)
                 metrics = agent_metrics(result)
