@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
 from zenfleet_agent.paper_layers.arbitration import (
@@ -83,13 +84,13 @@ class PaperParams:
     foresight: NeighbourPredictionParams | None = field(default_factory=NeighbourPredictionParams)
 
 
-@dataclass(frozen=True, slots=True)
-class PaperState:
-    """Everything the controller remembers between ticks."""
+class PaperState(NamedTuple):
+    """Everything the controller remembers between ticks (immutable; a ``NamedTuple``, as the
+    layers' states, because it is built every tick)."""
 
     motion: MotionState | None = None
-    avoidance: AvoidanceState = field(default_factory=AvoidanceState)
-    goal: GoalState = field(default_factory=GoalState)
+    avoidance: AvoidanceState = AvoidanceState()
+    goal: GoalState = GoalState()
     phi_ref: float | None = None
     weight: float = 0.0  # A of the last tick (its release is rate-limited)
     target: tuple[float, float] | None = None  # the goal the latches below refer to
@@ -133,15 +134,15 @@ class PaperController:
         if goal != state.target:
             state = PaperState(avoidance=state.avoidance, target=goal)
         if not layers.drive:
-            return dataclasses.replace(state, motion=None, phi_ref=None), stopped("stopped")
+            return state._replace(motion=None, phi_ref=None), stopped("stopped")
         if goal is None:
-            return dataclasses.replace(state, motion=None, phi_ref=None), stopped("idle")
+            return state._replace(motion=None, phi_ref=None), stopped("idle")
         distance = math.hypot(goal[0] - x, goal[1] - y)
         limit = obs.goal_tolerance_m * (p.arrive_hysteresis if state.arrived else 1.0)
         if distance <= limit:
-            rest = dataclasses.replace(state, motion=None, phi_ref=None, arrived=True)
+            rest = state._replace(motion=None, phi_ref=None, arrived=True)
             return rest, stopped("arrived")
-        # The progress monitor (the new state is built once, below: replace() is slow).
+        # The progress monitor (the new state is built once, below).
         best_distance, best_t, blocked = state.best_distance_m, state.best_t_s, state.blocked
         if distance < best_distance - p.progress_m or math.isinf(best_distance):
             best_distance, best_t = distance, obs.t_s

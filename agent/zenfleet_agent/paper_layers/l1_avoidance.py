@@ -37,6 +37,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from itertools import chain
 from types import ModuleType
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -108,11 +109,11 @@ class AvoidanceParams:
     prediction: PredictionParams = field(default_factory=lambda: PredictionParams(horizons_s=()))
 
 
-@dataclass(frozen=True, slots=True)
-class AvoidanceState:
+class AvoidanceState(NamedTuple):
     """L1 memory: eq. 16's u and e of the last tick, the last unit force (whose measured rate of
     change is the realised u^(k-1), as L0 uses the measured wheels), the latched side and the
-    point memory."""
+    point memory. Immutable; a ``NamedTuple`` (built every tick: ``tuple.__new__`` costs a
+    fraction of a frozen dataclass's ``__init__``)."""
 
     u_r: float = 0.0
     u_phi: float = 0.0
@@ -128,9 +129,9 @@ class AvoidanceState:
     tracks: Tracks | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class AvoidanceOutput:
-    """What L1 hands to arbitration and speed control.
+class AvoidanceOutput(NamedTuple):
+    """What L1 hands to arbitration and speed control (immutable, a ``NamedTuple`` as
+    :class:`AvoidanceState`).
 
     ``engaged``: something pushes; ``theta`` the relative angle of eq. 12; ``dphi`` Δφ_OA;
     ``floor`` in [0, 1], how deep the nearest point is inside the clearance floor;
