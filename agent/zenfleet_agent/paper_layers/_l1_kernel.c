@@ -1,8 +1,8 @@
 /* The compiled hot loops of Layer 1 (zenfleet_agent.paper_layers.l1_avoidance).
  *
  * Each function is a transcription of the pure-Python reference of the same name in
- * l1_avoidance.py (scan_points, ring_points, corridor_window) that performs the same IEEE
- * double operations in the same order, so that its results are bit-identical to the
+ * l1_avoidance.py (scan_points, ring_points, corridor_window, straddled) that performs the
+ * same IEEE double operations in the same order, so that its results are bit-identical to the
  * reference's, including the signs of zeros, infinities and NaNs:
  *
  * - a world point is a Python complex; `p - c` and `a * b` of two complex numbers are CPython's
@@ -476,11 +476,73 @@ fail:
     return NULL;
 }
 
+PyDoc_STRVAR(straddled_doc,
+             "straddled(points, centre, rot, inner_m, outer_m, reach_m, beyond_m)\n"
+             "--\n\n"
+             "l1_avoidance.straddled compiled: True/False, bit-identical (the same exceptions"
+             " at the same point); None when an input is not exactly a complex/float.");
+
+static PyObject *straddled(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 7) {
+        PyErr_Format(PyExc_TypeError, "straddled() takes 7 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    PyObject *seq = args[0];
+    cplx centre, rot;
+    double inner, outer, reach, beyond;
+    if (!PyList_CheckExact(seq) || !get_complex(args[1], &centre) ||
+        !get_complex(args[2], &rot) || !get_float(args[3], &inner) ||
+        !get_float(args[4], &outer) || !get_float(args[5], &reach) ||
+        !get_float(args[6], &beyond)) {
+        Py_RETURN_NONE;
+    }
+    Py_ssize_t n = PyList_GET_SIZE(seq);
+    /* Every item is checked before any arithmetic: the reference's result must not depend on
+     * where a non-complex item sits (the reference would run anyway, with its own errors). */
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (!PyComplex_CheckExact(PyList_GET_ITEM(seq, i))) {
+            Py_RETURN_NONE;
+        }
+    }
+    int left = 0, right = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        Py_complex v = ((PyComplexObject *)PyList_GET_ITEM(seq, i))->cval;
+        cplx p = {v.real, v.imag};
+        cplx rel = c_diff(p, centre);
+        cplx q = c_prod(rel, rot);
+        if (q.real <= 0.0) {
+            continue;
+        }
+        double a_y = fabs(q.imag);
+        if (!(inner <= a_y && a_y < outer)) {
+            continue;
+        }
+        double dist;
+        if (c_abs(rel, &dist) < 0) {
+            return NULL;
+        }
+        if (dist >= reach || dist > beyond) {
+            continue;
+        }
+        if (q.imag > 0.0) {
+            left = 1;
+        } else {
+            right = 1;
+        }
+        if (left && right) {
+            Py_RETURN_TRUE;
+        }
+    }
+    Py_RETURN_FALSE;
+}
+
 static PyMethodDef methods[] = {
     {"scan", (PyCFunction)(void (*)(void))scan, METH_FASTCALL, scan_doc},
     {"ring_points", (PyCFunction)(void (*)(void))ring_points, METH_FASTCALL, ring_points_doc},
     {"corridor_window", (PyCFunction)(void (*)(void))corridor_window, METH_FASTCALL,
      corridor_window_doc},
+    {"straddled", (PyCFunction)(void (*)(void))straddled, METH_FASTCALL, straddled_doc},
     {NULL, NULL, 0, NULL},
 };
 

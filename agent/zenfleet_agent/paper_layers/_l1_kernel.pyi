@@ -45,3 +45,13 @@ def corridor_window(
     min_d: float,
     /,
 ) -> tuple[list[float], list[float]] | None: ...
+def straddled(
+    points: list[complex],
+    centre: complex,
+    rot: complex,
+    inner_m: float,
+    outer_m: float,
+    reach_m: float,
+    beyond_m: float,
+    /,
+) -> bool | None: ...

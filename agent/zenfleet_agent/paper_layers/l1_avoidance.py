@@ -384,7 +384,14 @@ def straddled(
     """Whether points ahead (x_r > 0), nearer than ``reach_m`` to the centre and not beyond
     ``beyond_m``, lie with inner_m ≤ |y_r| < outer_m on *both* sides of the heading axis
     (``rel * rot`` = x_r + i y_r, as in :func:`scan_points`): the edges of a passage that a
-    path of half-width ``inner_m`` would clear."""
+    path of half-width ``inner_m`` would clear. The kernel's ``straddled`` (``_l1_kernel.c``)
+    does the same, to the bit."""
+    if KERNEL is not None:
+        compiled: bool | None = KERNEL.straddled(
+            points, centre, rot, inner_m, outer_m, reach_m, beyond_m
+        )
+        if compiled is not None:  # None: an input the kernel does not take
+            return compiled
     left = right = False
     for p in points:
         rel = p - centre

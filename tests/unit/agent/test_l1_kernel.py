@@ -348,6 +348,141 @@ def test_corridor_window_is_the_reference(
     assert_same(window_on(kernel), window_on(None))
 
 
+def reference_straddled(*args: Any, **kwargs: Any) -> bool:
+    with running(None):
+        return l1.straddled(*args, **kwargs)
+
+
+def typical_passage(radius: float, goal_m: float | None) -> dict[str, float]:
+    """The thresholds avoidance_step hands straddled() with the default parameters."""
+    p = l1.AvoidanceParams()
+    fade = p.lateral_fade_m
+    return {
+        "inner_m": radius + p.passage_margin_m + fade * (1.0 + 1e-6),
+        "outer_m": radius + p.lateral_margin_m + fade * (1.0 + 1e-6),
+        "reach_m": radius + p.influence_m,
+        "beyond_m": math.inf if goal_m is None else goal_m + radius,
+    }
+
+
+def straddled_calls(
+    kernel: ModuleType, points: Any, centre: complex, rot: complex, limits: dict[str, float]
+) -> tuple[Callable[[], Any], Callable[[], Any], Callable[[], Any]]:
+    """The kernel's function, l1.straddled on the kernel, and the reference, on one input."""
+    with_kernel = mock.patch.object(l1, "KERNEL", kernel)
+
+    def through_l1() -> bool:
+        with with_kernel:
+            return l1.straddled(points, centre, rot, **limits)
+
+    return (
+        lambda: kernel.straddled(points, centre, rot, *limits.values()),
+        through_l1,
+        lambda: reference_straddled(points, centre, rot, **limits),
+    )
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    scene=scenes(),
+    radius=st.floats(0.05, 0.5) | st.sampled_from([0.0, -0.0]),
+    goal=st.none() | st.floats(0.0, 5.0),
+)
+def test_straddled_is_the_reference_with_the_default_thresholds(
+    kernel: ModuleType,
+    scene: tuple[list[complex], complex, complex],
+    radius: float,
+    goal: float | None,
+) -> None:
+    points, centre, rot = scene
+    compiled, through_l1, reference = straddled_calls(
+        kernel, points, centre, rot, typical_passage(radius, goal)
+    )
+    assert_same(compiled, reference)
+    assert_same(through_l1, reference)
+
+
+@settings(max_examples=400, deadline=None)
+@given(scene=scenes(), limits=st.lists(threshold | value, min_size=4, max_size=4))
+def test_straddled_is_the_reference_with_any_thresholds(
+    kernel: ModuleType, scene: tuple[list[complex], complex, complex], limits: list[float]
+) -> None:
+    points, centre, rot = scene
+    named = dict(zip(["inner_m", "outer_m", "reach_m", "beyond_m"], limits, strict=True))
+    compiled, _, reference = straddled_calls(kernel, points, centre, rot, named)
+    assert_same(compiled, reference)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    edges=st.lists(
+        st.tuples(st.floats(-0.5, 2.0), st.floats(-0.4, 0.4) | st.sampled_from([0.0, -0.0])),
+        max_size=12,
+    ),
+    phi=st.floats(-4.0, 4.0),
+)
+def test_straddled_is_the_reference_on_passage_edges(
+    kernel: ModuleType, edges: list[tuple[float, float]], phi: float
+) -> None:
+    # Points in the robot frame near the band edges (the random scenes seldom straddle).
+    centre = complex(1.0, -2.0)
+    turn = complex(math.cos(phi), math.sin(phi))
+    points = [centre + complex(x, y) * turn for x, y in edges]
+    rot = complex(math.cos(phi), -math.sin(phi))
+    compiled, through_l1, reference = straddled_calls(
+        kernel, points, centre, rot, typical_passage(0.2, 3.0)
+    )
+    assert_same(compiled, reference)
+    assert_same(through_l1, reference)
+
+
+def test_straddled_finds_a_passage_and_only_a_passage(kernel: ModuleType) -> None:
+    limits = typical_passage(0.2, None)  # |y_r| in [0.27, 0.35) with the defaults
+    both = [1.0 + 0.3j, 1.0 - 0.3j]
+    cases = [
+        (both, True),
+        ([1.0 + 0.3j, 1.0 + 0.31j], False),  # one side only
+        ([1.0 + 0.3j, 1.0 - 0.2j], False),  # the right point inside the narrow path
+        ([1.0 + 0.3j, 1.0 - 0.4j], False),  # the right point outside the wide path
+        ([1.0 + 0.3j, -0.1 - 0.3j], False),  # the right point behind
+        ([1.0 + 0.3j, 1.6 - 0.3j], False),  # the right point beyond reach (1.5 m)
+    ]
+    for points, want in cases:
+        compiled, through_l1, reference = straddled_calls(kernel, points, 0j, 1 + 0j, limits)
+        assert compiled() is want and through_l1() is want and reference() is want, points
+    near_goal = {**limits, "beyond_m": 0.9}  # both edges beyond the goal
+    assert kernel.straddled(both, 0j, 1 + 0j, *near_goal.values()) is False
+
+
+def test_straddled_raises_where_abs_overflows_and_not_after_an_answer(kernel: ModuleType) -> None:
+    limits = {"inner_m": 0.0, "outer_m": math.inf, "reach_m": math.inf, "beyond_m": math.inf}
+    huge = 1.7e308 + 1.7e308j
+    for points in ([huge], [1.0 + 0.3j, huge, 1.0 - 0.3j]):
+        compiled, _, reference = straddled_calls(kernel, points, 0j, 1 + 0j, limits)
+        with pytest.raises(OverflowError):
+            reference()
+        with pytest.raises(OverflowError):
+            compiled()
+    answered = [1.0 + 0.3j, 1.0 - 0.3j, huge]  # both sides found first: no abs of the last
+    compiled, _, reference = straddled_calls(kernel, answered, 0j, 1 + 0j, limits)
+    assert compiled() is True and reference() is True
+
+
+@pytest.mark.parametrize(
+    "points",
+    [
+        [1 + 0.3j, 2],  # an int among the points
+        [1 + 0.3j, 2.0],  # a float
+        (1 + 0.3j, 1 - 0.3j),  # a tuple, not a list
+    ],
+)
+def test_straddled_declines_inputs_it_does_not_reproduce(kernel: ModuleType, points: Any) -> None:
+    limits = list(typical_passage(0.2, None).values())
+    assert kernel.straddled(points, 0j, 1 + 0j, *limits) is None
+    assert kernel.straddled([1 + 0.3j], 0j, 1 + 0j, *limits[:-1], np.float64(9.0)) is None
+    assert kernel.straddled([1 + 0.3j], 0j, 1 + 0j, *limits[:-1], 9) is None
+
+
 ANGLES = [2 * math.pi * i / 16 for i in range(16)]
 
 
@@ -401,3 +536,34 @@ def test_avoidance_steps_are_the_reference(
     with running(None):
         want = run()
     assert same(got, want)
+
+
+def test_a_passage_tick_is_the_reference(kernel: ModuleType) -> None:
+    # Echoes 0.6 m out on the sensors at ±22.5°: |y_r| ≈ 0.31 m, in the wide path's margin on
+    # both sides but outside the narrow one, so L1 straddles and scans again (and frees the
+    # robot, which the wide path alone would turn away).
+    ranges = [2.0] * 16
+    ranges[1] = ranges[15] = 0.6
+    pose = (0.0, 0.0, 0.0)
+
+    def tick(params: l1.AvoidanceParams) -> tuple[l1.AvoidanceState, l1.AvoidanceOutput]:
+        ring = l1.ring_points(ranges, ANGLES, pose=pose, radius_m=0.2, range_m=2.0)
+        return l1.avoidance_step(
+            l1.AvoidanceState(),
+            ring=ring,
+            pose=pose,
+            radius_m=0.2,
+            goal_bearing_rad=0.0,
+            goal_distance_m=5.0,
+            dt_s=0.05,
+            params=params,
+        )
+
+    params = l1.AvoidanceParams()
+    with running(kernel):
+        got = tick(params)
+        wide = tick(dataclasses.replace(params, passage_margin_m=params.lateral_margin_m))
+    with running(None):
+        want = tick(params)
+    assert same(got, want)
+    assert not got[1].engaged and wide[1].engaged  # the narrow path was taken
