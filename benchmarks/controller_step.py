@@ -14,7 +14,8 @@ so every layer (L0, L1 with prediction, L2, arbitration) does its full work.
 ``paper-static`` next to the current ones, interleaved in the same run (before/after on the
 same machine load). Both are checked to give the same output on the benchmark observation.
 (The base runs pure Python unless its ``_l1_kernel.c`` is the current one: then it runs the
-kernel built from it, copied into the temporary package.)
+kernel built from it, copied into the temporary package; ``--base-kernel`` copies the current
+build whatever REV's source, for a base whose kernel functions are unchanged.)
 
 ``--reference`` also times the current ``paper`` and ``paper-static`` with L1's pure-Python
 reference instead of the compiled kernel (``paper_layers/_l1_kernel.c``), interleaved, and
@@ -92,8 +93,9 @@ def stepper(name: str) -> Callable[[], Any]:
     return warmed(make_controller(name, PLATFORM))[0]
 
 
-def base_controllers(rev: str) -> dict[str, Controller[Any]]:
-    """``paper`` and ``paper-static`` as they were at git revision ``rev``."""
+def base_controllers(rev: str, *, current_kernel: bool = False) -> dict[str, Controller[Any]]:
+    """``paper`` and ``paper-static`` as they were at git revision ``rev`` (with the current
+    build of the kernel if ``current_kernel``, else only if ``rev``'s source is the current)."""
     root = Path(tempfile.mkdtemp(prefix="zenfleet-bench-base-")) / BASE_PACKAGE
     (root / "paper_layers").mkdir(parents=True)
     (root / "__init__.py").write_text("")
@@ -115,8 +117,9 @@ def base_controllers(rev: str) -> dict[str, Controller[Any]]:
         (root / path.removeprefix("agent/zenfleet_agent/")).write_text(text)
     kernel = l1_avoidance.KERNEL
     built = Path(kernel.__file__) if kernel is not None and kernel.__file__ else None
-    if built is not None and sources.get(KERNEL_SOURCE) == KERNEL_SOURCE.read_text():
-        # The same kernel source: the base runs the kernel built from it, as the current code.
+    same_source = sources.get(KERNEL_SOURCE) == KERNEL_SOURCE.read_text()
+    if built is not None and (same_source or current_kernel):
+        # The base runs the kernel built from its source (or the current one, on request).
         shutil.copy(built, root / "paper_layers" / built.name)
     sys.path.insert(0, str(root.parent))
     paper = importlib.import_module(f"{BASE_PACKAGE}.paper")
@@ -261,6 +264,12 @@ def main() -> int:
     parser.add_argument(
         "--reference", action="store_true", help="also time paper with L1's pure-Python path"
     )
+    parser.add_argument(
+        "--base-kernel",
+        action="store_true",
+        help="run REV on the current kernel build even if REV's _l1_kernel.c differs (valid"
+        " when the functions REV calls are unchanged)",
+    )
     parser.add_argument("--repeat", type=int, default=15)
     parser.add_argument("--breakdown", action="store_true", help="time paper's parts instead")
     args = parser.parse_args()
@@ -281,7 +290,8 @@ def main() -> int:
             print(f"{name} with the pure-Python L1: output {same} to the kernel's")
             calls[f"{name} (pure-Python L1)"] = (on_reference(call), out)
     if args.base:
-        base = {name: warmed(c) for name, c in base_controllers(args.base).items()}
+        controllers = base_controllers(args.base, current_kernel=args.base_kernel)
+        base = {name: warmed(c) for name, c in controllers.items()}
         base_l1 = sys.modules[f"{BASE_PACKAGE}.paper_layers.l1_avoidance"]
         print(f"{args.base}: compiled L1 kernel {'in use' if base_l1.KERNEL else 'NOT in use'}")
         for name, (_, out) in base.items():
