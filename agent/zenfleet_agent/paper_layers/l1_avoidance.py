@@ -506,10 +506,12 @@ def avoidance_step(
     predicted rims, :mod:`.neighbour_prediction`). In the
     robot frame (x_r ahead, y_r left; d = max(distance − radius, min_distance) from the rim):
 
-    - the *swept-path gate* of a point ahead (x_r > 0) is 1 inside the body-width path
+    - the *swept-path gate* of a point ahead (x_r > 0) is 1 inside the swept path
       (|y_r| < radius + lateral_margin) and nearer than ``near_m``, falling linearly to 0 over
       ``lateral_fade_m`` beside the path and from ``near_m`` to ``influence_m`` ahead; 0 beyond
-      the goal (plus the radius). ``threat`` is the largest gate;
+      the goal (plus the radius). ``threat`` is the largest gate. When points lie in the
+      margin on both sides but outside a path ``passage_margin_m`` wider than the body (a
+      passage: :func:`straddled`), the tick uses that narrower path instead;
     - a point is *near* (the clearance floor) when d < ``floor_m`` and it is not behind the
       centre (x_r > −radius/4);
     - ``d_ahead_m`` is the nearest point ahead within |y_r| < radius + margin/2;
