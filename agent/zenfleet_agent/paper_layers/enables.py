@@ -9,14 +9,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from zenfleet_protocol.messages import Enables
 
 
-@dataclass(frozen=True, slots=True)
-class ActiveLayers:
-    """Which layers run this tick."""
+class ActiveLayers(NamedTuple):
+    """Which layers run this tick (immutable; a ``NamedTuple``: built every tick)."""
 
     drive: bool
     dtg: bool
