@@ -7,7 +7,8 @@
     .venv/bin/python benchmarks/controller_step.py --breakdown   # paper's step, part by part
 
 The observation is a robot in clutter: obstacles in range on several sensors, a goal ahead,
-so every layer (L0, L1 with prediction, L2, arbitration) does its full work.
+so every layer (L0, L1, L2, arbitration) does its full work. It has no Layer-6 neighbours, so
+neither the foresight nor the mover shield adds points or checks here.
 
 ``--base REV`` (or ``ZENFLEET_BENCH_BASE=REV`` for the pytest variant) loads ``paper.py`` and
 ``paper_layers/`` of git revision REV into a temporary package and times its ``paper`` and
@@ -46,7 +47,7 @@ from zenfleet_agent.controller import Controller, Observation, Platform
 from zenfleet_agent.controllers import controller_names, make_controller
 from zenfleet_agent.paper import PaperController, static_params
 from zenfleet_agent.paper_layers import l0_motion, l1_avoidance, l2_goal
-from zenfleet_agent.paper_layers.prediction import predict
+from zenfleet_agent.paper_layers.prediction import PredictionParams, predict
 from zenfleet_protocol.messages import Enables
 
 ANGLES = np.array([2 * math.pi * i / 16 for i in range(16)])
@@ -201,9 +202,10 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
             *scan_args
         ),
         "L1 avoidance_step": l1(p.avoidance),
-        "L1 avoidance_step without prediction": l1(static),
-        "L1 prediction (predict)": lambda: predict(
-            state.avoidance.tracks, ring, dt_s=0.05, params=p.avoidance.prediction
+        "L1 avoidance_step of paper-static": l1(static),
+        # The echo tracker is off in paper (horizons ()); timed with its own defaults.
+        "L1 echo tracker (predict, off)": lambda: predict(
+            state.avoidance.tracks, ring, dt_s=0.05, params=PredictionParams()
         ),
         "L2 goal_step": lambda: l2_goal.goal_step(
             state.goal, pose=pose, goal=(9.0, 3.0), dt_s=0.05, params=p.goal
