@@ -1,8 +1,8 @@
 """Controllers selectable by name (``zenfleet agent --controller NAME``, ``zenfleet bench``).
 
 ``paper`` (the default) is the layered controller of the paper with our completions;
-``paper-static`` the same without velocity awareness (the paper-only ablation: no prediction,
-no mover shield);
+``paper-static`` the same without velocity awareness (the paper-only ablation: no Layer-6
+foresight, no mover shield);
 ``apf``, ``orca`` and ``straight`` are the baselines it is measured against, ``gotogoal`` the
 walking skeleton's.
 ``orca`` is offered only when its optional dependency (``pyrvo``, extra ``orca``) imports.
