@@ -3,10 +3,14 @@
 The paper's L1 reacts to where obstacles *are*. The other agents broadcast their states
 (:mod:`zenfleet_agent.neighbours`), so a robot knows where each moving neighbour is and how
 fast it goes. For every neighbour moving at ``min_speed_mps`` or more, this layer places the
-points of its disc nearest the robot where the neighbour will be after each of ``horizons_s``
-(constant velocity), and L1 avoids those points like any echo. The points lie on the
-neighbour's near rim, as its echoes would: one on the line between the centres and
-``flank_points`` more on each side, ``flank_rad`` apart around the rim.
+points of its disc nearest the robot where the neighbour will be, *relative to the robot*,
+after each of ``horizons_s`` (both at constant velocity: the disc moves by (v_neighbour −
+v_robot)·h from where it is now), and L1 avoids those points like any echo. Relative, because
+L1 reacts to points around the robot's current pose: what matters is how near the neighbour
+comes to the robot, not where it will be in the world (measured: the circle swap, seeds 0–9,
+60/60 robots home against 56/60 with the neighbour's own velocity at the same horizons).
+The points lie on the neighbour's near rim, as its echoes would: one on the line between the
+centres and ``flank_points`` more on each side, ``flank_rad`` apart around the rim.
 
 This replaces tracking echoes from successive readings (:mod:`.prediction`), which sees
 static scenery move (an echo is placed on its sensor's axis, so the echo of a static surface
@@ -47,8 +51,9 @@ def predicted_points(
 ) -> list[complex]:
     """World points (x + iy) of the moving neighbours' near rims at each horizon, per
     neighbour (in the given order) every horizon in turn, centre point then flanks
-    (−1, +1, −2, +2, …). A neighbour on the robot's own centre has no near side and is
-    skipped."""
+    (−1, +1, −2, +2, …). ``(x_m, y_m)`` is the robot's centre and ``robot_velocity_mps`` its
+    world velocity (m/s); a neighbour counts while its moved centre is within ``range_m``.
+    A neighbour on the robot's own centre has no near side and is skipped."""
     out: list[complex] = []
     cos, sin, atan2 = math.cos, math.sin, math.atan2
     reach = params.range_m
