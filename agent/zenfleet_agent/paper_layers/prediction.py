@@ -12,8 +12,10 @@ paper's alone.
 Known weakness (measured, docs/benchmarks.md "Why clutter fails"): static scenery *does* look
 like it moves here — an echo is placed on its sensor's axis, so the echo of a static surface
 slides with the robot — and in static clutter ~80 % of the clusters pass as movers
-(``benchmarks/prediction_phantoms.py``). Every fix tried so far also lost the paper's
-moving-obstacle experiment, so the tracker is kept as it is until one does not.
+(``benchmarks/prediction_phantoms.py``). So it is off in ``paper`` since 2026-12-18
+(``AvoidanceParams.prediction`` has no horizons): where the movers are agents, their own
+broadcast states do this without phantoms (:mod:`.neighbour_prediction`). It stays for movers
+that broadcast nothing.
 
 Plain Python floats throughout: a ring has at most a few dozen echoes, where numpy's per-call
 cost dominates. A world point is a ``complex`` x + iy (as in :mod:`.l1_avoidance`); distances
