@@ -1,6 +1,8 @@
-"""How often the `paper` controller's mover tracker "sees" motion, per bench family and seed.
+"""How often the echo tracker (`paper_layers.prediction`) "sees" motion, per family and seed.
 
-Runs bench families in-process with the default `paper` controller and counts, through a
+The tracker is off in `paper` since 2026-12-18 (this measurement is why); here it runs as
+`paper` with the tracker switched back on (`PredictionParams()`'s horizons), registered for
+this script only. Runs bench families in-process and counts, through a
 wrapper around L1's call of the tracker (`paper_layers.prediction.predict`), every tracked
 cluster's smoothed speed and the ticks in which mover points were predicted. In a scene with
 no movers (clutter) every cluster classified as a mover is a phantom.
@@ -14,6 +16,7 @@ Prints one line per family and seed: clusters tracked, the share faster than the
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import sys
@@ -21,8 +24,28 @@ from collections.abc import Sequence
 from typing import Any
 
 from zenfleet.bench import families, runner
+from zenfleet_agent import controllers
+from zenfleet_agent.controller import Platform
+from zenfleet_agent.paper import PaperController, PaperParams
 from zenfleet_agent.paper_layers import l1_avoidance
 from zenfleet_agent.paper_layers.prediction import PredictionParams
+
+WITH_TRACKER = "paper-echo-tracker"
+
+
+def register_with_tracker() -> None:
+    """``paper`` with the echo tracker on, under :data:`WITH_TRACKER` (bench-only, never in
+    the CLI)."""
+    base = PaperParams()
+    chosen = dataclasses.replace(
+        base, avoidance=dataclasses.replace(base.avoidance, prediction=PredictionParams())
+    )
+
+    def factory(platform: Platform) -> PaperController:
+        return PaperController(platform, chosen, name="paper")
+
+    controllers._FACTORIES[WITH_TRACKER] = factory
+    controllers._USES_NEIGHBOURS = controllers._USES_NEIGHBOURS | {WITH_TRACKER}
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -50,6 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ticks[1] += 1
         return tracks, predicted
 
+    register_with_tracker()
     setattr(l1_avoidance, "predict", counting)  # measurement only  # noqa: B010
     try:
         for name in names:
@@ -60,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for seed in range(args.seeds):
                 speeds.clear()
                 ticks[:] = [0, 0]
-                runner.run_in_process(family(seed), controller="paper")
+                runner.run_in_process(family(seed), controller=WITH_TRACKER)
                 movers = sum(1 for s in speeds if s >= min_speed)
                 share = movers / len(speeds) if speeds else 0.0
                 print(
