@@ -44,6 +44,8 @@ def register(name: str, overrides: dict[str, float]) -> None:
         return PaperController(platform, chosen, name="paper")
 
     controllers._FACTORIES[name] = factory  # bench-only variant, never in the CLI
+    # It hears the Layer-6 neighbours as paper does (the foresight and the mover shield).
+    controllers._USES_NEIGHBOURS = controllers._USES_NEIGHBOURS | {name}
 
 
 def main(argv: list[str]) -> int:
