@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
+from zenfleet_agent.paper_layers import l1_avoidance
 from zenfleet_agent.paper_layers.arbitration import (
     arbitrate,
     obstacle_weight,
@@ -236,16 +237,32 @@ class PaperController:
             min_fraction=p.min_speed_fraction,
         )
         motion = state.motion or initial_motion_state(x, y)
-        motion, (u1, u2) = motion_step(
-            motion,
-            pose=obs.pose,
-            applied_wheels_mps=obs.wheels_mps,
-            v_ref_mps=v_ref,
-            phi_ref_rad=phi_ref,
-            wheel_base_m=pf.wheel_base_m,
-            dt_s=pf.dt_s,
-            params=p.motion,
+        # L0: the kernel's motion_step when built (None: an input it does not take), else
+        # l0_motion's, which it reproduces to the bit (tests/unit/agent/test_l1_kernel.py).
+        kernel, pm = l1_avoidance.KERNEL, p.motion
+        moved = (
+            None
+            if kernel is None
+            else kernel.motion_step(
+                *(motion.x_ref_m, motion.y_ref_m, motion.sigma_r_prev, motion.sigma_phi_prev),
+                *(x, y, phi, *obs.wheels_mps, v_ref, phi_ref, pf.wheel_base_m, pf.dt_s),
+                *(pm.D_r_per_s, pm.D_phi_per_s, pm.max_lead_m),
+            )
         )
+        if moved is not None:
+            x_ref, y_ref, sigma_r, sigma_phi, u1, u2 = moved
+            motion = MotionState(x_ref, y_ref, sigma_r, sigma_phi)
+        else:
+            motion, (u1, u2) = motion_step(
+                motion,
+                pose=obs.pose,
+                applied_wheels_mps=obs.wheels_mps,
+                v_ref_mps=v_ref,
+                phi_ref_rad=phi_ref,
+                wheel_base_m=pf.wheel_base_m,
+                dt_s=pf.dt_s,
+                params=p.motion,
+            )
         u1 = min(max(u1, 0.0), 2.0 * v_safe) if math.isfinite(u1) else 0.0
         u2 = u2 if math.isfinite(u2) else 0.0
         wheels = saturate_wheels(

@@ -1,7 +1,9 @@
-/* The compiled hot loops of Layer 1 (zenfleet_agent.paper_layers.l1_avoidance).
+/* The compiled hot loops of Layer 1 (zenfleet_agent.paper_layers.l1_avoidance), and the scalar
+ * math of L1's steering, L2 and L0 that the `paper` controller runs every tick.
  *
  * Each function is a transcription of the pure-Python reference of the same name in
- * l1_avoidance.py (scan_points, ring_points, corridor_window, straddled) that performs the
+ * l1_avoidance.py (scan_points, ring_points, corridor_window, straddled, steer), l2_goal.py
+ * (goal_step) or l0_motion.py (motion_step) that performs the
  * same IEEE double operations in the same order, so that its results are bit-identical to the
  * reference's, including the signs of zeros, infinities and NaNs:
  *
@@ -537,12 +539,427 @@ static PyObject *straddled(PyObject *self, PyObject *const *args, Py_ssize_t nar
     Py_RETURN_FALSE;
 }
 
+/* ---- The scalar math of eq. 12-25 (L1's steering after its loop, L2's goal_step, L0's
+ * motion_step), transcribed from the Python references of the same names:
+ *
+ * - wrap_angle(a) = (a + pi) % (2 pi) - pi with Python's float `%` (float_rem: fmod, the
+ *   remainder moved to the sign of the divisor, a zero remainder +0.0);
+ * - math.atan2 as CPython's m_atan2 (its own answers for infinities and zeros, else libm);
+ * - math.cos / math.sin as math_1 (`checked`: ValueError for an infinite argument);
+ * - math.hypot is called through the interpreter (Python's own correctly rounded algorithm,
+ *   not libm's hypot), so it is the same function by construction.
+ */
+
+static PyObject *math_hypot = NULL; /* math.hypot, looked up at import */
+
+static int py_hypot(double a, double b, double *out) {
+    PyObject *args[2];
+    args[0] = PyFloat_FromDouble(a);
+    if (args[0] == NULL) {
+        return -1;
+    }
+    args[1] = PyFloat_FromDouble(b);
+    if (args[1] == NULL) {
+        Py_DECREF(args[0]);
+        return -1;
+    }
+    PyObject *r = PyObject_Vectorcall(math_hypot, args, 2, NULL);
+    Py_DECREF(args[0]);
+    Py_DECREF(args[1]);
+    if (r == NULL) {
+        return -1;
+    }
+    *out = PyFloat_AsDouble(r);
+    Py_DECREF(r);
+    return 0;
+}
+
+/* Python's float `%` for a non-zero divisor (CPython's float_rem). */
+static inline double py_mod(double vx, double wx) {
+    double mod = fmod(vx, wx);
+    if (mod) {
+        if ((wx < 0) != (mod < 0)) {
+            mod += wx;
+        }
+    } else {
+        mod = copysign(0.0, wx);
+    }
+    return mod;
+}
+
+/* controller.wrap_angle */
+static inline double wrap(double a) {
+    return py_mod(a + Py_MATH_PI, 2.0 * Py_MATH_PI) - Py_MATH_PI;
+}
+
+/* math.atan2(y, x): CPython's m_atan2 */
+static double py_atan2(double y, double x) {
+    if (isnan(x) || isnan(y)) {
+        return Py_NAN;
+    }
+    if (isinf(y)) {
+        if (isinf(x)) {
+            if (copysign(1., x) == 1.) {
+                return copysign(0.25 * Py_MATH_PI, y);
+            }
+            return copysign(0.75 * Py_MATH_PI, y);
+        }
+        return copysign(0.5 * Py_MATH_PI, y);
+    }
+    if (isinf(x) || y == 0.) {
+        if (copysign(1., x) == 1.) {
+            return copysign(0., y);
+        }
+        return copysign(Py_MATH_PI, y);
+    }
+    return atan2(y, x);
+}
+
+/* l0_motion.lyapunov_step; the caller has checked dt != 0. */
+static inline double lyapunov(double u_prev, double sigma, double sigma_prev, double gain,
+                              double dt, double plant_gain) {
+    return u_prev + (plant_gain / dt) * ((1.0 + dt * gain) * sigma - sigma_prev);
+}
+
+/* l1_avoidance.limit_norm; -1 with an exception set if hypot fails. */
+static int limit_norm(double *u_r, double *u_phi, double bound) {
+    double norm;
+    if (py_hypot(*u_r, *u_phi, &norm) < 0) {
+        return -1;
+    }
+    if (norm > bound && bound > 0.0) {
+        *u_r = *u_r * bound / norm;
+        *u_phi = *u_phi * bound / norm;
+    }
+    return 0;
+}
+
+/* l1_avoidance.desired_relative_angle */
+static double desired_relative_angle(double u_r, double u_phi, double theta) {
+    if (u_r == 0.0 && u_phi == 0.0) {
+        return theta;
+    }
+    double base = py_atan2(-u_r, u_phi);
+    double other = wrap(base + Py_MATH_PI);
+    if (fabs(wrap(base - theta)) <= fabs(wrap(other - theta))) {
+        return base;
+    }
+    return other;
+}
+
+/* theta of l1_avoidance.decompose_force: wrap(phi - atan2(-f_y, -f_x)) (its other results
+ * are products of finite or NaN values, which cannot raise). */
+static inline double relative_angle(double f_x, double f_y, double phi) {
+    return wrap(phi - py_atan2(-f_y, -f_x));
+}
+
+static PyObject *float_tuple(const double *values, Py_ssize_t n) {
+    PyObject *t = PyTuple_New(n);
+    if (t == NULL) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *v = PyFloat_FromDouble(values[i]);
+        if (v == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, i, v);
+    }
+    return t;
+}
+
+/* Exactly the int -1, 0 or 1 (a latched side). */
+static inline int get_side(PyObject *o, long *out) {
+    if (!PyLong_CheckExact(o)) {
+        return 0;
+    }
+    int overflow = 0;
+    long v = PyLong_AsLongAndOverflow(o, &overflow);
+    if (overflow || v < -1 || v > 1) {
+        return 0;
+    }
+    *out = v;
+    return 1;
+}
+
+enum {
+    T_FX,
+    T_FY,
+    T_PHI,
+    T_SIDE,
+    T_E_R,
+    T_E_PHI,
+    T_F_R,
+    T_F_PHI,
+    T_GOAL_BEARING,
+    T_FLOOR,
+    T_FLOOR_BIAS,
+    T_SIDE_SWITCH,
+    T_DT,
+    T_D_R,
+    T_D_PHI,
+    T_U_LIMIT,
+    T_NARGS
+};
+
+PyDoc_STRVAR(steer_doc,
+             "steer(f_x, f_y, phi, side, e_r, e_phi, f_r, f_phi, goal_bearing, floor,"
+             " floor_bias, side_switch, dt, d_r, d_phi, u_limit)\n"
+             "--\n\n"
+             "l1_avoidance.steer compiled: (magnitude, theta, side, e_r, e_phi, f_r, f_phi, u_r,"
+             " u_phi, dphi) bit-identical, or None when an input is not exactly a float (side:"
+             " the int -1, 0 or 1; goal_bearing: a float or None).");
+
+static PyObject *steer(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != T_NARGS) {
+        PyErr_Format(PyExc_TypeError, "steer() takes %d arguments (%zd given)", T_NARGS, nargs);
+        return NULL;
+    }
+    double f_x, f_y, phi, e_r_prev, e_phi_prev, f_r_prev, f_phi_prev, bearing = 0.0, floor,
+        floor_bias, side_switch, dt, d_r, d_phi, u_limit;
+    long side;
+    int has_goal = args[T_GOAL_BEARING] != Py_None;
+    if (!get_float(args[T_FX], &f_x) || !get_float(args[T_FY], &f_y) ||
+        !get_float(args[T_PHI], &phi) || !get_side(args[T_SIDE], &side) ||
+        !get_float(args[T_E_R], &e_r_prev) || !get_float(args[T_E_PHI], &e_phi_prev) ||
+        !get_float(args[T_F_R], &f_r_prev) || !get_float(args[T_F_PHI], &f_phi_prev) ||
+        (has_goal && !get_float(args[T_GOAL_BEARING], &bearing)) ||
+        !get_float(args[T_FLOOR], &floor) || !get_float(args[T_FLOOR_BIAS], &floor_bias) ||
+        !get_float(args[T_SIDE_SWITCH], &side_switch) || !get_float(args[T_DT], &dt) ||
+        !get_float(args[T_D_R], &d_r) || !get_float(args[T_D_PHI], &d_phi) ||
+        !get_float(args[T_U_LIMIT], &u_limit)) {
+        Py_RETURN_NONE;
+    }
+    double magnitude;
+    if (py_hypot(f_x, f_y, &magnitude) < 0) {
+        return NULL;
+    }
+    double theta = relative_angle(f_x, f_y, phi);
+    double theta_obs = wrap(phi - theta);
+    int fresh = side == 0;
+    if (side == 0 || (double)side * theta < -side_switch) {
+        if (!has_goal) { /* choose_side */
+            side = theta >= 0.0 ? 1 : -1;
+        } else {
+            double left = fabs(wrap(theta_obs + Py_MATH_PI / 2.0 - bearing));
+            double right = fabs(wrap(theta_obs - Py_MATH_PI / 2.0 - bearing));
+            side = left <= right ? 1 : -1;
+        }
+        fresh = 1;
+    }
+    double target = (double)side * (Py_MATH_PI / 2.0 + floor_bias * floor);
+    double cos_target, sin_target, f_r, f_phi;
+    if (checked(cos, target, &cos_target) < 0 || checked(cos, theta, &f_r) < 0 ||
+        checked(sin, target, &sin_target) < 0 || checked(sin, theta, &f_phi) < 0) {
+        return NULL;
+    }
+    double e_r = cos_target - f_r, e_phi = sin_target - f_phi;
+    if (dt == 0.0) {
+        zero_division();
+        return NULL;
+    }
+    double u_r = lyapunov(fresh ? 0.0 : (f_r - f_r_prev) / dt, e_r, fresh ? 0.0 : e_r_prev, d_r,
+                          dt, 1.0);
+    double u_phi = lyapunov(fresh ? 0.0 : (f_phi - f_phi_prev) / dt, e_phi,
+                            fresh ? 0.0 : e_phi_prev, d_phi, dt, 1.0);
+    if (limit_norm(&u_r, &u_phi, u_limit * (1.0 / dt + d_r)) < 0) {
+        return NULL;
+    }
+    double dphi = wrap(desired_relative_angle(u_r, u_phi, theta) - theta);
+    PyObject *side_obj = PyLong_FromLong(side);
+    if (side_obj == NULL) {
+        return NULL;
+    }
+    double values[] = {magnitude, theta, 0.0, e_r, e_phi, f_r, f_phi, u_r, u_phi, dphi};
+    PyObject *result = float_tuple(values, 10);
+    if (result == NULL) {
+        Py_DECREF(side_obj);
+        return NULL;
+    }
+    Py_SETREF(PyTuple_GET_ITEM(result, 2), side_obj);
+    return result;
+}
+
+enum {
+    G_X,
+    G_Y,
+    G_PHI,
+    G_GOAL_X,
+    G_GOAL_Y,
+    G_K_ATT,
+    G_DT,
+    G_D_R,
+    G_D_PHI,
+    G_U_LIMIT,
+    G_ACTIVE,
+    G_G_R,
+    G_G_PHI,
+    G_E_R,
+    G_E_PHI,
+    G_NARGS
+};
+
+PyDoc_STRVAR(goal_step_doc,
+             "goal_step(x, y, phi, goal_x, goal_y, k_att, dt, d_r, d_phi, u_limit, active, g_r,"
+             " g_phi, e_r, e_phi)\n"
+             "--\n\n"
+             "l2_goal.goal_step compiled: () when the force is zero, else (u_r, u_phi, e_r,"
+             " e_phi, g_r, g_phi, dphi, theta) bit-identical; None when an input is not exactly"
+             " a float (active: a bool).");
+
+static PyObject *goal_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != G_NARGS) {
+        PyErr_Format(PyExc_TypeError, "goal_step() takes %d arguments (%zd given)", G_NARGS,
+                     nargs);
+        return NULL;
+    }
+    double x, y, phi, goal_x, goal_y, k_att, dt, d_r, d_phi, u_limit, g_r_prev = 0.0,
+        g_phi_prev = 0.0, e_r_prev = 0.0, e_phi_prev = 0.0;
+    PyObject *active = args[G_ACTIVE];
+    if (!get_float(args[G_X], &x) || !get_float(args[G_Y], &y) ||
+        !get_float(args[G_PHI], &phi) || !get_float(args[G_GOAL_X], &goal_x) ||
+        !get_float(args[G_GOAL_Y], &goal_y) || !get_float(args[G_K_ATT], &k_att) ||
+        !get_float(args[G_DT], &dt) || !get_float(args[G_D_R], &d_r) ||
+        !get_float(args[G_D_PHI], &d_phi) || !get_float(args[G_U_LIMIT], &u_limit) ||
+        (active != Py_True && active != Py_False)) {
+        Py_RETURN_NONE;
+    }
+    if (active == Py_True &&
+        (!get_float(args[G_G_R], &g_r_prev) || !get_float(args[G_G_PHI], &g_phi_prev) ||
+         !get_float(args[G_E_R], &e_r_prev) || !get_float(args[G_E_PHI], &e_phi_prev))) {
+        Py_RETURN_NONE;
+    }
+    /* attractive_force */
+    double dx = goal_x - x, dy = goal_y - y, d;
+    if (py_hypot(dx, dy, &d) < 0) {
+        return NULL;
+    }
+    double f_x = k_att * d * dx, f_y = k_att * d * dy;
+    if (f_x == 0.0 && f_y == 0.0) {
+        return PyTuple_New(0);
+    }
+    /* decompose_force(-f_x, -f_y, phi)'s theta, wrapped once more (θ' = wrap(θ_rep)) */
+    double theta = wrap(relative_angle(-f_x, -f_y, phi));
+    double g_r, g_phi;
+    if (checked(cos, theta, &g_r) < 0 || checked(sin, theta, &g_phi) < 0) {
+        return NULL;
+    }
+    double e_r = 1.0 - g_r, e_phi = 0.0 - g_phi; /* force_errors(theta, 0.0) */
+    if (dt == 0.0) {
+        zero_division();
+        return NULL;
+    }
+    double u_r_prev = 0.0, u_phi_prev = 0.0;
+    if (active == Py_True) {
+        u_r_prev = (g_r - g_r_prev) / dt;
+        u_phi_prev = (g_phi - g_phi_prev) / dt;
+    }
+    double u_r = lyapunov(u_r_prev, e_r, e_r_prev, d_r, dt, 1.0);
+    double u_phi = lyapunov(u_phi_prev, e_phi, e_phi_prev, d_phi, dt, 1.0);
+    if (limit_norm(&u_r, &u_phi, u_limit * (1.0 / dt + d_r)) < 0) {
+        return NULL;
+    }
+    double dphi = wrap(desired_relative_angle(u_r, u_phi, theta) - theta);
+    double values[] = {u_r, u_phi, e_r, e_phi, g_r, g_phi, dphi, theta};
+    return float_tuple(values, 8);
+}
+
+enum {
+    M_X_REF,
+    M_Y_REF,
+    M_SIGMA_R,
+    M_SIGMA_PHI,
+    M_X,
+    M_Y,
+    M_PHI,
+    M_V_RIGHT,
+    M_V_LEFT,
+    M_V_REF,
+    M_PHI_REF,
+    M_WHEEL_BASE,
+    M_DT,
+    M_D_R,
+    M_D_PHI,
+    M_MAX_LEAD,
+    M_NARGS
+};
+
+PyDoc_STRVAR(motion_step_doc,
+             "motion_step(x_ref, y_ref, sigma_r_prev, sigma_phi_prev, x, y, phi, v_right,"
+             " v_left, v_ref, phi_ref, wheel_base, dt, d_r, d_phi, max_lead)\n"
+             "--\n\n"
+             "l0_motion.motion_step compiled: (x_ref, y_ref, sigma_r, sigma_phi, u1, u2)"
+             " bit-identical; None when an input is not exactly a float.");
+
+static PyObject *motion_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != M_NARGS) {
+        PyErr_Format(PyExc_TypeError, "motion_step() takes %d arguments (%zd given)", M_NARGS,
+                     nargs);
+        return NULL;
+    }
+    double v[M_NARGS];
+    for (Py_ssize_t i = 0; i < M_NARGS; i++) {
+        if (!get_float(args[i], &v[i])) {
+            Py_RETURN_NONE;
+        }
+    }
+    double x = v[M_X], y = v[M_Y], phi = v[M_PHI], v_ref = v[M_V_REF], phi_ref = v[M_PHI_REF],
+           dt = v[M_DT];
+    /* advance_reference (eq. 2) */
+    double c_ref, s_ref;
+    if (checked(cos, phi_ref, &c_ref) < 0 || checked(sin, phi_ref, &s_ref) < 0) {
+        return NULL;
+    }
+    double x_ref = v[M_X_REF] + v_ref * dt * c_ref;
+    double y_ref = v[M_Y_REF] + v_ref * dt * s_ref;
+    double e_x = x_ref - x, e_y = y_ref - y, lead;
+    if (py_hypot(e_x, e_y, &lead) < 0) {
+        return NULL;
+    }
+    if (lead > v[M_MAX_LEAD]) {
+        if (lead == 0.0) {
+            zero_division();
+            return NULL;
+        }
+        double shrink = v[M_MAX_LEAD] / lead;
+        e_x = e_x * shrink;
+        e_y = e_y * shrink;
+        x_ref = x + e_x;
+        y_ref = y + e_y;
+    }
+    /* project_errors (eq. 4), corrected_errors (eq. 5) */
+    double c, s;
+    if (checked(cos, phi, &c) < 0 || checked(sin, phi, &s) < 0) {
+        return NULL;
+    }
+    double e_r = e_x * c + e_y * s;
+    double e_phi = -e_x * s + e_y * c;
+    double sigma_r = e_r, sigma_phi = wrap(phi_ref - phi) + e_phi;
+    /* controls_from_wheels (eq. 6), lyapunov_step (eq. 9) */
+    double u1_prev = v[M_V_RIGHT] + v[M_V_LEFT], u2_prev = v[M_V_RIGHT] - v[M_V_LEFT];
+    if (dt == 0.0) {
+        zero_division();
+        return NULL;
+    }
+    double u1 = lyapunov(u1_prev, sigma_r, v[M_SIGMA_R], v[M_D_R], dt, 2.0);
+    double u2 = lyapunov(u2_prev, sigma_phi, v[M_SIGMA_PHI], v[M_D_PHI], dt, v[M_WHEEL_BASE]);
+    double values[] = {x_ref, y_ref, sigma_r, sigma_phi, u1, u2};
+    return float_tuple(values, 6);
+}
+
 static PyMethodDef methods[] = {
     {"scan", (PyCFunction)(void (*)(void))scan, METH_FASTCALL, scan_doc},
     {"ring_points", (PyCFunction)(void (*)(void))ring_points, METH_FASTCALL, ring_points_doc},
     {"corridor_window", (PyCFunction)(void (*)(void))corridor_window, METH_FASTCALL,
      corridor_window_doc},
     {"straddled", (PyCFunction)(void (*)(void))straddled, METH_FASTCALL, straddled_doc},
+    {"steer", (PyCFunction)(void (*)(void))steer, METH_FASTCALL, steer_doc},
+    {"goal_step", (PyCFunction)(void (*)(void))goal_step, METH_FASTCALL, goal_step_doc},
+    {"motion_step", (PyCFunction)(void (*)(void))motion_step, METH_FASTCALL, motion_step_doc},
     {NULL, NULL, 0, NULL},
 };
 
@@ -564,6 +981,17 @@ static struct PyModuleDef module = {
 #endif
 
 PyMODINIT_FUNC PyInit__l1_kernel(void) {
+    if (math_hypot == NULL) {
+        PyObject *math = PyImport_ImportModule("math");
+        if (math == NULL) {
+            return NULL;
+        }
+        math_hypot = PyObject_GetAttrString(math, "hypot"); /* kept for the process */
+        Py_DECREF(math);
+        if (math_hypot == NULL) {
+            return NULL;
+        }
+    }
     PyObject *m = PyModule_Create(&module);
     if (m == NULL) {
         return NULL;

@@ -13,6 +13,10 @@ rates D_r, D_φ. Eq. 9 carries the plant gains of eq. 7 (ṙ = u1/2, φ̇ = u2/L
 Without them the heading loop is unstable for L = 0.3 m, dt = 0.05 s. ``u^(k-1)`` is the
 *applied* control of the last step (eq. 6 of the measured wheel speeds), which makes the
 incremental form free of wind-up when the wheels saturate.
+
+:func:`motion_step` also exists compiled (``_l1_kernel.c``'s ``motion_step``, the same IEEE
+operations in the same order; ``paper`` calls it when the kernel is built): the code here is
+the reference, tests/unit/agent/test_l1_kernel.py proves the two equal to the bit.
 """
 
 from __future__ import annotations

@@ -22,11 +22,13 @@ C library's ``hypot`` (as ``np.hypot``), and the two sums that have an order (eq
 the corridor window's means) add in the order numpy did, so the step reproduces the former
 vectorised code to the last bit (tests/unit/agent/test_paper_layers.py checks the orders).
 
-The per-point loop (:func:`scan_points`), :func:`ring_points` and :func:`corridor_window` also
-exist compiled (``_l1_kernel.c``, built by hatch_build.py), doing the same IEEE operations in
-the same order: the Python code here is the reference and the fallback when the kernel is not
-built (``ZENFLEET_L1_KERNEL=0`` selects it too); tests/unit/agent/test_l1_kernel.py proves the
-two equal to the bit.
+The per-point loop (:func:`scan_points`), :func:`ring_points`, :func:`corridor_window`,
+:func:`straddled` and eq. 12-18 of an engaged tick (:func:`steer`) also exist compiled
+(``_l1_kernel.c``, built by hatch_build.py), doing the same IEEE operations in the same order:
+the Python code here is the reference and the fallback when the kernel is not built
+(``ZENFLEET_L1_KERNEL=0`` selects it too); tests/unit/agent/test_l1_kernel.py proves the two
+equal to the bit. The same kernel (and switch, :data:`KERNEL`) also serves L2's ``goal_step``
+and L0's ``motion_step`` (which ``paper`` calls).
 """
 
 from __future__ import annotations
@@ -487,6 +489,65 @@ def scan_points(  # noqa: PLR0917 - called with the kernel's positional argument
     return d_ahead, d_near, d_left, d_right, gates, force
 
 
+#: What :func:`steer` finds: (|F|, θ, side, e_r, e_φ, f_r, f_φ, u_r, u_φ, Δφ_OA).
+Steering = tuple[float, float, int, float, float, float, float, float, float, float]
+
+
+def steer(  # noqa: PLR0917 - called with the kernel's positional arguments
+    f_x: float,
+    f_y: float,
+    phi: float,
+    side: int,
+    e_r_prev: float,
+    e_phi_prev: float,
+    f_r_prev: float,
+    f_phi_prev: float,
+    goal_bearing_rad: float | None,
+    floor: float,
+    floor_bias_rad: float,
+    side_switch_rad: float,
+    dt_s: float,
+    D_r_per_s: float,
+    D_phi_per_s: float,
+    u_limit: float,
+) -> Steering:
+    """Eq. 12-18 of an engaged tick of :func:`avoidance_step`, the pure-Python reference: the
+    force (F_x, F_y) of eq. 11, the latched ``side`` (0: none) and eq. 16's memory of the last
+    tick (e, f) give (|F|, θ, side, e_r, e_φ, f_r, f_φ, u_r, u_φ, Δφ_OA). The kernel's ``steer``
+    (``_l1_kernel.c``) does the same IEEE operations in the same order."""
+    magnitude, theta, _, _ = decompose_force(f_x, f_y, phi)
+    theta_obs = wrap_angle(phi - theta)
+    fresh = side == 0  # eq. 16 memory restarts with each engagement
+    if side == 0 or side * theta < -side_switch_rad:
+        # New engagement, or the obstacle now lies clearly on the other side than the one
+        # latched (a different obstacle): choose again. The dead band is the anti-dither.
+        side = choose_side(theta_obs, goal_bearing_rad, theta)
+        fresh = True
+    target = side * (math.pi / 2.0 + floor_bias_rad * floor)
+    e_r, e_phi = force_errors(theta, target)
+    f_r, f_phi = math.cos(theta), math.sin(theta)
+    # u^(k-1) of eq. 16 is the realised rate of the force (eq. 14: Ḟ = u), measured from the
+    # last two ticks: the incremental law then has no memory to wind up.
+    u_r = lyapunov_step(
+        0.0 if fresh else (f_r - f_r_prev) / dt_s,
+        e_r,
+        0.0 if fresh else e_r_prev,
+        gain_per_s=D_r_per_s,
+        dt_s=dt_s,
+    )
+    u_phi = lyapunov_step(
+        0.0 if fresh else (f_phi - f_phi_prev) / dt_s,
+        e_phi,
+        0.0 if fresh else e_phi_prev,
+        gain_per_s=D_phi_per_s,
+        dt_s=dt_s,
+    )
+    u_r, u_phi = limit_norm(u_r, u_phi, u_limit * (1.0 / dt_s + D_r_per_s))
+    theta_des = desired_relative_angle(u_r, u_phi, theta)
+    dphi = orientation_change(theta_des, theta)
+    return magnitude, theta, side, e_r, e_phi, f_r, f_phi, u_r, u_phi, dphi
+
+
 def avoidance_step(
     state: AvoidanceState,
     *,
@@ -598,37 +659,14 @@ def avoidance_step(
             out,
         )
     f_x, f_y = force
-    magnitude, theta, _, _ = decompose_force(f_x, f_y, phi)
-    theta_obs = wrap_angle(phi - theta)
-    side = state.side
-    fresh = side == 0  # eq. 16 memory restarts with each engagement
-    if side == 0 or side * theta < -params.side_switch_rad:
-        # New engagement, or the obstacle now lies clearly on the other side than the one
-        # latched (a different obstacle): choose again. The dead band is the anti-dither.
-        side = choose_side(theta_obs, goal_bearing_rad, theta)
-        fresh = True
-    target = side * (math.pi / 2.0 + params.floor_bias_rad * floor)
-    e_r, e_phi = force_errors(theta, target)
-    f_r, f_phi = math.cos(theta), math.sin(theta)
-    # u^(k-1) of eq. 16 is the realised rate of the force (eq. 14: Ḟ = u), measured from the
-    # last two ticks: the incremental law then has no memory to wind up.
-    u_r = lyapunov_step(
-        0.0 if fresh else (f_r - state.f_r) / dt_s,
-        e_r,
-        0.0 if fresh else state.e_r,
-        gain_per_s=params.D_r_per_s,
-        dt_s=dt_s,
+    args_steer = (f_x, f_y, phi, state.side, state.e_r, state.e_phi, state.f_r, state.f_phi)
+    limits_steer = (goal_bearing_rad, floor, params.floor_bias_rad, params.side_switch_rad)
+    gains = (dt_s, params.D_r_per_s, params.D_phi_per_s, params.u_limit)
+    # Eq. 12-18 compiled when built (None: an input it does not take), else the reference.
+    steered = None if KERNEL is None else KERNEL.steer(*args_steer, *limits_steer, *gains)
+    magnitude, theta, side, e_r, e_phi, f_r, f_phi, u_r, u_phi, dphi = steered or steer(
+        *args_steer, *limits_steer, *gains
     )
-    u_phi = lyapunov_step(
-        0.0 if fresh else (f_phi - state.f_phi) / dt_s,
-        e_phi,
-        0.0 if fresh else state.e_phi,
-        gain_per_s=params.D_phi_per_s,
-        dt_s=dt_s,
-    )
-    u_r, u_phi = limit_norm(u_r, u_phi, params.u_limit * (1.0 / dt_s + params.D_r_per_s))
-    theta_des = desired_relative_angle(u_r, u_phi, theta)
-    dphi = orientation_change(theta_des, theta)
     new_state = AvoidanceState(
         u_r=u_r,
         u_phi=u_phi,

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from zenfleet_agent.controller import wrap_angle
+from zenfleet_agent.paper_layers import l1_avoidance
 from zenfleet_agent.paper_layers.l0_motion import lyapunov_step
 from zenfleet_agent.paper_layers.l1_avoidance import (
     decompose_force,
@@ -64,8 +65,24 @@ def goal_step(
     dt_s: float,
     params: GoalParams,
 ) -> tuple[GoalState, float, float]:
-    """One tick of L2: returns (state, Δφ_DTG, θ') with θ' the current relative angle."""
+    """One tick of L2: returns (state, Δφ_DTG, θ') with θ' the current relative angle.
+
+    The kernel's ``goal_step`` (``_l1_kernel.c``, the switch of
+    :data:`~zenfleet_agent.paper_layers.l1_avoidance.KERNEL`) does the same IEEE operations
+    in the same order when it is built; the code below is the reference and the fallback."""
     x, y, phi = pose
+    kernel = l1_avoidance.KERNEL
+    if kernel is not None:
+        found = kernel.goal_step(
+            *(x, y, phi, goal[0], goal[1], params.k_att, dt_s, params.D_r_per_s),
+            *(params.D_phi_per_s, params.u_limit, state.active, state.g_r, state.g_phi),
+            *(state.e_r, state.e_phi),
+        )
+        if found is not None:  # None: an input the kernel does not take
+            if not found:  # no force: at the goal
+                return GoalState(), 0.0, 0.0
+            u_r, u_phi, e_r, e_phi, g_r, g_phi, dphi, theta = found
+            return GoalState(u_r, u_phi, e_r, e_phi, g_r, g_phi, True), dphi, theta
     f_x, f_y = attractive_force(x, y, goal, params.k_att)
     if f_x == 0.0 and f_y == 0.0:
         return GoalState(), 0.0, 0.0

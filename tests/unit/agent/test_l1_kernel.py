@@ -26,8 +26,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from zenfleet_agent.controller import Observation, Platform
+from zenfleet_agent.paper import PaperController, static_params
+from zenfleet_agent.paper_layers import l0_motion as l0
 from zenfleet_agent.paper_layers import l1_avoidance as l1
+from zenfleet_agent.paper_layers import l2_goal as l2
 from zenfleet_agent.paper_layers.prediction import PredictionParams
+from zenfleet_protocol.messages import Enables
 
 ROOT = Path(__file__).resolve().parents[3]
 SOURCE = ROOT / "agent" / "zenfleet_agent" / "paper_layers" / "_l1_kernel.c"
@@ -567,3 +572,246 @@ def test_a_passage_tick_is_the_reference(kernel: ModuleType) -> None:
         want = tick(params)
     assert same(got, want)
     assert not got[1].engaged and wide[1].engaged  # the narrow path was taken
+
+
+# ---- Eq. 12-25's scalar math: L1's steer, L2's goal_step, L0's motion_step.
+
+angle = st.floats(-10.0, 10.0) | SPECIAL | value
+side_of = st.sampled_from([-1, 0, 1])
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    force=st.tuples(value, value) | st.tuples(st.floats(-50.0, 50.0), st.floats(-50.0, 50.0)),
+    phi=angle,
+    side=side_of,
+    memory=st.tuples(value, value, value, value) | st.tuples(*[st.floats(-2.0, 2.0)] * 4),
+    bearing=st.none() | angle,
+    floor=st.floats(0.0, 1.0) | SPECIAL,
+    bias=st.just(math.radians(35.0)) | threshold | value,
+    switch=st.just(0.35) | threshold | value,
+    gains=st.tuples(st.sampled_from([0.05, 0.0, -0.0]) | threshold, threshold, threshold, value)
+    | st.just((0.05, 4.0, 4.0, 2.0)),
+)
+def test_steer_is_the_reference(
+    kernel: ModuleType,
+    *,
+    force: tuple[float, float],
+    phi: float,
+    side: int,
+    memory: tuple[float, float, float, float],
+    bearing: float | None,
+    floor: float,
+    bias: float,
+    switch: float,
+    gains: tuple[float, float, float, float],
+) -> None:
+    # ±0, infinities and NaN everywhere; dt = 0 takes the reference's ZeroDivisionError, an
+    # infinite bias its ValueError.
+    args = (*force, phi, side, *memory, bearing, floor, bias, switch, *gains)
+    assert_same(lambda: kernel.steer(*args), lambda: l1.steer(*args))
+
+
+def test_steer_raises_where_the_reference_does(kernel: ModuleType) -> None:
+    base = (-3.0, 0.5, 0.1, 1, 0.1, 0.2, 0.9, 0.1, 0.0, 0.5, 0.6, 0.35, 0.05, 4.0, 4.0, 2.0)
+    for position, bad, error in [
+        (12, 0.0, ZeroDivisionError),
+        (10, math.inf, ValueError),  # target = side·(π/2 + inf·floor): cos(inf)
+    ]:
+        args = (*base[:position], bad, *base[position + 1 :])
+        with pytest.raises(error):
+            l1.steer(*args)
+        with pytest.raises(error):
+            kernel.steer(*args)
+    assert same(kernel.steer(*base), l1.steer(*base))
+
+
+def test_steer_declines_inputs_it_does_not_reproduce(kernel: ModuleType) -> None:
+    base = (-3.0, 0.5, 0.1, 1, 0.1, 0.2, 0.9, 0.1, 0.0, 0.5, 0.6, 0.35, 0.05, 4.0, 4.0, 2.0)
+    assert kernel.steer(*base) is not None
+    for position, other in [(0, -3), (3, 2), (3, 1.0), (3, True), (8, 1), (15, np.float64(2.0))]:
+        assert kernel.steer(*base[:position], other, *base[position + 1 :]) is None, position
+
+
+memory_value = value | st.floats(-2.0, 2.0)
+goal_states = st.builds(
+    l2.GoalState,
+    u_r=value,
+    u_phi=value,
+    e_r=memory_value,
+    e_phi=memory_value,
+    g_r=memory_value,
+    g_phi=memory_value,
+    active=st.booleans(),
+)
+position = st.floats(-5.0, 5.0) | SPECIAL
+gain = st.floats(0.0, 10.0) | threshold | value
+step_s = st.just(0.05) | st.sampled_from([0.0, -0.0, 1e-300]) | threshold
+
+
+def goal_on(choice: ModuleType | None, *args: Any, **kwargs: Any) -> Callable[[], Any]:
+    def call() -> Any:
+        with running(choice):
+            return l2.goal_step(*args, **kwargs)
+
+    return call
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    state=goal_states,
+    pose=st.tuples(position, position, angle),
+    goal=st.tuples(position, position),
+    dt=step_s,
+    params=st.builds(l2.GoalParams, k_att=gain, D_r_per_s=gain, D_phi_per_s=gain, u_limit=gain)
+    | st.just(l2.GoalParams()),
+)
+def test_goal_step_is_the_reference(
+    kernel: ModuleType,
+    *,
+    state: l2.GoalState,
+    pose: tuple[float, float, float],
+    goal: tuple[float, float],
+    dt: float,
+    params: l2.GoalParams,
+) -> None:
+    kwargs = {"pose": pose, "goal": goal, "dt_s": dt, "params": params}
+    assert_same(goal_on(kernel, state, **kwargs), goal_on(None, state, **kwargs))
+
+
+def test_goal_step_at_the_goal_and_on_declined_inputs(kernel: ModuleType) -> None:
+    kwargs: dict[str, Any] = {"pose": (1.0, 2.0, 0.3), "dt_s": 0.05, "params": l2.GoalParams()}
+    at_goal = goal_on(kernel, l2.GoalState(active=True), goal=(1.0, 2.0), **kwargs)()
+    assert same(at_goal, (l2.GoalState(), 0.0, 0.0))
+    args = (1.0, 2.0, 0.3, 4.0, 2.0, 1.0, 0.05, 4.0, 4.0, 2.0, True, 0.1, 0.2, 0.3, 0.4)
+    assert len(kernel.goal_step(*args)) == 8
+    for at, other in [(3, 4), (10, 1), (11, np.float64(0.1)), (6, None)]:
+        assert kernel.goal_step(*args[:at], other, *args[at + 1 :]) is None, at
+    # Not active: the memory is not read, so it need not be a float.
+    assert len(kernel.goal_step(*args[:10], False, None, None, None, None)) == 8
+    for goal in [(4, 2.0), (np.float64(4.0), 2.0)]:  # declined: the reference's answer
+        assert_same(
+            goal_on(kernel, l2.GoalState(), goal=goal, **kwargs),
+            goal_on(None, l2.GoalState(), goal=goal, **kwargs),
+        )
+    with pytest.raises(ZeroDivisionError):
+        goal_on(kernel, l2.GoalState(), goal=(4.0, 2.0), **{**kwargs, "dt_s": 0.0})()
+
+
+def reference_motion(args: tuple[Any, ...]) -> tuple[float, ...]:
+    """l0_motion.motion_step on the kernel's positional arguments, its result flattened."""
+    x_ref, y_ref, s_r, s_phi, x, y, phi, v_r, v_l, v_ref, phi_ref, base, dt, d_r, d_phi, lead = args
+    motion, (u1, u2) = l0.motion_step(
+        l0.MotionState(x_ref, y_ref, s_r, s_phi),
+        pose=(x, y, phi),
+        applied_wheels_mps=(v_r, v_l),
+        v_ref_mps=v_ref,
+        phi_ref_rad=phi_ref,
+        wheel_base_m=base,
+        dt_s=dt,
+        params=l0.MotionParams(D_r_per_s=d_r, D_phi_per_s=d_phi, max_lead_m=lead),
+    )
+    return (*motion, u1, u2)
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    memory=st.tuples(position, position, memory_value, memory_value),
+    pose=st.tuples(position, position, angle),
+    wheels=st.tuples(value | st.floats(-0.5, 0.5), value | st.floats(-0.5, 0.5)),
+    command=st.tuples(value | st.floats(0.0, 0.5), angle),
+    base=st.just(0.3) | threshold,
+    dt=step_s,
+    gains=st.tuples(gain, gain, st.just(0.05) | threshold | value),
+)
+def test_motion_step_is_the_reference(
+    kernel: ModuleType,
+    *,
+    memory: tuple[float, float, float, float],
+    pose: tuple[float, float, float],
+    wheels: tuple[float, float],
+    command: tuple[float, float],
+    base: float,
+    dt: float,
+    gains: tuple[float, float, float],
+) -> None:
+    # A negative lead limit with the reference point on the robot divides by zero, as L0 does.
+    args = (*memory, *pose, *wheels, *command, base, dt, *gains)
+    assert_same(lambda: kernel.motion_step(*args), lambda: reference_motion(args))
+
+
+def test_motion_step_raises_and_declines_as_the_reference(kernel: ModuleType) -> None:
+    args = (1.0, 2.0, 0.01, 0.02, 1.0, 2.0, 0.3, 0.3, 0.2, 0.4, 0.5, 0.3, 0.05, 8.0, 8.0, 0.05)
+    assert same(kernel.motion_step(*args), reference_motion(args))
+    still = (*args[:9], 0.0, *args[10:15], -1.0)  # no lead, a negative limit: 1/0
+    for bad, error in [
+        (still, ZeroDivisionError),
+        ((*args[:10], math.inf, *args[11:]), ValueError),
+    ]:
+        with pytest.raises(error):
+            reference_motion(bad)
+        with pytest.raises(error):
+            kernel.motion_step(*bad)
+    for at, other in [(0, 1), (7, np.float64(0.3)), (15, None)]:
+        assert kernel.motion_step(*args[:at], other, *args[at + 1 :]) is None, at
+
+
+SENSORS = np.array(ANGLES)
+PLATFORM = Platform(
+    radius_m=0.2,
+    wheel_base_m=0.3,
+    max_wheel_speed_mps=0.5,
+    sensor_angles_rad=SENSORS,
+    sensor_range_m=2.0,
+    sensor_fov_rad=math.radians(20.0),
+    dt_s=0.05,
+)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    ticks=st.lists(
+        st.tuples(
+            st.lists(st.floats(0.0, 2.0) | st.sampled_from([0.0, -0.0, math.inf]), max_size=16),
+            st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-4.0, 4.0)),
+            st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)),
+            st.sampled_from([Enables(), Enables(oa=False), Enables(dtg=False)]),
+        ),
+        min_size=1,
+        max_size=15,
+    ),
+    goal=st.none() | st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0)),
+    static=st.booleans(),
+)
+def test_paper_steps_are_the_reference(
+    kernel: ModuleType,
+    ticks: list[tuple[list[float], tuple[float, float, float], tuple[float, float], Enables]],
+    goal: tuple[float, float] | None,
+    static: bool,
+) -> None:
+    # Whole paper (and paper-static) ticks, L0, L1 and L2 on the kernel or all on the
+    # reference: every state and output field equal.
+    controller = PaperController(PLATFORM, static_params() if static else None)
+
+    def run() -> list[Any]:
+        state, seen = controller.initial_state(), []
+        for k, (sensed, pose, wheels, enables) in enumerate(ticks):
+            obs = Observation(
+                tick=k,
+                t_s=0.05 * k,
+                pose=pose,
+                wheels_mps=wheels,
+                ranges_m=np.array((sensed + [2.0] * 16)[:16]),
+                goal=goal,
+                goal_tolerance_m=0.1,
+                enables=enables,
+            )
+            state, out = controller.step(state, obs)
+            seen.append((state, out))
+        return seen
+
+    with running(kernel):
+        got = run()
+    with running(None):
+        want = run()
+    assert same(got, want)
