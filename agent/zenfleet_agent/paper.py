@@ -22,14 +22,9 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
+from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped
 from zenfleet_agent.paper_layers import l1_avoidance
-from zenfleet_agent.paper_layers.arbitration import (
-    arbitrate,
-    obstacle_weight,
-    smooth_heading,
-    speed_reference,
-)
+from zenfleet_agent.paper_layers.arbitration import arbitration_step
 from zenfleet_agent.paper_layers.enables import active_layers
 from zenfleet_agent.paper_layers.l0_motion import (
     MotionParams,
@@ -194,10 +189,6 @@ class PaperController:
                 params=p.avoidance,
                 predicted=foreseen,
             )
-        A = obstacle_weight(oa.theta, threat=oa.threat, floor=oa.floor) if oa.engaged else 0.0
-        urgent = oa.floor > p.urgent_floor
-        if not urgent:
-            A = max(A, state.weight - p.weight_release_per_tick)
         goal_memory, dphi_dtg = state.goal, 0.0
         if layers.dtg:
             goal_memory, dphi_dtg, _ = goal_step(
@@ -205,41 +196,29 @@ class PaperController:
             )
         else:
             goal_memory = GoalState()
-        B = 1.0 - A
-        raw = arbitrate(phi, A, oa.dphi, dphi_dtg) + oa.dphi_centre
-        phi_ref = smooth_heading(state.phi_ref, raw, p.heading_smoothing)
-        if state.phi_ref is not None and math.isfinite(p.heading_rate_rad_per_s) and not urgent:
-            step = p.heading_rate_rad_per_s * pf.dt_s
-            turn = min(step, max(-step, wrap_angle(phi_ref - state.phi_ref)))
-            phi_ref = wrap_angle(state.phi_ref + turn)
-        heading_error = wrap_angle(phi_ref - phi)
+        # Arbitration (eq. 26-27), φ_ref's smoothing and rate limit, v_ref and its hard cap:
+        # the kernel's when built (None: an input it does not take), else the reference.
+        args = (oa.engaged, oa.theta, oa.threat, oa.floor, oa.dphi, oa.dphi_centre, dphi_dtg)
+        memory = (phi, state.weight, state.phi_ref, p.weight_release_per_tick, p.urgent_floor)
+        heading = (p.heading_smoothing, p.heading_rate_rad_per_s, pf.dt_s)
         cruise = p.cruise_fraction * pf.max_wheel_speed_mps
-        d_ahead = oa.d_ahead_m if layers.oa else math.inf
-        v_ref = speed_reference(
-            cruise_mps=cruise,
-            heading_error_rad=heading_error,
-            goal_distance_m=distance if layers.dtg else None,
-            goal_gain_per_s=p.goal_gain_per_s,
-            d_ahead_m=d_ahead,
-            slow_m=p.slow_m,
-            stop_m=p.stop_m,
-            min_fraction=p.min_speed_fraction,
+        speeds = (cruise, pf.max_wheel_speed_mps, distance if layers.dtg else None)
+        shaping = (p.goal_gain_per_s, oa.d_ahead_m if layers.oa else math.inf, p.slow_m)
+        limits = (p.stop_m, p.min_speed_fraction)
+        kernel = l1_avoidance.KERNEL
+        arbitrated = (
+            None
+            if kernel is None
+            else kernel.arbitration_step(*args, *memory, *heading, *speeds, *shaping, *limits)
         )
-        # The hard cap: whatever L0's memory says, never faster than the path ahead allows.
-        v_safe = speed_reference(
-            cruise_mps=pf.max_wheel_speed_mps,
-            heading_error_rad=0.0,
-            goal_distance_m=None,
-            goal_gain_per_s=p.goal_gain_per_s,
-            d_ahead_m=d_ahead,
-            slow_m=p.slow_m,
-            stop_m=p.stop_m,
-            min_fraction=p.min_speed_fraction,
+        A, phi_ref, v_ref, v_safe = arbitrated or arbitration_step(
+            *args, *memory, *heading, *speeds, *shaping, *limits
         )
+        B = 1.0 - A
         motion = state.motion or initial_motion_state(x, y)
         # L0: the kernel's motion_step when built (None: an input it does not take), else
         # l0_motion's, which it reproduces to the bit (tests/unit/agent/test_l1_kernel.py).
-        kernel, pm = l1_avoidance.KERNEL, p.motion
+        pm = p.motion
         moved = (
             None
             if kernel is None

@@ -3,7 +3,7 @@
  *
  * Each function is a transcription of the pure-Python reference of the same name in
  * l1_avoidance.py (scan_points, ring_points, corridor_window, straddled, steer), l2_goal.py
- * (goal_step) or l0_motion.py (motion_step) that performs the
+ * (goal_step), l0_motion.py (motion_step) or arbitration.py (arbitration_step) that performs the
  * same IEEE double operations in the same order, so that its results are bit-identical to the
  * reference's, including the signs of zeros, infinities and NaNs:
  *
@@ -951,6 +951,133 @@ static PyObject *motion_step(PyObject *self, PyObject *const *args, Py_ssize_t n
     return float_tuple(values, 6);
 }
 
+/* Python's max(a, b) and min(a, b) of two floats (the first wins ties and NaNs). */
+static inline double py_max(double a, double b) {
+    return b > a ? b : a;
+}
+
+static inline double py_min(double a, double b) {
+    return b < a ? b : a;
+}
+
+/* arbitration.speed_reference; -1 with an exception set where it raises. */
+static int speed_reference(double cruise, double heading_error, int has_goal,
+                           double goal_distance, double gain, double d_ahead, double slow,
+                           double stop, double min_fraction, double *out) {
+    double c;
+    if (checked(cos, heading_error, &c) < 0) {
+        return -1;
+    }
+    double v = cruise * py_max(0.0, c);
+    if (has_goal) {
+        v = py_min(v, gain * goal_distance);
+    }
+    if (d_ahead <= stop) {
+        *out = 0.0;
+        return 0;
+    }
+    if (d_ahead < slow) {
+        double span = slow - stop;
+        if (span == 0.0) {
+            return zero_division();
+        }
+        v = v * (min_fraction + (1.0 - min_fraction) * (d_ahead - stop) / span);
+    }
+    *out = py_max(0.0, v);
+    return 0;
+}
+
+enum {
+    A_ENGAGED,
+    A_THETA,
+    A_THREAT,
+    A_FLOOR,
+    A_DPHI_OA,
+    A_DPHI_CENTRE,
+    A_DPHI_DTG,
+    A_PHI,
+    A_WEIGHT,
+    A_PHI_REF,
+    A_RELEASE,
+    A_URGENT_FLOOR,
+    A_SMOOTHING,
+    A_RATE,
+    A_DT,
+    A_CRUISE,
+    A_MAX_WHEEL,
+    A_GOAL_DISTANCE,
+    A_GOAL_GAIN,
+    A_D_AHEAD,
+    A_SLOW,
+    A_STOP,
+    A_MIN_FRACTION,
+    A_NARGS
+};
+
+PyDoc_STRVAR(arbitration_step_doc,
+             "arbitration_step(engaged, theta, threat, floor, dphi_oa, dphi_centre, dphi_dtg,"
+             " phi, weight, phi_ref, release, urgent_floor, smoothing, rate, dt, cruise,"
+             " max_wheel, goal_distance, goal_gain, d_ahead, slow, stop, min_fraction)\n"
+             "--\n\n"
+             "arbitration.arbitration_step compiled: (A, phi_ref, v_ref, v_safe) bit-identical;"
+             " None when an input is not exactly a float (engaged: a bool; phi_ref and"
+             " goal_distance: a float or None).");
+
+static PyObject *arbitration_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != A_NARGS) {
+        PyErr_Format(PyExc_TypeError, "arbitration_step() takes %d arguments (%zd given)",
+                     A_NARGS, nargs);
+        return NULL;
+    }
+    double v[A_NARGS];
+    int has_previous = args[A_PHI_REF] != Py_None;
+    int has_goal = args[A_GOAL_DISTANCE] != Py_None;
+    PyObject *engaged = args[A_ENGAGED];
+    if (engaged != Py_True && engaged != Py_False) {
+        Py_RETURN_NONE;
+    }
+    for (Py_ssize_t i = 1; i < A_NARGS; i++) {
+        v[i] = 0.0;
+        if ((i == A_PHI_REF && !has_previous) || (i == A_GOAL_DISTANCE && !has_goal)) {
+            continue;
+        }
+        if (!get_float(args[i], &v[i])) {
+            Py_RETURN_NONE;
+        }
+    }
+    /* obstacle_weight (eq. 27) when L1 is engaged */
+    double A = 0.0;
+    if (engaged == Py_True) {
+        double ahead = fabs(v[A_THETA]) < Py_MATH_PI / 2.0 ? v[A_THREAT] : 0.0;
+        A = py_min(1.0, py_max(py_max(0.0, ahead), v[A_FLOOR]));
+    }
+    int urgent = v[A_FLOOR] > v[A_URGENT_FLOOR];
+    if (!urgent) {
+        A = py_max(A, v[A_WEIGHT] - v[A_RELEASE]);
+    }
+    /* arbitrate (eq. 26), the corridor turn, smooth_heading, the rate limit */
+    double B = 1.0 - A, phi = v[A_PHI], previous = v[A_PHI_REF];
+    double raw = phi + A * A * v[A_DPHI_OA] + B * B * v[A_DPHI_DTG] + v[A_DPHI_CENTRE];
+    double phi_ref = has_previous ? wrap(previous + v[A_SMOOTHING] * wrap(raw - previous))
+                                  : wrap(raw);
+    if (has_previous && isfinite(v[A_RATE]) && !urgent) {
+        double step = v[A_RATE] * v[A_DT];
+        double turn = py_min(step, py_max(-step, wrap(phi_ref - previous)));
+        phi_ref = wrap(previous + turn);
+    }
+    double heading_error = wrap(phi_ref - phi), v_ref, v_safe;
+    if (speed_reference(v[A_CRUISE], heading_error, has_goal, v[A_GOAL_DISTANCE],
+                        v[A_GOAL_GAIN], v[A_D_AHEAD], v[A_SLOW], v[A_STOP], v[A_MIN_FRACTION],
+                        &v_ref) < 0 ||
+        speed_reference(v[A_MAX_WHEEL], 0.0, 0, 0.0, v[A_GOAL_GAIN], v[A_D_AHEAD], v[A_SLOW],
+                        v[A_STOP], v[A_MIN_FRACTION], &v_safe) < 0) {
+        return NULL;
+    }
+    double values[] = {A, phi_ref, v_ref, v_safe};
+    return float_tuple(values, 4);
+}
+
 static PyMethodDef methods[] = {
     {"scan", (PyCFunction)(void (*)(void))scan, METH_FASTCALL, scan_doc},
     {"ring_points", (PyCFunction)(void (*)(void))ring_points, METH_FASTCALL, ring_points_doc},
@@ -960,6 +1087,8 @@ static PyMethodDef methods[] = {
     {"steer", (PyCFunction)(void (*)(void))steer, METH_FASTCALL, steer_doc},
     {"goal_step", (PyCFunction)(void (*)(void))goal_step, METH_FASTCALL, goal_step_doc},
     {"motion_step", (PyCFunction)(void (*)(void))motion_step, METH_FASTCALL, motion_step_doc},
+    {"arbitration_step", (PyCFunction)(void (*)(void))arbitration_step, METH_FASTCALL,
+     arbitration_step_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -12,6 +12,10 @@ falls linearly beside the path and with distance (``threat``), and
 so A = 1 dead ahead, A = 0 abeam (ψ = π/2) and beyond, and the band of angles that counts
 widens as the obstacle comes nearer. The clearance floor raises A to at least its depth so
 that a near obstacle beside the robot still wins.
+
+:func:`arbitration_step` (``paper``'s whole tick of these) also exists compiled
+(``_l1_kernel.c``'s ``arbitration_step``, the same IEEE operations in the same order): the
+code here is the reference, tests/unit/agent/test_l1_kernel.py proves the two equal to the bit.
 """
 
 from __future__ import annotations
@@ -71,3 +75,74 @@ def speed_reference(
     if d_ahead_m < slow_m:
         v *= min_fraction + (1.0 - min_fraction) * (d_ahead_m - stop_m) / (slow_m - stop_m)
     return max(0.0, v)
+
+
+def arbitration_step(  # noqa: PLR0917 - called with the kernel's positional arguments
+    engaged: bool,
+    theta_rad: float,
+    threat: float,
+    floor: float,
+    dphi_oa: float,
+    dphi_centre: float,
+    dphi_dtg: float,
+    phi_rad: float,
+    previous_weight: float,
+    previous_phi_ref_rad: float | None,
+    weight_release_per_tick: float,
+    urgent_floor: float,
+    heading_smoothing: float,
+    heading_rate_rad_per_s: float,
+    dt_s: float,
+    cruise_mps: float,
+    max_wheel_speed_mps: float,
+    goal_distance_m: float | None,
+    goal_gain_per_s: float,
+    d_ahead_m: float,
+    slow_m: float,
+    stop_m: float,
+    min_fraction: float,
+) -> tuple[float, float, float, float]:
+    """One tick of ``paper``'s arbitration from L1's output (``engaged``, θ, threat, floor,
+    Δφ_OA, Δφ_centre) and L2's Δφ_DTG: (A, φ_ref, v_ref, v_safe), the pure-Python reference.
+
+    A is eq. 27's weight (:func:`obstacle_weight`, 0 when L1 does not engage), released by at
+    most ``weight_release_per_tick`` from the last tick's unless the floor is deeper than
+    ``urgent_floor``; φ_ref is eq. 26 (:func:`arbitrate`) plus the corridor turn, smoothed
+    (:func:`smooth_heading`) and rate-limited (not when urgent); v_ref the
+    :func:`speed_reference` at ``cruise_mps`` and v_safe its hard cap (the full wheel speed,
+    straight ahead, no goal). The kernel's ``arbitration_step`` (``_l1_kernel.c``) does the same
+    IEEE operations in the same order.
+    """
+    A = obstacle_weight(theta_rad, threat=threat, floor=floor) if engaged else 0.0
+    urgent = floor > urgent_floor
+    if not urgent:
+        A = max(A, previous_weight - weight_release_per_tick)
+    raw = arbitrate(phi_rad, A, dphi_oa, dphi_dtg) + dphi_centre
+    phi_ref = smooth_heading(previous_phi_ref_rad, raw, heading_smoothing)
+    if previous_phi_ref_rad is not None and math.isfinite(heading_rate_rad_per_s) and not urgent:
+        step = heading_rate_rad_per_s * dt_s
+        turn = min(step, max(-step, wrap_angle(phi_ref - previous_phi_ref_rad)))
+        phi_ref = wrap_angle(previous_phi_ref_rad + turn)
+    heading_error = wrap_angle(phi_ref - phi_rad)
+    v_ref = speed_reference(
+        cruise_mps=cruise_mps,
+        heading_error_rad=heading_error,
+        goal_distance_m=goal_distance_m,
+        goal_gain_per_s=goal_gain_per_s,
+        d_ahead_m=d_ahead_m,
+        slow_m=slow_m,
+        stop_m=stop_m,
+        min_fraction=min_fraction,
+    )
+    # The hard cap: whatever L0's memory says, never faster than the path ahead allows.
+    v_safe = speed_reference(
+        cruise_mps=max_wheel_speed_mps,
+        heading_error_rad=0.0,
+        goal_distance_m=None,
+        goal_gain_per_s=goal_gain_per_s,
+        d_ahead_m=d_ahead_m,
+        slow_m=slow_m,
+        stop_m=stop_m,
+        min_fraction=min_fraction,
+    )
+    return A, phi_ref, v_ref, v_safe

@@ -13,9 +13,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib.util
+import itertools
 import math
 import os
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -28,6 +30,7 @@ from hypothesis import strategies as st
 
 from zenfleet_agent.controller import Observation, Platform
 from zenfleet_agent.paper import PaperController, static_params
+from zenfleet_agent.paper_layers import arbitration
 from zenfleet_agent.paper_layers import l0_motion as l0
 from zenfleet_agent.paper_layers import l1_avoidance as l1
 from zenfleet_agent.paper_layers import l2_goal as l2
@@ -754,6 +757,74 @@ def test_motion_step_raises_and_declines_as_the_reference(kernel: ModuleType) ->
             kernel.motion_step(*bad)
     for at, other in [(0, 1), (7, np.float64(0.3)), (15, None)]:
         assert kernel.motion_step(*args[:at], other, *args[at + 1 :]) is None, at
+
+
+fraction = st.floats(0.0, 1.0) | SPECIAL
+
+
+@settings(max_examples=600, deadline=None)
+@given(
+    oa=st.tuples(st.booleans(), angle, fraction, fraction | st.floats(0.0, 3.0), angle, angle),
+    dphi_dtg=angle,
+    phi=angle,
+    weight=fraction,
+    previous=st.none() | angle,
+    release=st.just(1.0) | fraction | value,
+    urgent=st.just(2.0) | fraction | value,
+    heading=st.tuples(st.just(0.4) | fraction, st.just(math.inf) | threshold | value, step_s),
+    speeds=st.tuples(st.just(0.4) | threshold, st.just(0.5) | threshold, st.none() | position),
+    shaping=st.tuples(st.just(1.0) | gain, st.floats(0.0, 2.0) | SPECIAL, st.just(0.6) | threshold),
+    limits=st.tuples(st.just(0.04) | threshold, st.just(0.25) | fraction),
+)
+def test_arbitration_step_is_the_reference(
+    kernel: ModuleType,
+    *,
+    oa: tuple[bool, float, float, float, float, float],
+    dphi_dtg: float,
+    phi: float,
+    weight: float,
+    previous: float | None,
+    release: float,
+    urgent: float,
+    heading: tuple[float, float, float],
+    speeds: tuple[float, float, float | None],
+    shaping: tuple[float, float, float],
+    limits: tuple[float, float],
+) -> None:
+    # The weight's release, the urgent floor, a finite heading rate, no goal, the slow-down
+    # band (slow = stop: the reference's division is never reached), ±0, infinities, NaN.
+    args = (*oa, dphi_dtg, phi, weight, previous, release, urgent, *heading, *speeds)
+    args = (*args, *shaping, *limits)
+    assert_same(lambda: kernel.arbitration_step(*args), lambda: arbitration.arbitration_step(*args))
+
+
+def test_arbitration_step_is_the_reference_on_a_grid_of_special_values(kernel: ModuleType) -> None:
+    # The min/max of NaN and ±0 (Python's keep the first argument), which random draws seldom
+    # combine: a NaN cruise under a goal, a NaN rate or previous φ_ref, d_ahead on the band.
+    nan, inf = math.nan, math.inf
+    for cruise, goal_m, d_ahead, rate, previous, floor in itertools.product(
+        [nan, inf, -0.0, 0.4],
+        [None, nan, -0.0, 1.0],
+        [nan, 0.04, 0.5, inf],
+        [inf, 1.5, nan],
+        [None, 0.3, nan],
+        [nan, -0.0, 2.5],
+    ):
+        args = (True, 0.2, 0.8, floor, 0.5, 0.0, -0.3, 0.1, 0.4, previous, 1.0, 2.0, 0.4, rate)
+        args = (*args, 0.05, cruise, 0.5, goal_m, 1.0, d_ahead, 0.6, 0.04, 0.25)
+        assert_same(
+            partial(kernel.arbitration_step, *args), partial(arbitration.arbitration_step, *args)
+        )
+
+
+def test_arbitration_step_declines_inputs_it_does_not_reproduce(kernel: ModuleType) -> None:
+    args = (True, 0.2, 0.8, 0.1, 0.5, 0.0, -0.3, 0.1, 0.4, 0.05, 1.0, 2.0, 0.4, 1.5, 0.05)
+    args = (*args, 0.4, 0.5, 3.0, 1.0, 0.5, 0.6, 0.04, 0.25)
+    found = kernel.arbitration_step(*args)
+    assert same(found, arbitration.arbitration_step(*args))
+    assert found[2] < found[3]  # slowed by the obstacle and the turn, below the cap
+    for at, other in [(0, 1), (1, 0), (9, np.float64(0.05)), (17, 3), (22, None)]:
+        assert kernel.arbitration_step(*args[:at], other, *args[at + 1 :]) is None, at
 
 
 SENSORS = np.array(ANGLES)
