@@ -2,7 +2,7 @@
  * math of L1's steering, L2 and L0 that the `paper` controller runs every tick.
  *
  * Each function is a transcription of the pure-Python reference of the same name in
- * l1_avoidance.py (scan_points, ring_points, corridor_window, straddled, steer), l2_goal.py
+ * l1_avoidance.py (scan_points, ring_points, corridor_window, straddled, steer, remember), l2_goal.py
  * (goal_step), l0_motion.py (motion_step) or arbitration.py (arbitration_step) that performs the
  * same IEEE double operations in the same order, so that its results are bit-identical to the
  * reference's, including the signs of zeros, infinities and NaNs:
@@ -24,6 +24,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 
@@ -1078,6 +1079,113 @@ static PyObject *arbitration_step(PyObject *self, PyObject *const *args, Py_ssiz
     return float_tuple(values, 4);
 }
 
+/* Exactly an int in [low, high] (a slot index, a count). */
+static inline int get_index(PyObject *o, long low, long high, long *out) {
+    if (!PyLong_CheckExact(o)) {
+        return 0;
+    }
+    int overflow = 0;
+    long v = PyLong_AsLongAndOverflow(o, &overflow);
+    if (overflow || v < low || v > high) {
+        return 0;
+    }
+    *out = v;
+    return 1;
+}
+
+PyDoc_STRVAR(remember_doc,
+             "remember(ring, memory, sensors, slot, memory_ticks)\n"
+             "--\n\n"
+             "l1_avoidance.remember compiled, with the memory flattened: (memory, next slot,"
+             " points) as remember() and list(chain.from_iterable(memory)) give them; None when"
+             " an input is not exactly a list/tuple, a tuple of tuples or an int in range.");
+
+static PyObject *remember(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 5) {
+        PyErr_Format(PyExc_TypeError, "remember() takes 5 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    PyObject *ring = args[0], *memory = args[1];
+    long sensors, slot, ticks;
+    if (!(PyList_CheckExact(ring) || PyTuple_CheckExact(ring)) ||
+        !get_index(args[4], 1, 1L << 20, &ticks)) {
+        Py_RETURN_NONE;
+    }
+    Py_ssize_t n_ring = PySequence_Fast_GET_SIZE(ring);
+    PyObject **ring_items = PySequence_Fast_ITEMS(ring);
+    int fresh = memory == Py_None;
+    if (!fresh) {
+        if (!PyTuple_CheckExact(memory) || !get_index(args[2], LONG_MIN, LONG_MAX, &sensors)) {
+            Py_RETURN_NONE;
+        }
+        fresh = sensors != (long)n_ring;
+    }
+    Py_ssize_t n_slots = fresh ? (Py_ssize_t)ticks : PyTuple_GET_SIZE(memory);
+    if (fresh) {
+        slot = 0;
+    } else {
+        if (!get_index(args[3], 0, (long)n_slots - 1, &slot)) {
+            Py_RETURN_NONE;
+        }
+        for (Py_ssize_t i = 0; i < n_slots; i++) {
+            if (!PyTuple_CheckExact(PyTuple_GET_ITEM(memory, i))) {
+                Py_RETURN_NONE;
+            }
+        }
+    }
+    /* This tick's echoes: the ring's entries that are not None, in ring order. */
+    Py_ssize_t n_echoes = 0;
+    for (Py_ssize_t i = 0; i < n_ring; i++) {
+        n_echoes += ring_items[i] != Py_None;
+    }
+    PyObject *echoes = PyTuple_New(n_echoes);
+    if (echoes == NULL) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 0, j = 0; i < n_ring; i++) {
+        if (ring_items[i] != Py_None) {
+            PyTuple_SET_ITEM(echoes, j++, Py_NewRef(ring_items[i]));
+        }
+    }
+    PyObject *slots = PyTuple_New(n_slots);
+    if (slots == NULL) {
+        Py_DECREF(echoes);
+        return NULL;
+    }
+    Py_ssize_t n_points = 0;
+    for (Py_ssize_t i = 0; i < n_slots; i++) {
+        PyObject *kept;
+        if (i == slot) {
+            kept = Py_NewRef(echoes);
+        } else if (fresh) {
+            kept = PyTuple_New(0);
+            if (kept == NULL) {
+                Py_DECREF(echoes);
+                Py_DECREF(slots);
+                return NULL;
+            }
+        } else {
+            kept = Py_NewRef(PyTuple_GET_ITEM(memory, i));
+        }
+        n_points += PyTuple_GET_SIZE(kept);
+        PyTuple_SET_ITEM(slots, i, kept);
+    }
+    Py_DECREF(echoes);
+    PyObject *points = PyList_New(n_points);
+    if (points == NULL) {
+        Py_DECREF(slots);
+        return NULL;
+    }
+    for (Py_ssize_t i = 0, k = 0; i < n_slots; i++) {
+        PyObject *kept = PyTuple_GET_ITEM(slots, i);
+        for (Py_ssize_t j = 0; j < PyTuple_GET_SIZE(kept); j++) {
+            PyList_SET_ITEM(points, k++, Py_NewRef(PyTuple_GET_ITEM(kept, j)));
+        }
+    }
+    return Py_BuildValue("(NlN)", slots, (slot + 1) % ticks, points);
+}
+
 static PyMethodDef methods[] = {
     {"scan", (PyCFunction)(void (*)(void))scan, METH_FASTCALL, scan_doc},
     {"ring_points", (PyCFunction)(void (*)(void))ring_points, METH_FASTCALL, ring_points_doc},
@@ -1089,6 +1197,7 @@ static PyMethodDef methods[] = {
     {"motion_step", (PyCFunction)(void (*)(void))motion_step, METH_FASTCALL, motion_step_doc},
     {"arbitration_step", (PyCFunction)(void (*)(void))arbitration_step, METH_FASTCALL,
      arbitration_step_doc},
+    {"remember", (PyCFunction)(void (*)(void))remember, METH_FASTCALL, remember_doc},
     {NULL, NULL, 0, NULL},
 };
 

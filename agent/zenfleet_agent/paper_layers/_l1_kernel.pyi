@@ -137,3 +137,11 @@ def arbitration_step(
     min_fraction: float,
     /,
 ) -> tuple[float, float, float, float] | None: ...
+def remember(
+    ring: object,
+    memory: object,
+    sensors: object,
+    slot: object,
+    memory_ticks: object,
+    /,
+) -> tuple[tuple[tuple[complex, ...], ...], int, list[complex]] | None: ...

@@ -413,7 +413,8 @@ def straddled(
 
 def remember(state: AvoidanceState, ring: Ring, memory_ticks: int) -> tuple[Memory, int]:
     """The point memory with this tick's echoes written into the oldest slot, and the slot the
-    next tick writes. A new ring size (or no memory yet) starts an empty memory."""
+    next tick writes. A new ring size (or no memory yet) starts an empty memory. The kernel's
+    ``remember`` (``_l1_kernel.c``) gives the same, and the memory's points flattened."""
     echoes = tuple([p for p in ring if p is not None])
     if state.memory is None or state.sensors != len(ring):
         slots: list[tuple[complex, ...]] = [()] * memory_ticks
@@ -582,8 +583,18 @@ def avoidance_step(
       summed over every point ahead within ``influence_m``.
     """
     x, y, phi = pose
-    memory, slot = remember(state, ring, params.memory_ticks)
-    points = list(chain.from_iterable(memory))
+    # The memory and its points, compiled when built (None: an input it does not take).
+    ticks = params.memory_ticks
+    kept = (
+        None
+        if KERNEL is None
+        else KERNEL.remember(ring, state.memory, state.sensors, state.slot, ticks)
+    )
+    if kept is not None:
+        memory, slot, points = kept
+    else:
+        memory, slot = remember(state, ring, ticks)
+        points = list(chain.from_iterable(memory))
     tracks = state.tracks
     if params.prediction.horizons_s:
         tracks, echo_predicted = predict(tracks, ring, dt_s=dt_s, params=params.prediction)

@@ -827,6 +827,67 @@ def test_arbitration_step_declines_inputs_it_does_not_reproduce(kernel: ModuleTy
         assert kernel.arbitration_step(*args[:at], other, *args[at + 1 :]) is None, at
 
 
+def reference_remember(
+    ring: Any, memory: Any, sensors: int, slot: int, ticks: int
+) -> tuple[Any, int, list[complex]]:
+    """l1_avoidance.remember and the flattened points, as avoidance_step uses them."""
+    state = l1.AvoidanceState(memory=memory, sensors=sensors, slot=slot)
+    kept, following = l1.remember(state, ring, ticks)
+    return kept, following, list(itertools.chain.from_iterable(kept))
+
+
+echo = st.builds(complex, ordinary | SPECIAL, ordinary | SPECIAL)
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    ring=st.lists(st.none() | echo, max_size=20),
+    as_tuple=st.booleans(),
+    memory=st.none()
+    | st.lists(st.lists(echo, max_size=6).map(tuple), min_size=1, max_size=10).map(tuple),
+    sensors=st.integers(0, 20),
+    slot=st.integers(-3, 12),
+    ticks=st.integers(-1, 10),
+)
+def test_remember_is_the_reference(
+    kernel: ModuleType,
+    *,
+    ring: list[complex | None],
+    as_tuple: bool,
+    memory: tuple[tuple[complex, ...], ...] | None,
+    sensors: int,
+    slot: int,
+    ticks: int,
+) -> None:
+    echoes: Any = tuple(ring) if as_tuple else ring
+    found = kernel.remember(echoes, memory, sensors, slot, ticks)
+    if found is None:  # declined: only where the reference raises or indexes from the end
+        fresh = memory is None or sensors != len(ring)
+        assert ticks < 1 or (not fresh and memory is not None and not 0 <= slot < len(memory))
+        return
+    assert same(found, reference_remember(echoes, memory, sensors, slot, ticks))
+    assert found[0][0 if memory is None or sensors != len(ring) else slot] == tuple(
+        p for p in ring if p is not None
+    )
+
+
+def test_remember_declines_inputs_it_does_not_reproduce(kernel: ModuleType) -> None:
+    memory = ((1 + 0j,), (), (2 + 0j, 3 + 0j))
+    ring = [None, 4 + 0j]
+    assert same(kernel.remember(ring, memory, 2, 1, 3), reference_remember(ring, memory, 2, 1, 3))
+    for args in [
+        (iter(ring), memory, 2, 1, 3),  # not a list or tuple
+        (ring, list(memory), 2, 1, 3),  # the memory not a tuple
+        (ring, ((1 + 0j,), [], ()), 2, 1, 3),  # a slot not a tuple
+        (ring, memory, 2.0, 1, 3),  # sensors not an int
+        (ring, memory, 2, -1, 3),  # a slot counted from the end
+        (ring, memory, 2, 3, 3),  # past the end: the reference's IndexError
+        (ring, memory, 2, True, 3),
+        (ring, None, 2, 1, 0),  # no slot: the reference's IndexError
+    ]:
+        assert kernel.remember(*args) is None, args
+
+
 SENSORS = np.array(ANGLES)
 PLATFORM = Platform(
     radius_m=0.2,
