@@ -258,15 +258,19 @@ class PaperController:
                 echoes=ring,
                 params=p.shield,
             )
+        # The fields in order (motion, avoidance, goal, phi_ref, weight, target, arrived,
+        # blocked, best_distance_m, best_t_s), positional: keywords cost ~1 µs more per tick.
         new_state = PaperState(
-            motion=motion,
-            avoidance=avoidance,
-            goal=goal_memory,
-            phi_ref=phi_ref,
-            weight=A,
-            target=state.target,
-            best_distance_m=best_distance,
-            best_t_s=best_t,
+            motion,
+            avoidance,
+            goal_memory,
+            phi_ref,
+            A,
+            state.target,
+            False,
+            False,
+            best_distance,
+            best_t,
         )
         arb = Arbitration(
             A=A, B=B, dphi_oa=oa.dphi, dphi_dtg=dphi_dtg, phi_ref=phi_ref, v_ref=v_ref
