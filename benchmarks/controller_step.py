@@ -18,9 +18,10 @@ same machine load). Both are checked to give the same output on the benchmark ob
 kernel built from it, copied into the temporary package; ``--base-kernel`` copies the current
 build whatever REV's source, for a base whose kernel functions are unchanged.)
 
-``--reference`` also times the current ``paper`` and ``paper-static`` with L1's pure-Python
-reference instead of the compiled kernel (``paper_layers/_l1_kernel.c``), interleaved, and
-checks their outputs equal.
+``--reference`` also times the current ``paper`` and ``paper-static`` on the pure-Python
+references instead of the compiled kernel (``paper_layers/_l1_kernel.c``: since 2026-12-18 it
+serves L0, L1, L2 and the arbitration, all switched by ``l1_avoidance.KERNEL``), interleaved,
+and checks their outputs equal.
 """
 
 from __future__ import annotations
@@ -133,7 +134,8 @@ def base_controllers(rev: str, *, current_kernel: bool = False) -> dict[str, Con
 
 
 def on_reference(call: Callable[[], Any]) -> Callable[[], Any]:
-    """``call`` with L1's pure-Python reference instead of the compiled kernel."""
+    """``call`` with the pure-Python references instead of the compiled kernel (every layer
+    it serves: ``l1_avoidance.KERNEL`` is the one switch)."""
 
     def run() -> Any:
         kernel, l1_avoidance.KERNEL = l1_avoidance.KERNEL, None
@@ -194,7 +196,7 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
 
     parts: dict[str, Callable[[], Any]] = {
         "whole step": lambda: controller.step(state, obs),
-        "whole step, pure-Python L1": on_reference(lambda: controller.step(state, obs)),
+        "whole step, pure-Python references": on_reference(lambda: controller.step(state, obs)),
         "step with oa disabled (no L1)": lambda: controller.step(state, blind),
         "L1 ring_points": ring_call,
         "L1 ring_points, pure-Python reference": on_reference(ring_call),
@@ -210,7 +212,8 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
         "L2 goal_step": lambda: l2_goal.goal_step(
             state.goal, pose=pose, goal=(9.0, 3.0), dt_s=0.05, params=p.goal
         ),
-        "L0 motion_step": lambda: l0_motion.motion_step(
+        # paper calls the kernel's motion_step directly; this is the pure-Python reference.
+        "L0 motion_step, pure-Python reference": lambda: l0_motion.motion_step(
             state.motion or l0_motion.initial_motion_state(2.0, 3.0),
             pose=pose,
             applied_wheels_mps=(0.35, 0.3),
@@ -264,7 +267,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--base", metavar="REV", help="also time REV's paper controllers")
     parser.add_argument(
-        "--reference", action="store_true", help="also time paper with L1's pure-Python path"
+        "--reference", action="store_true", help="also time paper on the pure-Python references"
     )
     parser.add_argument(
         "--base-kernel",
@@ -289,8 +292,8 @@ def main() -> int:
         for name in ("paper", "paper-static"):
             call, out = on_reference(partial(warmed, make_controller(name, PLATFORM)))()
             same = "identical" if out == calls[name][1] else "DIFFERENT"
-            print(f"{name} with the pure-Python L1: output {same} to the kernel's")
-            calls[f"{name} (pure-Python L1)"] = (on_reference(call), out)
+            print(f"{name} on the pure-Python references: output {same} to the kernel's")
+            calls[f"{name} (pure-Python)"] = (on_reference(call), out)
     if args.base:
         controllers = base_controllers(args.base, current_kernel=args.base_kernel)
         base = {name: warmed(c) for name, c in controllers.items()}
