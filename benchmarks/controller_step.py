@@ -20,7 +20,7 @@ build whatever REV's source, for a base whose kernel functions are unchanged.)
 
 ``--reference`` also times the current ``paper`` and ``paper-static`` on the pure-Python
 references instead of the compiled kernel (``paper_layers/_l1_kernel.c``: since 2026-12-18 it
-serves L0, L1, L2 and the arbitration, all switched by ``l1_avoidance.KERNEL``), interleaved,
+serves L0, L1, L2 and the arbitration, all switched by ``compiled.KERNEL``), interleaved,
 and checks their outputs equal.
 """
 
@@ -47,7 +47,7 @@ import pytest
 from zenfleet_agent.controller import Controller, Observation, Platform
 from zenfleet_agent.controllers import controller_names, make_controller
 from zenfleet_agent.paper import PaperController, static_params
-from zenfleet_agent.paper_layers import l0_motion, l1_avoidance, l2_goal
+from zenfleet_agent.paper_layers import compiled, l0_motion, l1_avoidance, l2_goal
 from zenfleet_agent.paper_layers.prediction import PredictionParams, predict
 from zenfleet_protocol.messages import Enables
 
@@ -117,7 +117,7 @@ def base_controllers(rev: str, *, current_kernel: bool = False) -> dict[str, Con
         text = text.replace("zenfleet_agent.paper_layers", f"{BASE_PACKAGE}.paper_layers")
         text = text.replace("zenfleet_agent.paper ", f"{BASE_PACKAGE}.paper ")
         (root / path.removeprefix("agent/zenfleet_agent/")).write_text(text)
-    kernel = l1_avoidance.KERNEL
+    kernel = compiled.KERNEL
     built = Path(kernel.__file__) if kernel is not None and kernel.__file__ else None
     same_source = sources.get(KERNEL_SOURCE) == KERNEL_SOURCE.read_text()
     if built is not None and (same_source or current_kernel):
@@ -135,14 +135,14 @@ def base_controllers(rev: str, *, current_kernel: bool = False) -> dict[str, Con
 
 def on_reference(call: Callable[[], Any]) -> Callable[[], Any]:
     """``call`` with the pure-Python references instead of the compiled kernel (every layer
-    it serves: ``l1_avoidance.KERNEL`` is the one switch)."""
+    it serves: ``compiled.KERNEL`` is the one switch)."""
 
     def run() -> Any:
-        kernel, l1_avoidance.KERNEL = l1_avoidance.KERNEL, None
+        kernel, compiled.KERNEL = compiled.KERNEL, None
         try:
             return call()
         finally:
-            l1_avoidance.KERNEL = kernel
+            compiled.KERNEL = kernel
 
     return run
 
@@ -187,7 +187,7 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
         *(a.influence_m - a.near_m, a.floor_m, a.min_distance_m, a.centre_m),
         *(max(a.floor_m, a.centre_m), 7.2, -a.k_rep),
     )
-    kernel = l1_avoidance.KERNEL
+    kernel = compiled.KERNEL
 
     def ring_call() -> Any:
         return l1_avoidance.ring_points(
@@ -281,11 +281,11 @@ def main() -> int:
     if args.breakdown:
         parts = breakdown(args.repeat)
         print(f"median of {args.repeat} runs of 200 calls; load average {load_average()}")
-        print(f"compiled L1 kernel: {'built' if l1_avoidance.KERNEL else 'NOT built'}")
+        print(f"compiled L1 kernel: {'built' if compiled.KERNEL else 'NOT built'}")
         for name, (median, least) in parts.items():
             print(f"{name:40s} median {median:8.1f} µs (least disturbed run {least:6.1f})")
         return 0
-    kernel = "built" if l1_avoidance.KERNEL is not None else "NOT built (pure Python)"
+    kernel = "built" if compiled.KERNEL is not None else "NOT built (pure Python)"
     print(f"compiled L1 kernel: {kernel}")
     calls = {name: warmed(make_controller(name, PLATFORM)) for name in controller_names()}
     if args.reference:
@@ -297,8 +297,14 @@ def main() -> int:
     if args.base:
         controllers = base_controllers(args.base, current_kernel=args.base_kernel)
         base = {name: warmed(c) for name, c in controllers.items()}
-        base_l1 = sys.modules[f"{BASE_PACKAGE}.paper_layers.l1_avoidance"]
-        print(f"{args.base}: compiled L1 kernel {'in use' if base_l1.KERNEL else 'NOT in use'}")
+        # The switch is paper_layers/compiled.py's since 2026-12-18; older revisions kept it
+        # in l1_avoidance.
+        switch = (
+            sys.modules.get(f"{BASE_PACKAGE}.paper_layers.compiled")
+            or sys.modules[f"{BASE_PACKAGE}.paper_layers.l1_avoidance"]
+        )
+        in_use = getattr(switch, "KERNEL", None) is not None
+        print(f"{args.base}: compiled L1 kernel {'in use' if in_use else 'NOT in use'}")
         for name, (_, out) in base.items():
             now = calls[name.split("@")[0]][1]
             same = "identical" if out == now else "DIFFERENT"

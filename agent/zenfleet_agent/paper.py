@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped
-from zenfleet_agent.paper_layers import l1_avoidance
+from zenfleet_agent.paper_layers import compiled
 from zenfleet_agent.paper_layers.arbitration import arbitration_step
 from zenfleet_agent.paper_layers.enables import active_layers
 from zenfleet_agent.paper_layers.l0_motion import (
@@ -205,7 +205,7 @@ class PaperController:
         speeds = (cruise, pf.max_wheel_speed_mps, distance if layers.dtg else None)
         shaping = (p.goal_gain_per_s, oa.d_ahead_m if layers.oa else math.inf, p.slow_m)
         limits = (p.stop_m, p.min_speed_fraction)
-        kernel = l1_avoidance.KERNEL
+        kernel = compiled.KERNEL
         arbitrated = (
             None
             if kernel is None
@@ -215,33 +215,16 @@ class PaperController:
             *args, *memory, *heading, *speeds, *shaping, *limits
         )
         B = 1.0 - A
-        motion = state.motion or initial_motion_state(x, y)
-        # L0: the kernel's motion_step when built (None: an input it does not take), else
-        # l0_motion's, which it reproduces to the bit (tests/unit/agent/test_l1_kernel.py).
-        pm = p.motion
-        moved = (
-            None
-            if kernel is None
-            else kernel.motion_step(
-                *(motion.x_ref_m, motion.y_ref_m, motion.sigma_r_prev, motion.sigma_phi_prev),
-                *(x, y, phi, *obs.wheels_mps, v_ref, phi_ref, pf.wheel_base_m, pf.dt_s),
-                *(pm.D_r_per_s, pm.D_phi_per_s, pm.max_lead_m),
-            )
+        motion, (u1, u2) = motion_step(
+            state.motion or initial_motion_state(x, y),
+            pose=obs.pose,
+            applied_wheels_mps=obs.wheels_mps,
+            v_ref_mps=v_ref,
+            phi_ref_rad=phi_ref,
+            wheel_base_m=pf.wheel_base_m,
+            dt_s=pf.dt_s,
+            params=p.motion,
         )
-        if moved is not None:
-            x_ref, y_ref, sigma_r, sigma_phi, u1, u2 = moved
-            motion = MotionState(x_ref, y_ref, sigma_r, sigma_phi)
-        else:
-            motion, (u1, u2) = motion_step(
-                motion,
-                pose=obs.pose,
-                applied_wheels_mps=obs.wheels_mps,
-                v_ref_mps=v_ref,
-                phi_ref_rad=phi_ref,
-                wheel_base_m=pf.wheel_base_m,
-                dt_s=pf.dt_s,
-                params=p.motion,
-            )
         u1 = min(max(u1, 0.0), 2.0 * v_safe) if math.isfinite(u1) else 0.0
         u2 = u2 if math.isfinite(u2) else 0.0
         wheels = saturate_wheels(

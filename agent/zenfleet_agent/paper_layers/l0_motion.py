@@ -15,8 +15,9 @@ Without them the heading loop is unstable for L = 0.3 m, dt = 0.05 s. ``u^(k-1)`
 incremental form free of wind-up when the wheels saturate.
 
 :func:`motion_step` also exists compiled (``_l1_kernel.c``'s ``motion_step``, the same IEEE
-operations in the same order; ``paper`` calls it when the kernel is built): the code here is
-the reference, tests/unit/agent/test_l1_kernel.py proves the two equal to the bit.
+operations in the same order; :func:`motion_step` calls it when :data:`.compiled.KERNEL` is
+set): the code here is the reference, tests/unit/agent/test_l1_kernel.py proves the two equal
+to the bit.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from zenfleet_agent.controller import wrap_angle
+from zenfleet_agent.paper_layers import compiled
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,9 +142,20 @@ def motion_step(
     """One tick of L0: (v_ref, φ_ref) and the measured pose -> unsaturated (u1, u2).
 
     Returns the new state and the controls of eq. 9; :func:`wheels_from_controls` and
-    :func:`saturate_wheels` turn them into wheel references.
+    :func:`saturate_wheels` turn them into wheel references. The kernel's ``motion_step`` runs
+    instead when built (the code below is its reference and fallback).
     """
     x, y, phi = pose
+    kernel = compiled.KERNEL
+    if kernel is not None:
+        moved = kernel.motion_step(
+            *(state.x_ref_m, state.y_ref_m, state.sigma_r_prev, state.sigma_phi_prev),
+            *(x, y, phi, *applied_wheels_mps, v_ref_mps, phi_ref_rad, wheel_base_m, dt_s),
+            *(params.D_r_per_s, params.D_phi_per_s, params.max_lead_m),
+        )
+        if moved is not None:  # None: an input the kernel does not take
+            x_ref, y_ref, sigma_r, sigma_phi, u1, u2 = moved
+            return MotionState(x_ref, y_ref, sigma_r, sigma_phi), (u1, u2)
     x_ref, y_ref = advance_reference(
         state.x_ref_m, state.y_ref_m, v_ref_mps=v_ref_mps, phi_ref_rad=phi_ref_rad, dt_s=dt_s
     )

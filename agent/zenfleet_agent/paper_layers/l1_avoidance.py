@@ -27,24 +27,24 @@ The per-point loop (:func:`scan_points`), :func:`ring_points`, :func:`corridor_w
 (``_l1_kernel.c``, built by hatch_build.py), doing the same IEEE operations in the same order:
 the Python code here is the reference and the fallback when the kernel is not built
 (``ZENFLEET_L1_KERNEL=0`` selects it too); tests/unit/agent/test_l1_kernel.py proves the two
-equal to the bit. The same kernel (and switch, :data:`KERNEL`) also serves L2's ``goal_step``
-and L0's ``motion_step`` (which ``paper`` calls).
+equal to the bit. The same kernel also serves L0, L2 and the arbitration; the one switch
+between it and the references is :data:`.compiled.KERNEL`.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from itertools import chain
 from types import ModuleType
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from zenfleet_agent.controller import wrap_angle
+from zenfleet_agent.paper_layers import compiled
 from zenfleet_agent.paper_layers.l0_motion import lyapunov_step
 from zenfleet_agent.paper_layers.prediction import PredictionParams, Ring, Tracks, predict
 
@@ -59,23 +59,6 @@ Memory = tuple[tuple[complex, ...], ...]
 #: (d, gate) of the points with a positive gate, force eq. 11's (F_x, F_y) or None when no
 #: point pushes.
 Scan = tuple[float, float, float, float, list[tuple[float, float]], tuple[float, float] | None]
-
-
-def load_kernel() -> ModuleType | None:
-    """The compiled kernel (``_l1_kernel.c``, built by hatch_build.py), or None when it is not
-    built or ``ZENFLEET_L1_KERNEL=0``: every function here then runs its pure-Python reference,
-    which the kernel reproduces to the bit (tests/unit/agent/test_l1_kernel.py)."""
-    if os.environ.get("ZENFLEET_L1_KERNEL", "1") == "0":
-        return None
-    try:
-        from zenfleet_agent.paper_layers import _l1_kernel
-    except ImportError:
-        return None
-    return _l1_kernel
-
-
-#: The kernel this process uses (None: the pure-Python reference). Tests swap it.
-KERNEL = load_kernel()
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,12 +177,13 @@ def ring_points(
     ``ranges_m[i]`` lies that far out along its axis; a reading at (or beyond) the range, or
     not finite, sees nothing.
     """
-    if KERNEL is not None:
-        compiled: list[complex | None] | None = KERNEL.ring_points(
+    kernel = compiled.KERNEL
+    if kernel is not None:
+        found: list[complex | None] | None = kernel.ring_points(
             ranges_m, angles_rad, pose, radius_m, range_m
         )
-        if compiled is not None:  # None: an input the kernel does not take (not all floats)
-            return compiled
+        if found is not None:  # None: an input the kernel does not take (not all floats)
+            return found
     x, y, phi = pose
     limit = range_m * (1.0 - 1e-9)
     cos, sin, low = math.cos, math.sin, -math.inf
@@ -350,12 +334,13 @@ def corridor_window(
     x, y, phi = pose
     centre, rot = complex(x, y), complex(math.cos(phi), -math.sin(phi))
     window_x, window_d = params.centre_window_m, 2.0 * params.centre_m
-    if KERNEL is not None:
-        compiled: tuple[list[float], list[float]] | None = KERNEL.corridor_window(
+    kernel = compiled.KERNEL
+    if kernel is not None:
+        found: tuple[list[float], list[float]] | None = kernel.corridor_window(
             points, centre, rot, radius_m, window_x, window_d, params.min_distance_m
         )
-        if compiled is not None:
-            return compiled
+        if found is not None:
+            return found
     left: list[float] = []
     right: list[float] = []
     for p in points:
@@ -388,12 +373,13 @@ def straddled(
     (``rel * rot`` = x_r + i y_r, as in :func:`scan_points`): the edges of a passage that a
     path of half-width ``inner_m`` would clear. The kernel's ``straddled`` (``_l1_kernel.c``)
     does the same, to the bit."""
-    if KERNEL is not None:
-        compiled: bool | None = KERNEL.straddled(
+    kernel = compiled.KERNEL
+    if kernel is not None:
+        found: bool | None = kernel.straddled(
             points, centre, rot, inner_m, outer_m, reach_m, beyond_m
         )
-        if compiled is not None:  # None: an input the kernel does not take
-            return compiled
+        if found is not None:  # None: an input the kernel does not take
+            return found
     left = right = False
     for p in points:
         rel = p - centre
@@ -549,6 +535,13 @@ def steer(  # noqa: PLR0917 - called with the kernel's positional arguments
     return magnitude, theta, side, e_r, e_phi, f_r, f_phi, u_r, u_phi, dphi
 
 
+def scan(kernel: ModuleType | None, args: tuple[Any, ...], limits: tuple[float, ...]) -> Scan:
+    """The per-point loop: the kernel's ``scan`` when built (None: an input it does not
+    take), else :func:`scan_points` (``args`` then ``limits`` are its positional arguments)."""
+    found: Scan | None = None if kernel is None else kernel.scan(*args, *limits)
+    return found or scan_points(*args, *limits)
+
+
 def avoidance_step(
     state: AvoidanceState,
     *,
@@ -583,12 +576,13 @@ def avoidance_step(
       summed over every point ahead within ``influence_m``.
     """
     x, y, phi = pose
+    kernel = compiled.KERNEL
     # The memory and its points, compiled when built (None: an input it does not take).
     ticks = params.memory_ticks
     kept = (
         None
-        if KERNEL is None
-        else KERNEL.remember(ring, state.memory, state.sensors, state.slot, ticks)
+        if kernel is None
+        else kernel.remember(ring, state.memory, state.sensors, state.slot, ticks)
     )
     if kept is not None:
         memory, slot, points = kept
@@ -615,9 +609,7 @@ def avoidance_step(
     neg_k = -params.k_rep
     args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, outside)
     limits = (influence, span, floor_m, min_d, centre_m, close, beyond, neg_k)
-    # The compiled loop when built (None: an input it does not take), else the reference.
-    found = None if KERNEL is None else KERNEL.scan(*args, *limits)
-    d_ahead, d_near, d_left, d_right, gates, force = found or scan_points(*args, *limits)
+    d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits)
     narrow = radius_m + params.passage_margin_m
     if gates and narrow < half:
         inner = narrow + fade * (1.0 + 1e-6)
@@ -628,8 +620,7 @@ def avoidance_step(
             # A passage the wide path would not enter but the narrow one clears: thread it.
             lane, half = radius_m + 0.5 * params.passage_margin_m, narrow
             args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, inner)
-            found = None if KERNEL is None else KERNEL.scan(*args, *limits)
-            d_ahead, d_near, d_left, d_right, gates, force = found or scan_points(*args, *limits)
+            d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits)
     near = d_near < math.inf
     floor = min(1.0, (floor_m - d_near) / (floor_m - params.floor_full_m)) if near else 0.0
     dphi_centre = 0.0
@@ -669,7 +660,7 @@ def avoidance_step(
     limits_steer = (goal_bearing_rad, floor, params.floor_bias_rad, params.side_switch_rad)
     gains = (dt_s, params.D_r_per_s, params.D_phi_per_s, params.u_limit)
     # Eq. 12-18 compiled when built (None: an input it does not take), else the reference.
-    steered = None if KERNEL is None else KERNEL.steer(*args_steer, *limits_steer, *gains)
+    steered = None if kernel is None else kernel.steer(*args_steer, *limits_steer, *gains)
     magnitude, theta, side, e_r, e_phi, f_r, f_phi, u_r, u_phi, dphi = steered or steer(
         *args_steer, *limits_steer, *gains
     )

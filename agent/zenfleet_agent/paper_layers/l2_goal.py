@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from zenfleet_agent.controller import wrap_angle
-from zenfleet_agent.paper_layers import l1_avoidance
+from zenfleet_agent.paper_layers import compiled
 from zenfleet_agent.paper_layers.l0_motion import lyapunov_step
 from zenfleet_agent.paper_layers.l1_avoidance import (
     decompose_force,
@@ -68,10 +68,10 @@ def goal_step(
     """One tick of L2: returns (state, Δφ_DTG, θ') with θ' the current relative angle.
 
     The kernel's ``goal_step`` (``_l1_kernel.c``, the switch of
-    :data:`~zenfleet_agent.paper_layers.l1_avoidance.KERNEL`) does the same IEEE operations
+    :data:`~zenfleet_agent.paper_layers.compiled.KERNEL`) does the same IEEE operations
     in the same order when it is built; the code below is the reference and the fallback."""
     x, y, phi = pose
-    kernel = l1_avoidance.KERNEL
+    kernel = compiled.KERNEL
     if kernel is not None:
         found = kernel.goal_step(
             *(x, y, phi, goal[0], goal[1], params.k_att, dt_s, params.D_r_per_s),

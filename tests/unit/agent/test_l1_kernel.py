@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 
 from zenfleet_agent.controller import Observation, Platform
 from zenfleet_agent.paper import PaperController, static_params
-from zenfleet_agent.paper_layers import arbitration
+from zenfleet_agent.paper_layers import arbitration, compiled
 from zenfleet_agent.paper_layers import l0_motion as l0
 from zenfleet_agent.paper_layers import l1_avoidance as l1
 from zenfleet_agent.paper_layers import l2_goal as l2
@@ -57,23 +57,25 @@ def compiled_from_source(directory: Path) -> ModuleType:
 
 @pytest.fixture(scope="module")
 def kernel(tmp_path_factory: pytest.TempPathFactory) -> ModuleType:
-    if l1.KERNEL is not None:
-        return l1.KERNEL
+    if compiled.KERNEL is not None:
+        return compiled.KERNEL
     return compiled_from_source(tmp_path_factory.mktemp("kernel"))
 
 
 def running(kernel: ModuleType | None) -> Any:
     """l1_avoidance running on ``kernel`` (None: the pure-Python reference)."""
-    return mock.patch.object(l1, "KERNEL", kernel)
+    return mock.patch.object(compiled, "KERNEL", kernel)
 
 
 def test_the_package_kernel_is_built_from_the_current_source() -> None:
     digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()
     if os.environ.get("CI") == "true":
         # CI must exercise the fast path: the editable install has to have built it.
-        assert l1.KERNEL is not None, "CI=true but the compiled L1 kernel is not importable"
-    if l1.KERNEL is not None:
-        assert l1.KERNEL.source_sha256 == digest, "stale kernel: rebuild (make / hatch_build.py)"
+        assert compiled.KERNEL is not None, "CI=true but the compiled L1 kernel is not importable"
+    if compiled.KERNEL is not None:
+        assert compiled.KERNEL.source_sha256 == digest, (
+            "stale kernel: rebuild (make / hatch_build.py)"
+        )
     else:
         assert (
             os.environ.get("ZENFLEET_L1_KERNEL") == "0"
@@ -83,10 +85,10 @@ def test_the_package_kernel_is_built_from_the_current_source() -> None:
 
 def test_the_switch_selects_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("ZENFLEET_L1_KERNEL", "0")
-    assert l1.load_kernel() is None
+    assert compiled.load_kernel() is None
     monkeypatch.setenv("ZENFLEET_L1_KERNEL", "1")
     built = importlib.util.find_spec("zenfleet_agent.paper_layers._l1_kernel") is not None
-    assert (l1.load_kernel() is not None) == built
+    assert (compiled.load_kernel() is not None) == built
 
 
 def same(a: Any, b: Any) -> bool:
@@ -377,7 +379,7 @@ def straddled_calls(
     kernel: ModuleType, points: Any, centre: complex, rot: complex, limits: dict[str, float]
 ) -> tuple[Callable[[], Any], Callable[[], Any], Callable[[], Any]]:
     """The kernel's function, l1.straddled on the kernel, and the reference, on one input."""
-    with_kernel = mock.patch.object(l1, "KERNEL", kernel)
+    with_kernel = mock.patch.object(compiled, "KERNEL", kernel)
 
     def through_l1() -> bool:
         with with_kernel:
@@ -702,18 +704,20 @@ def test_goal_step_at_the_goal_and_on_declined_inputs(kernel: ModuleType) -> Non
 
 
 def reference_motion(args: tuple[Any, ...]) -> tuple[float, ...]:
-    """l0_motion.motion_step on the kernel's positional arguments, its result flattened."""
+    """l0_motion.motion_step's pure-Python reference on the kernel's positional arguments, its
+    result flattened."""
     x_ref, y_ref, s_r, s_phi, x, y, phi, v_r, v_l, v_ref, phi_ref, base, dt, d_r, d_phi, lead = args
-    motion, (u1, u2) = l0.motion_step(
-        l0.MotionState(x_ref, y_ref, s_r, s_phi),
-        pose=(x, y, phi),
-        applied_wheels_mps=(v_r, v_l),
-        v_ref_mps=v_ref,
-        phi_ref_rad=phi_ref,
-        wheel_base_m=base,
-        dt_s=dt,
-        params=l0.MotionParams(D_r_per_s=d_r, D_phi_per_s=d_phi, max_lead_m=lead),
-    )
+    with running(None):
+        motion, (u1, u2) = l0.motion_step(
+            l0.MotionState(x_ref, y_ref, s_r, s_phi),
+            pose=(x, y, phi),
+            applied_wheels_mps=(v_r, v_l),
+            v_ref_mps=v_ref,
+            phi_ref_rad=phi_ref,
+            wheel_base_m=base,
+            dt_s=dt,
+            params=l0.MotionParams(D_r_per_s=d_r, D_phi_per_s=d_phi, max_lead_m=lead),
+        )
     return (*motion, u1, u2)
 
 
