@@ -212,8 +212,7 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
         "L2 goal_step": lambda: l2_goal.goal_step(
             state.goal, pose=pose, goal=(9.0, 3.0), dt_s=0.05, params=p.goal
         ),
-        # paper calls the kernel's motion_step directly; this is the pure-Python reference.
-        "L0 motion_step, pure-Python reference": lambda: l0_motion.motion_step(
+        "L0 motion_step": lambda: l0_motion.motion_step(
             state.motion or l0_motion.initial_motion_state(2.0, 3.0),
             pose=pose,
             applied_wheels_mps=(0.35, 0.3),
