@@ -71,6 +71,7 @@ class PaperParams:
     urgent_floor: float = 2.0  # floor depth above which neither limit applies (>1: never)
     arrive_hysteresis: float = 2.0  # stay arrived until distance > this * tolerance
     stuck_after_s: float = 30.0
+    follow_corridors: bool = True  # in a corridor, Δφ_DTG of a goal ahead is 0 (see step)
     progress_m: float = 0.25
     # Beyond the paper: the command checked against non-yielding movers heard over Layer 6
     # (paper_layers/mover_shield.py); None = off.
@@ -196,6 +197,11 @@ class PaperController:
             )
         else:
             goal_memory = GoalState()
+        if p.follow_corridors and oa.corridor and abs(dphi_dtg) < 0.5 * math.pi:
+            # In a corridor the way to a goal ahead is along it: the goal no longer pulls the
+            # robot into a wall (where the gate then kicks it back, tick after tick); a goal
+            # behind still turns the robot round.
+            dphi_dtg = 0.0
         # Arbitration (eq. 26-27), φ_ref's smoothing and rate limit, v_ref and its hard cap:
         # the kernel's when built (None: an input it does not take), else the reference.
         args = (oa.engaged, oa.theta, oa.threat, oa.floor, oa.dphi, oa.dphi_centre, dphi_dtg)

@@ -2,10 +2,11 @@
  * math of L1's steering, L2 and L0 that the `paper` controller runs every tick.
  *
  * Each function is a transcription of the pure-Python reference of the same name in
- * l1_avoidance.py (scan_points, ring_points, corridor_window, straddled, steer, remember), l2_goal.py
- * (goal_step), l0_motion.py (motion_step) or arbitration.py (arbitration_step) that performs the
- * same IEEE double operations in the same order, so that its results are bit-identical to the
- * reference's, including the signs of zeros, infinities and NaNs:
+ * l1_avoidance.py (scan_points, ring_points, corridor_window, fit_walls, straddled, steer,
+ * remember), l2_goal.py (goal_step), l0_motion.py (motion_step) or arbitration.py
+ * (arbitration_step) that performs the same IEEE double operations in the same order, so that
+ * its results are bit-identical to the reference's, including the signs of zeros, infinities
+ * and NaNs:
  *
  * - a world point is a Python complex; `p - c` and `a * b` of two complex numbers are CPython's
  *   _Py_c_diff and _Py_c_prod; `float * complex` converts the float to complex(f, 0.0) and
@@ -479,6 +480,109 @@ fail:
     return NULL;
 }
 
+PyDoc_STRVAR(fit_walls_doc,
+             "fit_walls(points, centre, rot, radius_m, window_m, lateral_m, max_rms_m)\n"
+             "--\n\n"
+             "l1_avoidance.fit_walls compiled: (valid, slope, offset), bit-identical; None"
+             " when an input is not exactly a list of complex / a complex / a float.");
+
+/* One side's least-squares line y = b + m x through q[0..n-1], as fit_walls' loop body:
+ * returns 0 when it is no wall (too few points, no spread in x, rms above max_rms). */
+static int fit_side(const cplx *q, Py_ssize_t n, double max_rms, double *m_out, double *b_out) {
+    if (n < 3) {
+        return 0;
+    }
+    double sum_x = 0.0, sum_y = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        sum_x += q[i].real;
+        sum_y += q[i].imag;
+    }
+    double mean_x = sum_x / (double)n, mean_y = sum_y / (double)n;
+    double s_xx = 0.0, s_xy = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double dx = q[i].real - mean_x;
+        s_xx += dx * dx;
+        s_xy += dx * (q[i].imag - mean_y);
+    }
+    if (!(s_xx >= 1e-4)) { /* also NaN */
+        return 0;
+    }
+    double m = s_xy / s_xx;
+    double b = mean_y - m * mean_x;
+    double squares = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double r = q[i].imag - b - m * q[i].real;
+        squares += r * r;
+    }
+    if (!(squares <= max_rms * max_rms * (double)n)) { /* also NaN */
+        return 0;
+    }
+    *m_out = m;
+    *b_out = b;
+    return 1;
+}
+
+static PyObject *fit_walls(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 7) {
+        PyErr_Format(PyExc_TypeError, "fit_walls() takes 7 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    PyObject *seq = args[0];
+    cplx centre, rot;
+    double radius, window, lateral, max_rms;
+    if (!PyList_CheckExact(seq) || !get_complex(args[1], &centre) ||
+        !get_complex(args[2], &rot) || !get_float(args[3], &radius) ||
+        !get_float(args[4], &window) || !get_float(args[5], &lateral) ||
+        !get_float(args[6], &max_rms)) {
+        Py_RETURN_NONE;
+    }
+    Py_ssize_t n = PyList_GET_SIZE(seq);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (!PyComplex_CheckExact(PyList_GET_ITEM(seq, i))) {
+            Py_RETURN_NONE;
+        }
+    }
+    if (max_rms < 0.0) {
+        return Py_BuildValue("(idd)", 0, 0.0, 0.0);
+    }
+    cplx stack_buf[2 * STACK_TERMS];
+    cplx *left = stack_buf;
+    if (n > STACK_TERMS) {
+        left = (cplx *)PyMem_Malloc(2 * (size_t)n * sizeof(cplx));
+        if (left == NULL) {
+            return PyErr_NoMemory();
+        }
+    }
+    cplx *right = left + (n > STACK_TERMS ? n : STACK_TERMS);
+    Py_ssize_t n_left = 0, n_right = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        cplx p;
+        get_complex(PyList_GET_ITEM(seq, i), &p);
+        cplx q = c_prod(c_diff(p, centre), rot);
+        if (q.real <= -radius || q.real >= window) {
+            continue;
+        }
+        if (0.0 < q.imag && q.imag < lateral) {
+            left[n_left++] = q;
+        } else if (-lateral < q.imag && q.imag < 0.0) {
+            right[n_right++] = q;
+        }
+    }
+    double m_left = 0.0, b_left = 0.0, m_right = 0.0, b_right = 0.0;
+    int valid = fit_side(left, n_left, max_rms, &m_left, &b_left) &&
+                fit_side(right, n_right, max_rms, &m_right, &b_right);
+    if (left != stack_buf) {
+        PyMem_Free(left);
+    }
+    if (!valid) {
+        return Py_BuildValue("(idd)", 0, 0.0, 0.0);
+    }
+    /* slope = offset = 0.0, then += per side, as the reference. */
+    double slope = (0.0 + m_left) + m_right, offset = (0.0 + b_left) + b_right;
+    return Py_BuildValue("(idd)", 1, 0.5 * slope, 0.5 * offset);
+}
+
 PyDoc_STRVAR(straddled_doc,
              "straddled(points, centre, rot, inner_m, outer_m, reach_m, beyond_m)\n"
              "--\n\n"
@@ -739,7 +843,8 @@ static PyObject *steer(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
     }
     double theta = relative_angle(f_x, f_y, phi);
     double theta_obs = wrap(phi - theta);
-    int fresh = side == 0;
+    /* A new side, or the first engaged tick after a free one (f = (0, 0)). */
+    int fresh = side == 0 || (f_r_prev == 0.0 && f_phi_prev == 0.0);
     if (side == 0 || (double)side * theta < -side_switch) {
         if (!has_goal) { /* choose_side */
             side = theta >= 0.0 ? 1 : -1;
@@ -1192,6 +1297,7 @@ static PyMethodDef methods[] = {
     {"corridor_window", (PyCFunction)(void (*)(void))corridor_window, METH_FASTCALL,
      corridor_window_doc},
     {"straddled", (PyCFunction)(void (*)(void))straddled, METH_FASTCALL, straddled_doc},
+    {"fit_walls", (PyCFunction)(void (*)(void))fit_walls, METH_FASTCALL, fit_walls_doc},
     {"steer", (PyCFunction)(void (*)(void))steer, METH_FASTCALL, steer_doc},
     {"goal_step", (PyCFunction)(void (*)(void))goal_step, METH_FASTCALL, goal_step_doc},
     {"motion_step", (PyCFunction)(void (*)(void))motion_step, METH_FASTCALL, motion_step_doc},

@@ -45,6 +45,16 @@ def corridor_window(
     min_d: float,
     /,
 ) -> tuple[list[float], list[float]] | None: ...
+def fit_walls(
+    points: list[complex],
+    centre: complex,
+    rot: complex,
+    radius_m: float,
+    window_m: float,
+    lateral_m: float,
+    max_rms_m: float,
+    /,
+) -> tuple[int, float, float] | None: ...
 def straddled(
     points: list[complex],
     centre: complex,

@@ -83,6 +83,11 @@ class AvoidanceParams:
     centre_deadband_m: float = 0.0  # |imbalance| below this does not steer (soft threshold)
     corridor_ahead_m: float = 0.3
     centre_window_m: float = 0.8
+    # The walls of a corridor fitted as straight lines (least squares per side over the
+    # window); a fit whose rms residual is below this steers the centring toward the centre
+    # line ``corridor_lookahead_m`` ahead, else the window means do (< 0: never fitted).
+    corridor_fit_rms_m: float = 0.04
+    corridor_lookahead_m: float = 0.5
     floor_bias_rad: float = math.radians(35.0)  # β at contact
     min_distance_m: float = 0.01  # d floor in 1/d² (a touching sensor reads 0)
     memory_ticks: int = 8  # how many past ticks of points are kept
@@ -123,7 +128,8 @@ class AvoidanceOutput(NamedTuple):
     ``d_ahead_m`` the nearest point in the swept path ahead (inf if none); ``force`` |F|;
     ``threat`` in [0, 1] the largest gate weight among the points (how much they are in the
     way), which scales the angle-based weight A; ``dphi_centre`` the corridor-centring turn
-    (a completion: 0 unless obstacles are near on both sides).
+    (a completion: 0 unless obstacles are near on both sides); ``corridor`` whether they are
+    (the arbitration then follows the corridor rather than the goal).
     """
 
     engaged: bool
@@ -135,6 +141,7 @@ class AvoidanceOutput(NamedTuple):
     side: int
     threat: float = 0.0
     dphi_centre: float = 0.0
+    corridor: bool = False
 
 
 def sensed_points(
@@ -213,10 +220,12 @@ def repulsive_force(terms: Sequence[complex]) -> tuple[float, float]:
     """Eq. 11 summed: F = Σ −k/d² r̂ over the points, from their terms (:func:`repulsion`, 0 for
     a point that does not push). Returns (F_x, F_y).
 
-    The terms are added in the order of the vectorised form this replaced (numpy's ``dot``,
-    i.e. OpenBLAS's strided ``ddot``: two accumulators taking pairs of terms four at a time,
-    the tail on the first) so that the sum is the same to the last bit; complex addition adds
-    the components separately, so x and y are summed in one pass.
+    The terms are added in the order of the vectorised form this replaced (numpy's ``dot``
+    where it was recorded, i.e. OpenBLAS's plain strided ``ddot``: two accumulators taking
+    pairs of terms four at a time, the tail on the first) so that the sum is the same to the
+    last bit; complex addition adds the components separately, so x and y are summed in one
+    pass. The order is fixed here: numpy's ``dot`` itself is not (OpenBLAS picks its kernel
+    by CPU, and an FMA kernel rounds differently).
     """
     n4 = len(terms) & -4
     first = second = 0j
@@ -356,6 +365,90 @@ def corridor_window(
             elif q.imag < 0.0:
                 right.append(d)
     return left, right
+
+
+#: What :func:`fit_walls` finds: (valid, slope, offset); valid is 1 when the walls on both
+#: sides fit straight lines, slope dy_r/dx_r and offset (y_r at x_r = 0) of their mid-line.
+WallFit = tuple[int, float, float]
+
+
+def fit_walls(  # noqa: PLR0917 - called with the kernel's positional arguments
+    points: Sequence[complex],
+    centre: complex,
+    rot: complex,
+    radius_m: float,
+    window_m: float,
+    lateral_m: float,
+    max_rms_m: float,
+) -> WallFit:
+    """The corridor's walls as two straight lines, the pure-Python reference (the kernel's
+    ``fit_walls`` does the same IEEE operations in the same order).
+
+    The points with −radius < x_r < ``window_m`` and 0 < |y_r| < ``lateral_m`` (robot frame,
+    ``(p − centre) * rot`` = x_r + i y_r as in :func:`scan_points`) are split by side and each
+    side fitted by least squares y_r = b + m·x_r. Valid when each side has at least 3 points
+    spread along x_r and an rms residual at most ``max_rms_m`` (< 0: never valid); then the
+    mid-line's slope (m_left + m_right)/2 and offset (b_left + b_right)/2."""
+    if max_rms_m < 0.0:
+        return 0, 0.0, 0.0
+    left: list[complex] = []
+    right: list[complex] = []
+    for p in points:
+        q = (p - centre) * rot
+        x_r, y_r = q.real, q.imag
+        if x_r <= -radius_m or x_r >= window_m:
+            continue
+        if 0.0 < y_r < lateral_m:
+            left.append(q)
+        elif -lateral_m < y_r < 0.0:
+            right.append(q)
+    slope = offset = 0.0
+    for side in (left, right):
+        n = len(side)
+        if n < 3:
+            return 0, 0.0, 0.0
+        sum_x = sum_y = 0.0
+        for q in side:
+            sum_x += q.real
+            sum_y += q.imag
+        mean_x, mean_y = sum_x / n, sum_y / n
+        s_xx = s_xy = 0.0
+        for q in side:
+            dx = q.real - mean_x
+            s_xx += dx * dx
+            s_xy += dx * (q.imag - mean_y)
+        if not s_xx >= 1e-4:  # all at one x_r (or NaN): no line to fit
+            return 0, 0.0, 0.0
+        m = s_xy / s_xx
+        b = mean_y - m * mean_x
+        squares = 0.0
+        for q in side:
+            r = q.imag - b - m * q.real
+            squares += r * r
+        if not squares <= max_rms_m * max_rms_m * n:  # rms above max_rms_m (or NaN): no wall
+            return 0, 0.0, 0.0
+        slope += m
+        offset += b
+    return 1, 0.5 * slope, 0.5 * offset
+
+
+def corridor_fit(
+    points: Sequence[complex],
+    centre: complex,
+    rot: complex,
+    *,
+    radius_m: float,
+    window_m: float,
+    lateral_m: float,
+    max_rms_m: float,
+) -> tuple[float, float] | None:
+    """:func:`fit_walls` (the kernel's when built): (slope, offset) of the mid-line between
+    the corridor's walls, or None when they are not two straight lines."""
+    args = (points, centre, rot, radius_m, window_m, lateral_m, max_rms_m)
+    kernel = compiled.KERNEL
+    found: WallFit | None = None if kernel is None else kernel.fit_walls(*args)
+    valid, slope, offset = found or fit_walls(*args)
+    return (slope, offset) if valid else None
 
 
 def straddled(
@@ -504,7 +597,11 @@ def steer(  # noqa: PLR0917 - called with the kernel's positional arguments
     (``_l1_kernel.c``) does the same IEEE operations in the same order."""
     magnitude, theta, _, _ = decompose_force(f_x, f_y, phi)
     theta_obs = wrap_angle(phi - theta)
-    fresh = side == 0  # eq. 16 memory restarts with each engagement
+    # Eq. 16's memory restarts with each engagement: a new side, or the first engaged tick
+    # after a free one (its rest state holds f = (0, 0), never a unit force). Reading the
+    # zeroed memory as last tick's force gave a spurious rate and a kick toward the obstacle
+    # on every re-engagement (measured in the 1.75 D corridor, 2026-12-18).
+    fresh = side == 0 or (f_r_prev == 0.0 and f_phi_prev == 0.0)
     if side == 0 or side * theta < -side_switch_rad:
         # New engagement, or the obstacle now lies clearly on the other side than the one
         # latched (a different obstacle): choose again. The dead band is the anti-dither.
@@ -571,7 +668,10 @@ def avoidance_step(
       centre (x_r > −radius/4);
     - ``d_ahead_m`` is the nearest point ahead within |y_r| < radius + margin/2;
     - points beside the robot (|x_r| < radius) nearer than ``centre_m`` on both sides make a
-      corridor (completion 3, see the module docstring and docs/controller.md);
+      corridor (completion 3, see the module docstring and docs/controller.md): the narrow
+      path is used, only gates nearer than ``corridor_ahead_m`` count (scaled linearly to 0
+      there), and ``dphi_centre`` steers toward the mid-line (:func:`corridor_fit`, or the
+      sides' imbalance when the walls are not straight);
     - L1 engages when some gate is positive or some point is near; the force (eq. 11) is then
       summed over every point ahead within ``influence_m``.
     """
@@ -610,45 +710,65 @@ def avoidance_step(
     args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, outside)
     limits = (influence, span, floor_m, min_d, centre_m, close, beyond, neg_k)
     d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits)
+    # A corridor (completion 3): points near on both sides beside the robot.
+    corridor = max(d_left, d_right) < centre_m
     narrow = radius_m + params.passage_margin_m
     if gates and narrow < half:
         inner = narrow + fade * (1.0 + 1e-6)
         reach = radius_m + influence
-        if straddled(
+        if corridor or straddled(
             points, centre, rot, inner_m=inner, outer_m=outside, reach_m=reach, beyond_m=beyond
         ):
-            # A passage the wide path would not enter but the narrow one clears: thread it.
+            # A passage the wide path would not enter but the narrow one clears (a corridor
+            # is one along its length): thread it.
             lane, half = radius_m + 0.5 * params.passage_margin_m, narrow
             args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, inner)
             d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits)
     near = d_near < math.inf
     floor = min(1.0, (floor_m - d_near) / (floor_m - params.floor_full_m)) if near else 0.0
     dphi_centre = 0.0
-    if max(d_left, d_right) < centre_m:
-        # A corridor: steer toward its middle and along it (the mean distance of each side's
-        # points in a window ahead also sees the heading error), and the walls no longer count
-        # as "near".
-        imbalance = d_left - d_right
-        left, right = corridor_window(points, pose, radius_m=radius_m, params=params)
-        if left and right:
-            imbalance += pairwise_sum(left) / len(left) - pairwise_sum(right) / len(right)
-        # Soft threshold: continuous, but a nearly centred robot is not nudged each tick.
-        imbalance = math.copysign(max(0.0, abs(imbalance) - params.centre_deadband_m), imbalance)
-        dphi_centre = min(
-            max(params.centre_gain_per_m * imbalance, -params.centre_max_rad),
-            params.centre_max_rad,
+    if corridor:
+        # Steer toward the corridor's middle and along it, and the walls no longer count as
+        # "near". With both walls straight (fitted), aim at the mid-line a lookahead ahead;
+        # else from the imbalance of the sides (the mean distance of each side's points in a
+        # window ahead also sees the heading error).
+        fit = corridor_fit(
+            points,
+            centre,
+            rot,
+            radius_m=radius_m,
+            window_m=params.centre_window_m,
+            lateral_m=radius_m + 2.0 * centre_m,
+            max_rms_m=params.corridor_fit_rms_m,
         )
+        if fit is not None:
+            slope, offset = fit
+            look = params.corridor_lookahead_m
+            aim = math.atan2(offset + slope * look, look)
+        else:
+            imbalance = d_left - d_right
+            left, right = corridor_window(points, pose, radius_m=radius_m, params=params)
+            if left and right:
+                imbalance += pairwise_sum(left) / len(left) - pairwise_sum(right) / len(right)
+            # Soft threshold: continuous, but a nearly centred robot is not nudged each tick.
+            imbalance = math.copysign(
+                max(0.0, abs(imbalance) - params.centre_deadband_m), imbalance
+            )
+            aim = params.centre_gain_per_m * imbalance
+        dphi_centre = min(max(aim, -params.centre_max_rad), params.centre_max_rad)
         floor, near = 0.0, False
         # Wall points ahead are "in the way" only because of the heading error that centring
-        # corrects; in a corridor only what is close ahead steers.
-        gates = [g for g in gates if g[0] < params.corridor_ahead_m]
+        # corrects; in a corridor only what is close ahead steers, its gate falling linearly
+        # to 0 at corridor_ahead_m (a cut there made A flick between 0 and 1 each tick).
+        ahead = params.corridor_ahead_m
+        gates = [(d, g * (ahead - d) / ahead) for d, g in gates if d < ahead]
     # The gates decide *whether* L1 acts (and A); the direction of the force is the paper's
     # eq. 11 over every point ahead within reach, so that a wall's normal comes from its
     # nearest point rather than from where the swept path meets it.
     if not ((gates or near) and force is not None):
         free = state.free_ticks + 1
         side = 0 if free >= params.side_release_ticks else state.side
-        out = AvoidanceOutput(False, 0.0, 0.0, 0.0, d_ahead, 0.0, side, 0.0, dphi_centre)
+        out = AvoidanceOutput(False, 0.0, 0.0, 0.0, d_ahead, 0.0, side, 0.0, dphi_centre, corridor)
         # Positional (the fields in order; keywords cost ~1.5 µs more per tick): no memory of
         # eq. 16, the side, the free ticks, the point memory, its ring size and slot, tracks.
         rest = AvoidanceState(
@@ -671,5 +791,5 @@ def avoidance_step(
     )
     threat = max([g for _, g in gates]) if gates else 0.0
     return new_state, AvoidanceOutput(
-        True, theta, dphi, floor, d_ahead, magnitude, side, threat, dphi_centre
+        True, theta, dphi, floor, d_ahead, magnitude, side, threat, dphi_centre, corridor
     )

@@ -358,6 +358,70 @@ def test_corridor_window_is_the_reference(
     assert_same(window_on(kernel), window_on(None))
 
 
+@st.composite
+def corridors(draw: st.DrawFn) -> tuple[list[complex], complex, complex]:
+    """Points on two noisy walls of a corridor around a robot, at any pose: the fit's valid
+    path (the random scenes rarely put 3 points on each side in the window)."""
+    x, y = draw(st.floats(-5.0, 5.0)), draw(st.floats(-5.0, 5.0))
+    phi = draw(st.floats(-4.0, 4.0))
+    axis = phi + draw(st.floats(-0.3, 0.3))
+    half = draw(st.floats(0.2, 0.5))
+    noise = st.floats(-0.03, 0.03) | st.just(0.0)
+    along = draw(st.lists(st.floats(-0.3, 1.0), min_size=2, max_size=20))
+    unit = complex(math.cos(axis), math.sin(axis))
+    points = [
+        complex(x, y) + unit * complex(a, side * half + draw(noise))
+        for a in along
+        for side in (1.0, -1.0)
+    ]
+    rot = complex(math.cos(phi), -math.sin(phi))
+    return points, complex(x, y), rot
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    scene=scenes() | corridors(),
+    radius=st.just(0.2) | threshold | value,
+    window=st.just(0.8) | threshold | value,
+    lateral=st.just(0.8) | threshold | value,
+    max_rms=st.just(0.04) | st.floats(-0.1, 0.1) | threshold | value,
+)
+def test_fit_walls_is_the_reference(
+    kernel: ModuleType,
+    *,
+    scene: tuple[list[complex], complex, complex],
+    radius: float,
+    window: float,
+    lateral: float,
+    max_rms: float,
+) -> None:
+    points, centre, rot = scene
+    args = (points, centre, rot, radius, window, lateral, max_rms)
+    assert_same(lambda: kernel.fit_walls(*args), lambda: l1.fit_walls(*args))
+
+
+def test_fit_walls_fits_a_corridor_as_the_reference_does(kernel: ModuleType) -> None:
+    walls = [complex(0.05 * k, side * 0.35) for k in range(-3, 16) for side in (1.0, -1.0)]
+    args = (walls, 0.01j, 1 + 0j, 0.2, 0.8, 0.8, 0.04)
+    found = kernel.fit_walls(*args)
+    assert found is not None and found[0] == 1 and same(found, l1.fit_walls(*args))
+    with running(kernel):
+        assert l1.corridor_fit(
+            walls, 0.01j, 1 + 0j, radius_m=0.2, window_m=0.8, lateral_m=0.8, max_rms_m=0.04
+        ) == pytest.approx((0.0, -0.01))
+    many = walls * 20  # more points than the kernel keeps on its stack
+    assert same(kernel.fit_walls(many, *args[1:]), l1.fit_walls(many, *args[1:]))
+
+
+def test_fit_walls_declines_inputs_it_does_not_reproduce(kernel: ModuleType) -> None:
+    args = ([1 + 0.3j, 1 - 0.3j], 0j, 1 + 0j, 0.2, 0.8, 0.8, 0.04)
+    assert kernel.fit_walls(*args) is not None
+    assert kernel.fit_walls((1 + 0.3j,), *args[1:]) is None  # a tuple, not a list
+    assert kernel.fit_walls([1 + 0.3j, None], *args[1:]) is None
+    assert kernel.fit_walls(args[0], 0, *args[2:]) is None
+    assert kernel.fit_walls(*args[:-1], np.float64(0.04)) is None
+
+
 def reference_straddled(*args: Any, **kwargs: Any) -> bool:
     with running(None):
         return l1.straddled(*args, **kwargs)
@@ -590,7 +654,9 @@ side_of = st.sampled_from([-1, 0, 1])
     force=st.tuples(value, value) | st.tuples(st.floats(-50.0, 50.0), st.floats(-50.0, 50.0)),
     phi=angle,
     side=side_of,
-    memory=st.tuples(value, value, value, value) | st.tuples(*[st.floats(-2.0, 2.0)] * 4),
+    memory=st.tuples(value, value, value, value)
+    | st.tuples(*[st.floats(-2.0, 2.0)] * 4)
+    | st.tuples(value, value, st.sampled_from([0.0, -0.0]), st.sampled_from([0.0, -0.0])),
     bearing=st.none() | angle,
     floor=st.floats(0.0, 1.0) | SPECIAL,
     bias=st.just(math.radians(35.0)) | threshold | value,

@@ -109,24 +109,36 @@ def test_eq11_repulsion_points_away_from_the_obstacle() -> None:
 @settings(max_examples=100, deadline=None)
 @given(st.data())
 def test_eq11_sums_in_the_order_of_the_vectorised_form(data: st.DataObject) -> None:
-    # The scalar sum must equal numpy's dot over (P, 2) points to the bit (bench JSON identity).
+    # The order of OpenBLAS's plain ddot, which numpy's dot used where the vectorised form was
+    # recorded (bench JSON identity): two accumulators, term i on (i // 2) % 2, pairs (i, i+2)
+    # added first, the tail (beyond the last multiple of 4) on the first. Written out by index
+    # here, not compared with np.dot: OpenBLAS picks its kernel by CPU, and an FMA kernel
+    # rounds differently (seen on a Haswell-class box, 2026-12-18).
     count = data.draw(st.integers(1, 150))
     coords = st.floats(-3.0, 3.0).filter(lambda v: v == 0.0 or abs(v) > 1e-3)  # no overflow
-    rel = np.array(data.draw(st.lists(st.tuples(coords, coords), min_size=count, max_size=count)))
-    d = np.array(data.draw(st.lists(st.floats(0.01, 2.0), min_size=count, max_size=count)))
-    weight = np.array(
-        data.draw(st.lists(st.sampled_from([0.0, 1.0]), min_size=count, max_size=count))
-    )
-    norm = np.hypot(rel[:, 0], rel[:, 1])
-    scale = -weight * 1.5 / (d * d) / np.where(norm > 0.0, norm, 1.0)
-    want = (float(np.dot(scale, rel[:, 0])), float(np.dot(scale, rel[:, 1])))
+    rel = data.draw(st.lists(st.tuples(coords, coords), min_size=count, max_size=count))
+    d = data.draw(st.lists(st.floats(0.01, 2.0), min_size=count, max_size=count))
+    pushes = data.draw(st.lists(st.booleans(), min_size=count, max_size=count))
     terms = [
-        l1_avoidance.repulsion(complex(*rel[i]), float(d[i]), float(norm[i]), k_rep=1.5)
-        if weight[i] > 0.0
-        else 0j
-        for i in range(count)
+        l1_avoidance.repulsion(complex(*r), di, math.hypot(*r), k_rep=1.5) if p else 0j
+        for r, di, p in zip(rel, d, pushes, strict=True)
+        if math.hypot(*r) > 0.0 or not p
     ]
+    n4 = len(terms) - len(terms) % 4
+    acc = [[0.0, 0.0], [0.0, 0.0]]  # (x, y) of the two accumulators
+    for j in range(0, n4, 4):
+        for k in (0, 1):
+            pair = terms[j + k] + terms[j + k + 2]
+            acc[k][0] += pair.real
+            acc[k][1] += pair.imag
+    for t in terms[n4:]:
+        acc[0][0] += t.real
+        acc[0][1] += t.imag
+    want = (acc[0][0] + acc[1][0], acc[0][1] + acc[1][1])
     assert l1_avoidance.repulsive_force(terms) == want
+    exact = (math.fsum(t.real for t in terms), math.fsum(t.imag for t in terms))
+    scale = sum(abs(t.real) + abs(t.imag) for t in terms)
+    assert want == pytest.approx(exact, abs=1e-12 * scale + 1e-300)
 
 
 @given(st.lists(st.floats(0.0, 3.0), max_size=300))
@@ -289,6 +301,120 @@ def test_the_clearance_floor_depth_is_linear_from_floor_m_to_floor_full_m() -> N
     assert out.engaged and out.threat == 0.0
     assert arbitration.obstacle_weight(out.theta, threat=out.threat, floor=out.floor) == 1.0
     assert out.dphi < 0.0
+
+
+def _walls(heading_error: float, offset: float, half_width: float = 0.35) -> list[complex]:
+    """Points every 5 cm along the two walls of a straight corridor along x (y = ±half_width),
+    seen from a robot at (0, offset) heading ``heading_error`` off the corridor's axis; in the
+    robot's frame (pose (0, 0, 0))."""
+    rot = complex(math.cos(heading_error), -math.sin(heading_error))
+    return [
+        (complex(0.05 * k, side * half_width) - 1j * offset) * rot
+        for k in range(-6, 20)
+        for side in (1.0, -1.0)
+    ]
+
+
+def _fit(points: list[complex]) -> tuple[float, float] | None:
+    return l1_avoidance.corridor_fit(
+        points, 0j, 1 + 0j, radius_m=0.2, window_m=0.8, lateral_m=0.8, max_rms_m=0.04
+    )
+
+
+@pytest.mark.parametrize(("heading_error", "offset"), [(0.0, 0.0), (0.1, 0.05), (-0.2, -0.08)])
+def test_the_corridor_fit_finds_the_mid_line(heading_error: float, offset: float) -> None:
+    fit = _fit(_walls(heading_error, offset))
+    assert fit is not None
+    slope, mid = fit
+    # The axis lies heading_error to the right of a robot turned left by it: slope −tan.
+    assert slope == pytest.approx(-math.tan(heading_error), abs=1e-9)
+    # The mid-line passes y = 0 of the corridor, i.e. −offset from the robot, across.
+    assert mid == pytest.approx(-offset / math.cos(heading_error), abs=1e-9)
+
+
+def test_the_corridor_fit_refuses_what_is_not_two_straight_walls() -> None:
+    walls = _walls(0.0, 0.0)
+    left_only = [p for p in walls if p.imag > 0.0]
+    assert _fit(left_only) is None
+    assert _fit(walls[:4]) is None  # fewer than 3 points a side in the window
+    corner = walls + [complex(0.5, 0.35 + 0.05 * k) for k in range(1, 9)]  # a wall turning away
+    assert _fit(corner) is None
+    assert (
+        l1_avoidance.corridor_fit(
+            walls, 0j, 1 + 0j, radius_m=0.2, window_m=0.8, lateral_m=0.8, max_rms_m=-1.0
+        )
+        is None
+    )
+
+
+def _corridor_tick(heading_error: float, offset: float) -> l1_avoidance.AvoidanceOutput:
+    _, out = l1_avoidance.avoidance_step(
+        l1_avoidance.AvoidanceState(),
+        ring=_walls(heading_error, offset),
+        pose=(0.0, 0.0, 0.0),
+        radius_m=0.2,
+        goal_bearing_rad=0.8,
+        goal_distance_m=None,
+        dt_s=DT,
+        params=l1_avoidance.AvoidanceParams(),
+    )
+    return out
+
+
+def test_in_a_corridor_the_robot_steers_to_the_mid_line_not_away_from_the_walls() -> None:
+    centred = _corridor_tick(0.0, 0.0)
+    assert centred.corridor and not centred.engaged and centred.dphi_centre == pytest.approx(0.0)
+    # Turned left, or left of the middle: turn right (and symmetrically).
+    assert _corridor_tick(0.1, 0.0).dphi_centre < -0.05
+    assert _corridor_tick(0.0, 0.05).dphi_centre < -0.05
+    assert _corridor_tick(-0.1, -0.05).dphi_centre > 0.1
+    # Outside a corridor there is no centring.
+    open_side = [p for p in _walls(0.0, 0.0) if p.imag < 0.0]
+    _, out = l1_avoidance.avoidance_step(
+        l1_avoidance.AvoidanceState(),
+        ring=open_side,
+        pose=(0.0, 0.0, 0.0),
+        radius_m=0.2,
+        goal_bearing_rad=0.8,
+        goal_distance_m=None,
+        dt_s=DT,
+        params=l1_avoidance.AvoidanceParams(),
+    )
+    assert not out.corridor and out.dphi_centre == 0.0
+
+
+def test_a_corridor_gate_grows_continuously_as_an_obstacle_ahead_comes_nearer() -> None:
+    # An obstacle in the corridor, on the axis: its weight rises from 0 at corridor_ahead_m.
+    threats = []
+    for d in (0.29, 0.2, 0.1):
+        _, out = l1_avoidance.avoidance_step(
+            l1_avoidance.AvoidanceState(),
+            ring=[*_walls(0.0, 0.0), complex(0.2 + d, 0.0)],
+            pose=(0.0, 0.0, 0.0),
+            radius_m=0.2,
+            goal_bearing_rad=0.0,
+            goal_distance_m=None,
+            dt_s=DT,
+            params=l1_avoidance.AvoidanceParams(),
+        )
+        assert out.corridor and out.engaged
+        threats.append(out.threat)
+    assert threats == pytest.approx([(0.3 - d) / 0.3 for d in (0.29, 0.2, 0.1)])
+
+
+def test_eq16_restarts_when_l1_engages_again_after_a_free_tick() -> None:
+    # An obstacle ahead-left (θ < 0), the side latched to keep it on the left (s = −1); the
+    # tick before was free, so its rest state holds f = (0, 0) and e = 0 (AvoidanceState).
+    theta_obs = 0.5
+    f_x, f_y = -math.cos(theta_obs), -math.sin(theta_obs)  # −F points at the obstacle
+    limits = (1.0, 0.0, 0.6, 0.35, DT, 4.0, 4.0, 2.0)  # goal bearing, floor, β, switch, gains
+    free = l1_avoidance.steer(f_x, f_y, 0.0, -1, 0.0, 0.0, 0.0, 0.0, *limits)
+    assert free[2] == -1  # the latched side is kept (a new one would be +1, toward the goal)
+    assert free[3:5] == pytest.approx(l1_avoidance.force_errors(free[1], -math.pi / 2))
+    # The first step from rest turns away from the obstacle (right). Read as last tick's
+    # force, the zeroed memory turned the robot toward it (Δφ ≈ +0.34 here).
+    assert free[-1] < 0.0
+    assert l1_avoidance.steer(f_x, f_y, 0.0, -1, 0.0, 0.0, 1e-300, 0.0, *limits)[-1] > 0.0
 
 
 def test_the_passing_side_is_the_one_toward_the_goal() -> None:

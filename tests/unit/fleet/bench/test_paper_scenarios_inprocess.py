@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from zenfleet.bench.metrics import agent_metrics
@@ -63,3 +64,20 @@ def test_the_u_trap_never_collides() -> None:
         (m,) = agent_metrics(run_in_process(utrap(seed), controller="paper"), shortest=_no_shortest)
         assert m.contacts == 0
         assert m.success or m.final_status == "blocked"
+
+
+@pytest.mark.parametrize("width_d", [1.75, 1.5])
+def test_an_l_corridor_is_followed_without_weaving(width_d: float) -> None:
+    from zenfleet.bench.families import corridor
+
+    result = run_in_process(corridor(0, width_d=width_d), controller="paper")
+    (m,) = agent_metrics(result, shortest=_no_shortest)
+    assert m.success and m.contacts == 0, m
+    # Before the corridor completion followed the walls: 30 and 35 turn flips per metre.
+    assert m.oscillation_per_m <= 1.5, m
+    # Along the first leg (x < 4.5 m: in the corridor, the goal ~50° to the left) the goal
+    # does not pull the robot into the wall: eq. 26's Δφ_DTG is 0 there.
+    trace = result.agents["r1"]
+    leg = trace.poses[:-1, 0] < 4.5
+    assert leg.sum() > 100
+    assert np.count_nonzero(trace.arb[leg, 3]) <= 0.05 * leg.sum()
