@@ -83,10 +83,13 @@ class AvoidanceParams:
     centre_deadband_m: float = 0.0  # |imbalance| below this does not steer (soft threshold)
     corridor_ahead_m: float = 0.3
     centre_window_m: float = 0.8
-    # The walls of a corridor fitted as straight lines (least squares per side over the
-    # window); a fit whose rms residual is below this steers the centring toward the centre
-    # line ``corridor_lookahead_m`` ahead, else the window means do (< 0: never fitted).
+    # The walls of a corridor fitted as straight lines (least squares per side, points from
+    # the robot's back to corridor_fit_ahead_m ahead: a longer reach takes in the far wall
+    # at a bend, 0.8 m gave 0.46 flips per m in the 1.75 D corridor, 0.3 m 0.31); a fit whose
+    # rms residual is below corridor_fit_rms_m steers the centring toward the mid-line
+    # corridor_lookahead_m ahead, else the window means do (< 0: never fitted).
     corridor_fit_rms_m: float = 0.04
+    corridor_fit_ahead_m: float = 0.3
     corridor_lookahead_m: float = 0.5
     floor_bias_rad: float = math.radians(35.0)  # β at contact
     min_distance_m: float = 0.01  # d floor in 1/d² (a touching sensor reads 0)
@@ -737,7 +740,7 @@ def avoidance_step(
             centre,
             rot,
             radius_m=radius_m,
-            window_m=params.centre_window_m,
+            window_m=params.corridor_fit_ahead_m,
             lateral_m=radius_m + 2.0 * centre_m,
             max_rms_m=params.corridor_fit_rms_m,
         )
