@@ -134,6 +134,7 @@ enum {
     S_CLOSE,
     S_BEYOND,
     S_NEG_K,
+    S_FADE_PER_M,
     S_NARGS
 };
 
@@ -141,7 +142,7 @@ enum {
 
 PyDoc_STRVAR(scan_doc,
              "scan(points, centre, rot, radius, behind_back, behind, lane, half, fade, outside,"
-             " influence, span, floor_m, min_d, centre_m, close, beyond, neg_k)\n"
+             " influence, span, floor_m, min_d, centre_m, close, beyond, neg_k, fade_per_m)\n"
              "--\n\n"
              "l1_avoidance.scan_points compiled: (d_ahead, d_near, d_left, d_right, gates, force)"
              " bit-identical, or None when an input is not exactly a complex/float.");
@@ -158,7 +159,7 @@ static PyObject *scan(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     }
     cplx centre, rot;
     double radius, behind_back, behind, lane, half, fade, outside, influence, span, floor_m,
-        min_d, centre_m, close, beyond, neg_k;
+        min_d, centre_m, close, beyond, neg_k, fade_per_m;
     if (!get_complex(args[S_CENTRE], &centre) || !get_complex(args[S_ROT], &rot) ||
         !get_float(args[S_RADIUS], &radius) || !get_float(args[S_BEHIND_BACK], &behind_back) ||
         !get_float(args[S_BEHIND], &behind) || !get_float(args[S_LANE], &lane) ||
@@ -167,7 +168,7 @@ static PyObject *scan(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
         !get_float(args[S_SPAN], &span) || !get_float(args[S_FLOOR], &floor_m) ||
         !get_float(args[S_MIN_D], &min_d) || !get_float(args[S_CENTRE_M], &centre_m) ||
         !get_float(args[S_CLOSE], &close) || !get_float(args[S_BEYOND], &beyond) ||
-        !get_float(args[S_NEG_K], &neg_k)) {
+        !get_float(args[S_NEG_K], &neg_k) || !get_float(args[S_FADE_PER_M], &fade_per_m)) {
         Py_RETURN_NONE;
     }
     /* The points and their terms, copied out first (no Python object is touched in the loop) */
@@ -236,12 +237,14 @@ static PyObject *scan(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
                 cplx scale = {f, 0.0};
                 terms[i] = c_prod(scale, rel);
                 pushing = 1;
-                if (a_y < outside && dist <= beyond) {
-                    if (fade == 0.0) {
+                double widen = fade_per_m * x_r;
+                if (a_y < outside + widen && dist <= beyond) {
+                    double width = fade + widen;
+                    if (width == 0.0) {
                         zero_division();
                         goto fail;
                     }
-                    double lateral = 1.0 - (a_y - half) / fade;
+                    double lateral = 1.0 - (a_y - half) / width;
                     if (lateral > 0.0) {
                         if (span == 0.0) {
                             zero_division();

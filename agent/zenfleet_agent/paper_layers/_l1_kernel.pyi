@@ -23,6 +23,7 @@ def scan(
     close: float,
     beyond: float,
     neg_k: float,
+    fade_per_m: float,
     /,
 ) -> (
     tuple[float, float, float, float, list[tuple[float, float]], tuple[float, float] | None] | None

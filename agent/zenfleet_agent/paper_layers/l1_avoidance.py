@@ -69,7 +69,12 @@ class AvoidanceParams:
     D_r_per_s: float = 4.0  # eq. 16
     D_phi_per_s: float = 4.0
     lateral_margin_m: float = 0.1  # the swept path is radius + margin wide on each side
-    lateral_fade_m: float = 0.05  # gate falls linearly to 0 over this much more
+    lateral_fade_m: float = 0.05  # gate falls linearly to 0 over this much more, at the robot
+    # ... widened by this much per metre ahead (x_r): the gate's sensitivity to the heading,
+    # x_r / fade, is then at most 1/0.2 per rad. With a constant 5 cm it was 20 per rad at
+    # 1 m, and A alternated 0.8 / 0.2 tick by tick as the heading swung ±0.04 rad (a period-2
+    # cycle: paper-stationary 13.8 turn flips per m, 1.8 with the widening, 2026-12-18).
+    lateral_fade_per_m: float = 0.2
     near_m: float = 0.5  # full weight ahead up to here
     influence_m: float = 1.3  # no weight ahead beyond here
     floor_m: float = 0.12  # clearance floor
@@ -526,6 +531,7 @@ def scan_points(  # noqa: PLR0917 - called with the kernel's positional argument
     close: float,
     beyond: float,
     neg_k: float,
+    fade_per_m: float,
 ) -> Scan:
     """The per-point loop of :func:`avoidance_step` (its docstring gives the rules), the
     pure-Python reference: ``rel * rot`` = x_r + i y_r of ``rel = p − centre``; the other
@@ -553,8 +559,9 @@ def scan_points(  # noqa: PLR0917 - called with the kernel's positional argument
             if d < influence:
                 terms[i] = neg_k / (d * d) / dist * rel  # repulsion() (dist > 0: x_r > 0)
                 pushing = True
-                if a_y < outside and dist <= beyond:
-                    lateral = 1.0 - (a_y - half) / fade
+                widen = fade_per_m * x_r  # the fade widens ahead (AvoidanceParams)
+                if a_y < outside + widen and dist <= beyond:
+                    lateral = 1.0 - (a_y - half) / (fade + widen)
                     if lateral > 0.0:
                         reach = (influence - d) / span
                         gate = lateral if lateral < 1.0 else 1.0
@@ -663,7 +670,8 @@ def avoidance_step(
 
     - the *swept-path gate* of a point ahead (x_r > 0) is 1 inside the swept path
       (|y_r| < radius + lateral_margin) and nearer than ``near_m``, falling linearly to 0 over
-      ``lateral_fade_m`` beside the path and from ``near_m`` to ``influence_m`` ahead; 0 beyond
+      ``lateral_fade_m`` + ``lateral_fade_per_m``·x_r beside the path (the narrow path: over
+      ``lateral_fade_m``) and from ``near_m`` to ``influence_m`` ahead; 0 beyond
       the goal (plus the radius). ``threat`` is the largest gate. When points lie in the
       margin on both sides but outside a path ``passage_margin_m`` wider than the body (a
       passage: :func:`straddled`), the tick uses that narrower path instead;
@@ -712,7 +720,8 @@ def avoidance_step(
     neg_k = -params.k_rep
     args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, outside)
     limits = (influence, span, floor_m, min_d, centre_m, close, beyond, neg_k)
-    d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits)
+    widening = (params.lateral_fade_per_m,)
+    d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits + widening)
     # A corridor (completion 3): points near on both sides beside the robot.
     corridor = max(d_left, d_right) < centre_m
     narrow = radius_m + params.passage_margin_m
@@ -726,7 +735,10 @@ def avoidance_step(
             # is one along its length): thread it.
             lane, half = radius_m + 0.5 * params.passage_margin_m, narrow
             args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, inner)
-            d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits)
+            # The fade stays at lateral_fade_m here: widened ahead it would take in the very
+            # edges the narrow path threads (and a corridor's walls, which centring handles).
+            widening = (0.0,)
+            d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits + widening)
     near = d_near < math.inf
     floor = min(1.0, (floor_m - d_near) / (floor_m - params.floor_full_m)) if near else 0.0
     dphi_centre = 0.0

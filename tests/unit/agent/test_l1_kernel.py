@@ -173,6 +173,7 @@ def typical_limits(radius: float, goal_m: float | None) -> tuple[float, ...]:
         max(p.floor_m, p.centre_m),
         math.inf if goal_m is None else goal_m + radius,
         -p.k_rep,
+        p.lateral_fade_per_m,
     )
 
 
@@ -194,7 +195,7 @@ def test_scan_is_the_reference_loop_with_the_default_thresholds(
 
 
 @settings(max_examples=400, deadline=None)
-@given(scene=scenes(), limits=st.lists(threshold | value, min_size=15, max_size=15))
+@given(scene=scenes(), limits=st.lists(threshold | value, min_size=16, max_size=16))
 def test_scan_is_the_reference_loop_with_any_thresholds(
     kernel: ModuleType, scene: tuple[list[complex], complex, complex], limits: list[float]
 ) -> None:
@@ -207,7 +208,7 @@ def test_scan_is_the_reference_loop_with_any_thresholds(
 @settings(max_examples=300, deadline=None)
 @given(
     scene=scenes(),
-    changes=st.dictionaries(st.integers(0, 14), threshold | value, max_size=4),
+    changes=st.dictionaries(st.integers(0, 15), threshold | value, max_size=4),
 )
 def test_scan_is_the_reference_loop_with_some_thresholds_changed(
     kernel: ModuleType, scene: tuple[list[complex], complex, complex], changes: dict[int, float]
@@ -218,14 +219,15 @@ def test_scan_is_the_reference_loop_with_some_thresholds_changed(
     assert_same(lambda: kernel.scan(*args), lambda: l1.scan_points(*args))
 
 
-# Positions in typical_limits: fade, span, the distance floor.
-FADE, SPAN, MIN_D = 5, 8, 10
+# Positions in typical_limits: fade, outside, span, the distance floor, the fade's widening.
+FADE, OUTSIDE, SPAN, MIN_D, WIDEN = 5, 6, 8, 10, 15
 
 
 @pytest.mark.parametrize(
     ("changes", "point"),
     [
-        ({FADE: 0.0}, 1.0 + 0.21j),  # beside the lane: the fade divides
+        ({FADE: 0.0, WIDEN: 0.0}, 1.0 + 0.21j),  # beside the lane: the fade divides
+        ({FADE: 0.2, WIDEN: -0.2, OUTSIDE: 1.0}, 1.0 + 0.21j),  # widened to 0 at x_r = 1
         ({SPAN: 0.0}, 1.0 + 0.0j),  # ahead within reach: the span divides
         ({MIN_D: 0.0}, 0.2 + 0.0j),  # on the rim with no floor: 1/d² with d = 0
         ({MIN_D: 1e-170}, 0.2 + 0.0j),  # d² underflows to 0

@@ -227,8 +227,9 @@ def test_an_obstacle_abeam_gives_a_0() -> None:
 
 def _floor(distance_from_rim_m: float, **params: float) -> l1_avoidance.AvoidanceOutput:
     # A point 69° off the heading: ahead (it pushes) and, from 0.1 m out, beside a swept
-    # path 2 cm wider than the body (no gate), so only the clearance floor can engage L1.
-    params = {"lateral_margin_m": 0.02, **params}
+    # path 2 cm wider than the body and its constant fade (no gate), so only the clearance
+    # floor can engage L1.
+    params = {"lateral_margin_m": 0.02, "lateral_fade_per_m": 0.0, **params}
     _, out = l1_avoidance.avoidance_step(
         l1_avoidance.AvoidanceState(),
         ring=_obstacle_at(1.2, 0.2 + distance_from_rim_m),
@@ -267,6 +268,31 @@ def test_the_wide_swept_path_keeps_a_berth_but_threads_a_passage_the_narrow_one_
     assert _passage([left, right], passage_margin_m=0.1).engaged
     # Something in the narrow path still counts inside a passage.
     assert _passage([left, right, complex(0.6, 0.05)]).engaged
+
+
+def test_the_fade_beside_the_path_widens_ahead_so_the_gate_is_gentle_in_the_heading() -> None:
+    # A point 1 m ahead, 0.36 m off the axis: 6 cm beyond the swept path (0.2 + 0.1 m).
+    def threat(heading: float, **params: float) -> float:
+        _, out = l1_avoidance.avoidance_step(
+            l1_avoidance.AvoidanceState(),
+            ring=[complex(1.0, 0.36)],
+            pose=(0.0, 0.0, heading),
+            radius_m=0.2,
+            goal_bearing_rad=0.0,
+            goal_distance_m=None,
+            dt_s=DT,
+            params=l1_avoidance.AvoidanceParams(floor_m=0.0, **params),
+        )
+        return out.threat
+
+    # The fade is 0.05 + 0.2 m there: the gate is (1 − 0.06/0.25)·reach, reach (1.3 − d)/0.8.
+    d = abs(complex(1.0, 0.36)) - 0.2
+    assert threat(0.0) == pytest.approx(0.76 * (1.3 - d) / 0.8)
+    assert threat(0.0, lateral_fade_per_m=0.0) == 0.0  # the constant 5 cm fade: outside
+    # Turning toward the point by 0.04 rad raises the gate by at most 0.04 / 0.2 (plus the
+    # reach term's drift): with the constant fade it jumped from 0 to 0.6 of its reach.
+    assert threat(0.04) - threat(0.0) < 0.04 / 0.2
+    assert threat(0.04, lateral_fade_per_m=0.0) > 0.5 * (1.3 - d) / 0.8
 
 
 def test_straddled_needs_passage_edges_ahead_on_both_sides_within_reach() -> None:
