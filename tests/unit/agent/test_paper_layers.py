@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
@@ -195,20 +196,31 @@ def _obstacle_at(bearing_rad: float, distance_m: float) -> list[complex | None]:
     return [complex(distance_m * math.cos(bearing_rad), distance_m * math.sin(bearing_rad))]
 
 
-def _oa(
-    bearing: float, distance: float = 0.6, goal_bearing: float | None = 0.0
+def _l1_tick(
+    ring: Sequence[complex | None],
+    *,
+    heading: float = 0.0,
+    goal_bearing: float | None = 0.0,
+    **params: float,
 ) -> l1_avoidance.AvoidanceOutput:
+    """One L1 tick from rest of a robot of radius 0.2 m at (0, 0) heading ``heading``."""
     _, out = l1_avoidance.avoidance_step(
         l1_avoidance.AvoidanceState(),
-        ring=_obstacle_at(bearing, distance),
-        pose=(0.0, 0.0, 0.0),
+        ring=ring,
+        pose=(0.0, 0.0, heading),
         radius_m=0.2,
         goal_bearing_rad=goal_bearing,
         goal_distance_m=None,
         dt_s=DT,
-        params=l1_avoidance.AvoidanceParams(),
+        params=l1_avoidance.AvoidanceParams(**params),
     )
     return out
+
+
+def _oa(
+    bearing: float, distance: float = 0.6, goal_bearing: float | None = 0.0
+) -> l1_avoidance.AvoidanceOutput:
+    return _l1_tick(_obstacle_at(bearing, distance), goal_bearing=goal_bearing)
 
 
 def test_an_obstacle_dead_ahead_gives_a_1_and_turns_the_robot_away() -> None:
@@ -230,31 +242,11 @@ def _floor(distance_from_rim_m: float, **params: float) -> l1_avoidance.Avoidanc
     # path 2 cm wider than the body and its constant fade (no gate), so only the clearance
     # floor can engage L1.
     params = {"lateral_margin_m": 0.02, "lateral_fade_per_m": 0.0, **params}
-    _, out = l1_avoidance.avoidance_step(
-        l1_avoidance.AvoidanceState(),
-        ring=_obstacle_at(1.2, 0.2 + distance_from_rim_m),
-        pose=(0.0, 0.0, 0.0),
-        radius_m=0.2,
-        goal_bearing_rad=0.0,
-        goal_distance_m=None,
-        dt_s=DT,
-        params=l1_avoidance.AvoidanceParams(**params),
-    )
-    return out
+    return _l1_tick(_obstacle_at(1.2, 0.2 + distance_from_rim_m), **params)
 
 
 def _passage(points: list[complex], **params: float) -> l1_avoidance.AvoidanceOutput:
-    _, out = l1_avoidance.avoidance_step(
-        l1_avoidance.AvoidanceState(),
-        ring=points,
-        pose=(0.0, 0.0, 0.0),
-        radius_m=0.2,
-        goal_bearing_rad=0.0,
-        goal_distance_m=None,
-        dt_s=DT,
-        params=l1_avoidance.AvoidanceParams(floor_m=0.0, **params),
-    )
-    return out
+    return _l1_tick(points, floor_m=0.0, **params)
 
 
 def test_the_wide_swept_path_keeps_a_berth_but_threads_a_passage_the_narrow_one_clears() -> None:
@@ -273,17 +265,7 @@ def test_the_wide_swept_path_keeps_a_berth_but_threads_a_passage_the_narrow_one_
 def test_the_fade_beside_the_path_widens_ahead_so_the_gate_is_gentle_in_the_heading() -> None:
     # A point 1 m ahead, 0.36 m off the axis: 6 cm beyond the swept path (0.2 + 0.1 m).
     def threat(heading: float, **params: float) -> float:
-        _, out = l1_avoidance.avoidance_step(
-            l1_avoidance.AvoidanceState(),
-            ring=[complex(1.0, 0.36)],
-            pose=(0.0, 0.0, heading),
-            radius_m=0.2,
-            goal_bearing_rad=0.0,
-            goal_distance_m=None,
-            dt_s=DT,
-            params=l1_avoidance.AvoidanceParams(floor_m=0.0, **params),
-        )
-        return out.threat
+        return _l1_tick([complex(1.0, 0.36)], heading=heading, floor_m=0.0, **params).threat
 
     # The fade is 0.05 + 0.2 m there: the gate is (1 − 0.06/0.25)·reach, reach (1.3 − d)/0.8.
     d = abs(complex(1.0, 0.36)) - 0.2
@@ -374,17 +356,7 @@ def test_the_corridor_fit_refuses_what_is_not_two_straight_walls() -> None:
 
 
 def _corridor_tick(heading_error: float, offset: float) -> l1_avoidance.AvoidanceOutput:
-    _, out = l1_avoidance.avoidance_step(
-        l1_avoidance.AvoidanceState(),
-        ring=_walls(heading_error, offset),
-        pose=(0.0, 0.0, 0.0),
-        radius_m=0.2,
-        goal_bearing_rad=0.8,
-        goal_distance_m=None,
-        dt_s=DT,
-        params=l1_avoidance.AvoidanceParams(),
-    )
-    return out
+    return _l1_tick(_walls(heading_error, offset), goal_bearing=0.8)
 
 
 def test_in_a_corridor_the_robot_steers_to_the_mid_line_not_away_from_the_walls() -> None:
@@ -395,17 +367,7 @@ def test_in_a_corridor_the_robot_steers_to_the_mid_line_not_away_from_the_walls(
     assert _corridor_tick(0.0, 0.05).dphi_centre < -0.05
     assert _corridor_tick(-0.1, -0.05).dphi_centre > 0.1
     # Outside a corridor there is no centring.
-    open_side = [p for p in _walls(0.0, 0.0) if p.imag < 0.0]
-    _, out = l1_avoidance.avoidance_step(
-        l1_avoidance.AvoidanceState(),
-        ring=open_side,
-        pose=(0.0, 0.0, 0.0),
-        radius_m=0.2,
-        goal_bearing_rad=0.8,
-        goal_distance_m=None,
-        dt_s=DT,
-        params=l1_avoidance.AvoidanceParams(),
-    )
+    out = _l1_tick([p for p in _walls(0.0, 0.0) if p.imag < 0.0], goal_bearing=0.8)
     assert not out.corridor and out.dphi_centre == 0.0
 
 
@@ -413,16 +375,7 @@ def test_a_corridor_gate_grows_continuously_as_an_obstacle_ahead_comes_nearer() 
     # An obstacle in the corridor, on the axis: its weight rises from 0 at corridor_ahead_m.
     threats = []
     for d in (0.29, 0.2, 0.1):
-        _, out = l1_avoidance.avoidance_step(
-            l1_avoidance.AvoidanceState(),
-            ring=[*_walls(0.0, 0.0), complex(0.2 + d, 0.0)],
-            pose=(0.0, 0.0, 0.0),
-            radius_m=0.2,
-            goal_bearing_rad=0.0,
-            goal_distance_m=None,
-            dt_s=DT,
-            params=l1_avoidance.AvoidanceParams(),
-        )
+        out = _l1_tick([*_walls(0.0, 0.0), complex(0.2 + d, 0.0)])
         assert out.corridor and out.engaged
         threats.append(out.threat)
     assert threats == pytest.approx([(0.3 - d) / 0.3 for d in (0.29, 0.2, 0.1)])
