@@ -7,10 +7,16 @@ import pytest
 import zenoh
 
 from fleet_harness import Fleet, wait_until, zenfleet
-from zenfleet_agent.controllers import DEFAULT_CONTROLLER, make_controller
+from zenfleet_agent.controllers import DEFAULT_CONTROLLER, make_controller, uses_neighbours
 from zenfleet_agent.runtime import AgentRuntime
 from zenfleet_protocol import keys
-from zenfleet_protocol.messages import SensorPacket, WheelCommand, WorldInfo, WorldState
+from zenfleet_protocol.messages import (
+    AgentState,
+    SensorPacket,
+    WheelCommand,
+    WorldInfo,
+    WorldState,
+)
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.scenario import load_scenario
 from zenfleet_world.service import world_info
@@ -36,6 +42,10 @@ def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
         runtimes[agent_id] = runtime
     states: dict[int, WorldState] = {}
     contacts: tuple[tuple[str, str], ...] = ()
+    # Layer 6 as over Zenoh: at tick k the agents that listen have heard every agent's state
+    # of tick k - 1, through its wire form (as zenfleet.bench.runner does).
+    heard: list[AgentState] = []
+    listeners = [runtimes[i] for i in engine.agent_ids if uses_neighbours(DEFAULT_CONTROLLER)]
     for _ in range(ticks + 1):
         states[engine.tick] = WorldState(
             tick=engine.tick,
@@ -45,6 +55,10 @@ def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
             contacts=contacts,
         )
         readings = engine.sense()
+        for state in heard:
+            for runtime in listeners:
+                runtime.on_neighbour_state(state)
+        heard = []
         wheels = {}
         for agent_id, reading in readings.items():
             packet = SensorPacket(
@@ -59,6 +73,8 @@ def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
             out = runtimes[agent_id].on_sensors(SensorPacket.decode(packet.encode()), packet.t)
             assert out.wheels is not None
             wheels[agent_id] = WheelCommand.decode(out.wheels.encode()).wheels
+            if listeners:
+                heard.append(AgentState.decode(out.state.encode()))
         contacts = tuple(engine.step(wheels))
     return states
 
