@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped
+from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
 from zenfleet_agent.paper_layers import compiled
 from zenfleet_agent.paper_layers.arbitration import arbitration_step
 from zenfleet_agent.paper_layers.enables import active_layers
@@ -71,7 +71,7 @@ class PaperParams:
     urgent_floor: float = 2.0  # floor depth above which neither limit applies (>1: never)
     arrive_hysteresis: float = 2.0  # stay arrived until distance > this * tolerance
     stuck_after_s: float = 30.0
-    follow_corridors: bool = True  # in a corridor, Δφ_DTG of a goal ahead is 0 (see step)
+    follow_corridors: bool = True  # in a corridor a goal ahead (±90°) does not steer (step)
     progress_m: float = 0.25
     # Beyond the paper: the command checked against non-yielding movers heard over Layer 6
     # (paper_layers/mover_shield.py); None = off.
@@ -197,10 +197,15 @@ class PaperController:
             )
         else:
             goal_memory = GoalState()
-        if p.follow_corridors and oa.corridor and abs(dphi_dtg) < 0.5 * math.pi:
+        if (
+            p.follow_corridors
+            and oa.corridor
+            and abs(wrap_angle(goal_bearing - phi)) < 0.5 * math.pi
+        ):
             # In a corridor the way to a goal ahead is along it: the goal no longer pulls the
             # robot into a wall (where the gate then kicks it back, tick after tick); a goal
-            # behind still turns the robot round.
+            # behind (its bearing, not Δφ_DTG, which is about half of it) still turns the
+            # robot round.
             dphi_dtg = 0.0
         # Arbitration (eq. 26-27), φ_ref's smoothing and rate limit, v_ref and its hard cap:
         # the kernel's when built (None: an input it does not take), else the reference.

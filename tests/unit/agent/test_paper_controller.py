@@ -198,3 +198,24 @@ def test_anti_oscillation_limits_bound_the_fall_of_a_and_the_rate_of_phi_ref() -
     refs = [out.arb.phi_ref for out in limited]
     step = 1.0 * PLATFORM.dt_s
     assert all(abs(b - a) <= step + 1e-12 for a, b in itertools.pairwise(refs))
+
+
+def _corridor_ranges(half_width_m: float = 0.35) -> np.ndarray:
+    """The 16 readings of a robot at the middle of a straight corridor along its heading."""
+    out = FREE.copy()
+    for i, angle in enumerate(ANGLES):
+        s = abs(math.sin(angle))
+        if s > 1e-9:
+            out[i] = min(2.0, half_width_m / s - PLATFORM.radius_m)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("goal", "steers"), [((5.0, 2.5), False), ((5.0, -1.0), False), ((-4.0, 1.5), True)]
+)
+def test_in_a_corridor_only_a_goal_behind_steers(goal: tuple[float, float], steers: bool) -> None:
+    seq = [obs(tick=k, ranges=_corridor_ranges(), goal=goal) for k in range(3)]
+    out = run(PaperController(PLATFORM), seq)[-1]
+    assert (out.arb.dphi_dtg != 0.0) == steers
+    free = run(PaperController(PLATFORM, PaperParams(follow_corridors=False)), seq)[-1]
+    assert free.arb.dphi_dtg != 0.0  # the goal's pull, which the corridor rule takes away
