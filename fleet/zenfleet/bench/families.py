@@ -6,7 +6,9 @@ so it passes the same checks as a file. Robots are the default body (radius 0.2 
 diameter D = 0.4 m) with a 16-sensor ring of 2 m range. The seed jitters starts, goals and
 obstacles with ``numpy.random.default_rng(seed)`` and becomes the scenario's seed.
 
-Families: ``gap`` (two discs closing a wall, gap of ``width_d`` diameters), ``corridor``
+Families: ``gap`` (two discs closing a wall, gap of ``width_d`` diameters; a robot may also
+go round them), ``wallgap`` (a gap of ``width_d`` diameters in a wall across the arena: the
+only way through), ``corridor``
 (L-bend of ``width_d`` diameters), ``wall`` (a wall in front of the goal), ``utrap``,
 ``goalnear`` (goal 0.1 m from an obstacle's surface), ``clutter`` (random discs, gaps of at
 least 2 D), ``crossing`` (one non-reactive mover), ``movers`` (four non-reactive movers),
@@ -120,6 +122,25 @@ def gap(seed: int, width_d: float = 1.5) -> Scenario:
         f"gap-{width_d:g}D",
         seed=seed,
         size=(w, h),
+        duration_s=60.0,
+        obstacles=obstacles,
+        agents=[_robot("r1", start, goal)],
+    )
+
+
+def wallgap(seed: int, width_d: float = 1.5) -> Scenario:
+    """A wall across the whole arena at x = 5 m with one gap of ``width_d`` diameters: unlike
+    ``gap`` there is no way round, the robot must pass the gap."""
+    rng = np.random.default_rng(seed)
+    half = width_d * D / 2
+    yc = 3.0 + rng.uniform(-0.2, 0.2)
+    obstacles = [_wall(5.0, 0.0, 5.0, yc - half), _wall(5.0, yc + half, 5.0, 6.0)]
+    start = (1.0, 3.0 + rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3))
+    goal = (9.0, 3.0 + rng.uniform(-0.5, 0.5))
+    return scene(
+        f"wallgap-{width_d:g}D",
+        seed=seed,
+        size=(10.0, 6.0),
         duration_s=60.0,
         obstacles=obstacles,
         agents=[_robot("r1", start, goal)],
@@ -308,6 +329,7 @@ def circle(seed: int, n: int = 6) -> Scenario:
 
 FAMILIES: dict[str, Generator] = {
     "gap": gap,
+    "wallgap": wallgap,
     "corridor": corridor,
     "corridor15": lambda seed: corridor(seed, width_d=1.5),
     "wall": wall,
