@@ -344,7 +344,9 @@ def test_the_corridor_fit_refuses_what_is_not_two_straight_walls() -> None:
     walls = _walls(0.0, 0.0)
     left_only = [p for p in walls if p.imag > 0.0]
     assert _fit(left_only) is None
-    assert _fit(walls[:4]) is None  # fewer than 3 points a side in the window
+    two_a_side = [p for p in walls if 0.0 <= p.real < 0.1]  # in the window, 2 per side
+    assert len(two_a_side) == 4 and _fit(two_a_side) is None
+    assert _fit([*two_a_side, 0.1 + 0.35j, 0.1 - 0.35j]) is not None  # 3 a side: a fit
     corner = walls + [complex(0.5, 0.35 + 0.05 * k) for k in range(1, 9)]  # a wall turning away
     assert _fit(corner) is None
     assert (
