@@ -90,7 +90,7 @@ class AvoidanceParams:
     centre_window_m: float = 0.8
     # The walls of a corridor fitted as straight lines (least squares per side, points from
     # the robot's back to corridor_fit_ahead_m ahead: a longer reach takes in the far wall
-    # at a bend, 0.8 m gave 0.46 flips per m in the 1.75 D corridor, 0.3 m 0.31); a fit whose
+    # at a bend, 0.8 m gave 0.46 flips per m in the 1.75 D corridor, 0.3 m 0.34); a fit whose
     # rms residual is below corridor_fit_rms_m steers the centring toward the mid-line
     # corridor_lookahead_m ahead, else the window means do (< 0: never fitted).
     corridor_fit_rms_m: float = 0.04
