@@ -660,6 +660,7 @@ def avoidance_step(
     dt_s: float,
     params: AvoidanceParams,
     predicted: Sequence[complex] = (),
+    passage: bool = False,
 ) -> tuple[AvoidanceState, AvoidanceOutput]:
     """One tick of L1 from this tick's echoes (see :func:`ring_points`).
 
@@ -724,16 +725,23 @@ def avoidance_step(
     d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits + widening)
     # A corridor (completion 3): points near on both sides beside the robot.
     corridor = max(d_left, d_right) < centre_m
-    narrow = radius_m + params.passage_margin_m
+    # A passage the caller vouches for (an opening certified free, .openings) is threaded
+    # with the body's own width.
+    margin = 0.0 if passage else params.passage_margin_m
+    narrow = radius_m + margin
     if gates and narrow < half:
         inner = narrow + fade * (1.0 + 1e-6)
         reach = radius_m + influence
-        if corridor or straddled(
-            points, centre, rot, inner_m=inner, outer_m=outside, reach_m=reach, beyond_m=beyond
+        if (
+            corridor
+            or passage
+            or straddled(
+                points, centre, rot, inner_m=inner, outer_m=outside, reach_m=reach, beyond_m=beyond
+            )
         ):
             # A passage the wide path would not enter but the narrow one clears (a corridor
             # is one along its length): thread it.
-            lane, half = radius_m + 0.5 * params.passage_margin_m, narrow
+            lane, half = radius_m + 0.5 * margin, narrow
             args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, inner)
             # The fade stays at lateral_fade_m here: widened ahead it would take in the very
             # edges the narrow path threads (and a corridor's walls, which centring handles).

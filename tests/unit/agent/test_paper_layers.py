@@ -201,6 +201,7 @@ def _l1_tick(
     *,
     heading: float = 0.0,
     goal_bearing: float | None = 0.0,
+    passage: bool = False,
     **params: float,
 ) -> l1_avoidance.AvoidanceOutput:
     """One L1 tick from rest of a robot of radius 0.2 m at (0, 0) heading ``heading``."""
@@ -213,8 +214,22 @@ def _l1_tick(
         goal_distance_m=None,
         dt_s=DT,
         params=l1_avoidance.AvoidanceParams(**params),
+        passage=passage,
     )
     return out
+
+
+def test_a_vouched_passage_is_threaded_with_the_bodys_own_width() -> None:
+    # Edges 0.6 m ahead, 0.26 m either side (a 1.5 D opening whose echoes, placed on their
+    # sensors' axes, look 4 cm narrower than it is): inside the narrow path's fade (0.22 +
+    # 0.05 m), so they push; vouched for (an opening certified free) they lie outside the
+    # body's width and its fade and do not.
+    edges: list[complex | None] = [0.6 + 0.26j, 0.6 - 0.26j]
+    assert _l1_tick(edges).engaged
+    vouched = _l1_tick(edges, passage=True)
+    assert not vouched.engaged and vouched.threat == 0.0
+    # An edge inside the body's width still pushes, vouched or not.
+    assert _l1_tick([0.6 + 0.18j, 0.6 - 0.3j], passage=True).engaged
 
 
 def _oa(
