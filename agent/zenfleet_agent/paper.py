@@ -47,6 +47,13 @@ from zenfleet_agent.paper_layers.neighbour_prediction import (
     NeighbourPredictionParams,
     predicted_points,
 )
+from zenfleet_agent.paper_layers.openings import (
+    OpeningParams,
+    OpeningState,
+    footprints,
+    merge,
+    opening_target,
+)
 from zenfleet_agent.paper_layers.prediction import Ring
 from zenfleet_protocol.messages import Arbitration
 
@@ -79,6 +86,9 @@ class PaperParams:
     # Beyond the paper: L1 also avoids where the moving Layer-6 neighbours will be
     # (paper_layers/neighbour_prediction.py); None = off.
     foresight: NeighbourPredictionParams | None = field(default_factory=NeighbourPredictionParams)
+    # Beyond the paper: a gap in a wall between the robot and its goal, certified free by the
+    # sensors, is driven through (paper_layers/openings.py); None = off.
+    openings: OpeningParams | None = field(default_factory=OpeningParams)
 
 
 class PaperState(NamedTuple):
@@ -95,6 +105,7 @@ class PaperState(NamedTuple):
     blocked: bool = False
     best_distance_m: float = math.inf
     best_t_s: float = 0.0
+    opening: OpeningState = OpeningState()  # the opening watched or driven through
 
 
 def static_params() -> PaperParams:
@@ -157,7 +168,32 @@ class PaperController:
             )
             return rest, stopped("blocked")
 
-        goal_bearing = math.atan2(goal[1] - y, goal[0] - x)
+        # Openings (a completion): the point driven to may be one through a gap in a wall.
+        opening, aim, turn_first = state.opening, goal, False
+        if p.openings is not None and layers.oa and layers.dtg:
+            for footprint in footprints(
+                obs.ranges_m.tolist(),
+                self._angles,
+                pose=obs.pose,
+                radius_m=pf.radius_m,
+                range_m=pf.sensor_range_m,
+                fov_rad=pf.sensor_fov_rad,
+                params=p.openings,
+            ):
+                opening = merge(opening, footprint, p.openings)
+            opening, via, turn_first = opening_target(
+                opening,
+                pose=obs.pose,
+                goal=goal,
+                t_s=obs.t_s,
+                obstructed=state.avoidance.side != 0,
+                radius_m=pf.radius_m,
+                params=p.openings,
+            )
+            aim = via or goal
+        goal_memory = state.goal if opening.phase == state.opening.phase else GoalState()
+        aim_distance = distance if aim is goal else math.hypot(aim[0] - x, aim[1] - y)
+        goal_bearing = math.atan2(aim[1] - y, aim[0] - x)
         oa = NO_AVOIDANCE
         avoidance = state.avoidance
         ring: Ring = ()
@@ -185,15 +221,16 @@ class PaperController:
                 pose=obs.pose,
                 radius_m=pf.radius_m,
                 goal_bearing_rad=goal_bearing if layers.dtg else None,
-                goal_distance_m=distance if layers.dtg else None,
+                goal_distance_m=aim_distance if layers.dtg else None,
                 dt_s=pf.dt_s,
                 params=p.avoidance,
                 predicted=foreseen,
+                passage=opening.phase == 2,
             )
-        goal_memory, dphi_dtg = state.goal, 0.0
+        dphi_dtg = 0.0
         if layers.dtg:
             goal_memory, dphi_dtg, _ = goal_step(
-                state.goal, pose=obs.pose, goal=goal, dt_s=pf.dt_s, params=p.goal
+                goal_memory, pose=obs.pose, goal=aim, dt_s=pf.dt_s, params=p.goal
             )
         else:
             goal_memory = GoalState()
@@ -209,11 +246,24 @@ class PaperController:
             dphi_dtg = 0.0
         # Arbitration (eq. 26-27), φ_ref's smoothing and rate limit, v_ref and its hard cap:
         # the kernel's when built (None: an input it does not take), else the reference.
-        args = (oa.engaged, oa.theta, oa.threat, oa.floor, oa.dphi, oa.dphi_centre, dphi_dtg)
+        # Turning in place toward an opening moves no part of a disc-shaped body: L1 does not
+        # steer then (it would hold the heading along the wall), and u1 is 0 below.
+        steering = NO_AVOIDANCE if turn_first else oa
+        args = (
+            steering.engaged,
+            steering.theta,
+            steering.threat,
+            steering.floor,
+            steering.dphi,
+            steering.dphi_centre,
+            dphi_dtg,
+        )
         memory = (phi, state.weight, state.phi_ref, p.weight_release_per_tick, p.urgent_floor)
         heading = (p.heading_smoothing, p.heading_rate_rad_per_s, pf.dt_s)
         cruise = p.cruise_fraction * pf.max_wheel_speed_mps
-        speeds = (cruise, pf.max_wheel_speed_mps, distance if layers.dtg else None)
+        # Turning toward an opening before going through it: at the least speed.
+        speed_distance = 0.0 if turn_first else aim_distance
+        speeds = (cruise, pf.max_wheel_speed_mps, speed_distance if layers.dtg else None)
         shaping = (p.goal_gain_per_s, oa.d_ahead_m if layers.oa else math.inf, p.slow_m)
         limits = (p.stop_m, p.min_speed_fraction)
         kernel = compiled.KERNEL
@@ -236,7 +286,7 @@ class PaperController:
             dt_s=pf.dt_s,
             params=p.motion,
         )
-        u1 = min(max(u1, 0.0), 2.0 * v_safe) if math.isfinite(u1) else 0.0
+        u1 = min(max(u1, 0.0), 2.0 * v_safe) if math.isfinite(u1) and not turn_first else 0.0
         u2 = u2 if math.isfinite(u2) else 0.0
         wheels = saturate_wheels(
             *wheels_from_controls(u1, u2), max_wheel_speed_mps=pf.max_wheel_speed_mps
@@ -253,7 +303,8 @@ class PaperController:
                 params=p.shield,
             )
         # The fields in order (motion, avoidance, goal, phi_ref, weight, target, arrived,
-        # blocked, best_distance_m, best_t_s), positional: keywords cost ~1 µs more per tick.
+        # blocked, best_distance_m, best_t_s, opening), positional: keywords cost ~1 µs more
+        # per tick.
         new_state = PaperState(
             motion,
             avoidance,
@@ -265,6 +316,7 @@ class PaperController:
             False,
             best_distance,
             best_t,
+            opening,
         )
         arb = Arbitration(
             A=A, B=B, dphi_oa=oa.dphi, dphi_dtg=dphi_dtg, phi_ref=phi_ref, v_ref=v_ref

@@ -81,3 +81,14 @@ def test_an_l_corridor_is_followed_without_weaving(width_d: float) -> None:
     leg = trace.poses[:-1, 0] < 4.5
     assert leg.sum() > 100
     assert np.count_nonzero(trace.arb[leg, 3]) <= 0.05 * leg.sum()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_narrow_gap_in_a_wall_is_found_and_driven_through(seed: int) -> None:
+    from zenfleet.bench.families import wallgap
+
+    # Seeds 0 and 1 start off the gap's line: the robot meets the wall beside the gap and
+    # follows it (0/10 seeds passed before the openings completion, 2026-12-18).
+    result = run_in_process(wallgap(seed, width_d=1.5), controller="paper")
+    (m,) = agent_metrics(result, shortest=_no_shortest)
+    assert m.success and m.contacts == 0, m

@@ -1,0 +1,338 @@
+"""Openings in a wall: finding a gap the body fits through and driving through it (beyond the
+paper).
+
+The paper's L1 and L2 are purely reactive: a robot that meets a wall between it and its goal
+follows the wall, and passes a narrow opening in it without turning in (the goal pulls it
+toward the wall, L1 holds it off, and by the time the opening is abeam there is no room left
+to turn). A range cone sees through an opening only when the opening is wider than the cone
+there, so from afar a 1.5-diameter gap is invisible and the robot is already following the
+wall when it sees it (docs/benchmarks.md "A gap in a wall").
+
+This completion uses only what the sensors *certify*: a sensor whose two neighbours in the
+ring both see an echo (the *flanks*, nearer than ``flank_max_m``) while it sees nothing, or
+sees something at least ``depth_m`` beyond the line through the flanks' echoes, proves that
+its whole cone is free where it crosses that line. The cone's footprint on the line is an
+interval of free wall line, in the world frame (the pose is known). Footprints of successive
+ticks and sensors on the same line are merged into one opening (an interval of a line); when
+the interval is as wide as the body plus ``side_margin_m`` a side, the goal lies beyond the
+line, the robot before it and L1 is engaged (the wall is in the way), the robot drives
+through: first to a point ``approach_m`` before the opening's centre (so it faces the opening
+square on), then to a point ``through_m`` beyond it. L1 keeps running throughout (it threads
+the edges as a passage, and the clearance floor still guards the body); the interval and so
+the centre keep growing as more of the opening is certified. A manoeuvre that takes longer
+than ``timeout_s`` is abandoned and its opening not tried again.
+
+Everything here is pure and scalar (a ring gives at most a few candidates per tick): world
+points are ``complex`` x + iy as in :mod:`.l1_avoidance`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+__all__ = [
+    "Footprint",
+    "OpeningParams",
+    "OpeningState",
+    "footprints",
+    "merge",
+    "opening_target",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class OpeningParams:
+    """Distances in m (readings from the rim), times in s, angles in rad."""
+
+    flank_max_m: float = 1.2  # both flanks' echoes nearer than this: a wall to look through
+    depth_m: float = 0.3  # a free cone reads nothing, or at least this beyond the wall line
+    grazing_rad: float = math.radians(65.0)  # cone edges meeting the line flatter: no footprint
+    # The part of the cone taken as certified free: a simulated cone is sampled by rays (the
+    # default 3, at 0 and ±fov/3), a real one is weaker at its edges.
+    cone_fraction: float = 0.6
+    flank_max_rad: float = math.radians(70.0)  # flanks this far round the ring at most
+    merge_angle_rad: float = math.radians(15.0)  # footprints on lines within this ...
+    merge_offset_m: float = 0.1  # ... and this far apart belong to the same opening
+    join_m: float = 0.05  # intervals this far apart (or overlapping) join
+    side_margin_m: float = 0.03  # the interval must be 2·(radius + this) wide to go through
+    approach_m: float = 0.45  # the approach point, before the line
+    through_m: float = 0.45  # the point driven to through the opening, beyond the line
+    reached_m: float = 0.12  # the approach point is reached within this
+    square_rad: float = math.radians(30.0)  # heading within this of the normal: aligned
+    timeout_s: float = 15.0  # a manoeuvre not done by then is abandoned, and one that has
+    stall_s: float = 3.0  # come no nearer by progress_m to where it drives for this long
+    progress_m: float = 0.05
+    tried_m: float = 0.3  # an abandoned opening: no other one within this is tried
+
+
+class Footprint(NamedTuple):
+    """A free cone's footprint on a wall line: the line through the flank echoes (a point on
+    it, its unit direction ``u`` and unit normal ``n`` pointing away from the robot), the
+    footprint's ends on it and the farther flank's reading (m, smaller is more accurate)."""
+
+    origin: complex
+    u: complex
+    n: complex
+    start: complex
+    end: complex
+    flank_m: float
+
+
+class OpeningState(NamedTuple):
+    """The opening being watched: its line (origin, u, n), the certified free interval
+    [lo, hi] along u from the origin (m), the flank reading it was last refined with, the
+    phase (0 watching, 1 approaching, 2 going through), when the manoeuvre began and its
+    progress, and the centres of abandoned openings."""
+
+    origin: complex = 0j
+    u: complex = 1 + 0j
+    n: complex = 1j
+    lo: float = 0.0
+    hi: float = 0.0
+    flank_m: float = math.inf
+    seen: bool = False
+    phase: int = 0
+    t_start_s: float = 0.0
+    best_m: float = math.inf  # the nearest the robot came to the point it drives to ...
+    t_best_s: float = 0.0  # ... and when
+    tried: tuple[complex, ...] = ()
+
+
+def _dot(a: complex, b: complex) -> float:
+    return a.real * b.real + a.imag * b.imag
+
+
+def _flank(
+    i: int,
+    step: int,
+    *,
+    nearer_m: float,
+    angles_rad: Sequence[float],
+    echo: Callable[[int, float], complex | None],
+    params: OpeningParams,
+) -> tuple[complex, int] | None:
+    """The nearest sensor j from i in direction ``step`` around the ring whose echo is nearer
+    than ``nearer_m``, within ``flank_max_rad`` of sensor i: (its echo point, j); None if
+    there is none."""
+    count = len(angles_rad)
+    for k in range(1, count):
+        j = (i + step * k) % count
+        if abs(math.remainder(angles_rad[j] - angles_rad[i], 2.0 * math.pi)) > (
+            params.flank_max_rad
+        ):
+            return None
+        point = echo(j, nearer_m)
+        if point is not None:
+            return point, j
+    return None
+
+
+def footprints(
+    ranges_m: Sequence[float],
+    angles_rad: Sequence[float],
+    *,
+    pose: tuple[float, float, float],
+    radius_m: float,
+    range_m: float,
+    fov_rad: float,
+    params: OpeningParams,
+) -> list[Footprint]:
+    """The footprints of this tick's free cones (see the module docstring), in ring order.
+
+    Sensor i sits on the rim at ``angles_rad[i]`` from the heading and sees a cone of
+    ``fov_rad`` around its axis; a reading at or beyond ``range_m`` (+inf too) sees nothing, a
+    NaN or negative one is broken (no echo, and it certifies nothing). Its flanks are the
+    nearest sensors round the ring on either side (within ``flank_max_rad``) whose echoes
+    are nearer than ``flank_max_m`` and than its own reading less ``depth_m``."""
+    x, y, phi = pose
+    count = len(ranges_m)
+    if count < 3:
+        return []
+    limit = range_m * (1.0 - 1e-9)
+    centre = complex(x, y)
+
+    def echo(j: int, nearer_m: float) -> complex | None:
+        r = ranges_m[j]
+        if not (math.isfinite(r) and 0.0 <= r < limit and r < nearer_m):
+            return None
+        mount = phi + angles_rad[j]
+        return centre + (radius_m + r) * complex(math.cos(mount), math.sin(mount))
+
+    found: list[Footprint] = []
+    cos_grazing = math.cos(params.grazing_rad)
+    for i in range(count):
+        r = ranges_m[i]
+        if not r >= 0.0:
+            continue  # NaN or negative: a broken reading certifies nothing
+        reach = min(r, range_m)  # at or beyond the range (inf too): nothing seen
+        # Flanks: echoes nearer than this cone's own by the depth at least.
+        nearer = min(params.flank_max_m, reach - params.depth_m)
+        a = _flank(i, -1, nearer_m=nearer, angles_rad=angles_rad, echo=echo, params=params)
+        b = (
+            _flank(i, 1, nearer_m=nearer, angles_rad=angles_rad, echo=echo, params=params)
+            if a is not None
+            else None
+        )
+        if a is None or b is None:
+            continue
+        (a_point, a_j), (b_point, b_j) = a, b
+        chord = b_point - a_point
+        length = abs(chord)
+        if not length > 0.05:
+            continue
+        u = chord / length
+        mount = phi + angles_rad[i]
+        sensor = centre + radius_m * complex(math.cos(mount), math.sin(mount))
+        n = u * 1j
+        depth = _dot(a_point - sensor, n)
+        if depth < 0.0:
+            n, depth = -n, -depth
+        if not depth > 0.0:
+            continue
+        hits: list[complex] = []
+        half = 0.5 * fov_rad * params.cone_fraction
+        for edge in (mount - half, mount + half):
+            direction = complex(math.cos(edge), math.sin(edge))
+            c = _dot(direction, n)
+            if c <= cos_grazing:
+                break
+            t = depth / c
+            if reach < t + params.depth_m:
+                break
+            hits.append(sensor + t * direction)
+        if len(hits) == 2:
+            found.append(
+                Footprint(a_point, u, n, hits[0], hits[1], max(ranges_m[a_j], ranges_m[b_j]))
+            )
+    return found
+
+
+def merge(state: OpeningState, footprint: Footprint, params: OpeningParams) -> OpeningState:
+    """The opening with one more footprint: joined to it when on its line and touching its
+    interval (the line is then replaced by the footprint's when that one was seen from
+    nearer), else it replaces an opening not being driven through when wider."""
+    lo_new = _dot(footprint.start - footprint.origin, footprint.u)
+    hi_new = _dot(footprint.end - footprint.origin, footprint.u)
+    lo_new, hi_new = min(lo_new, hi_new), max(lo_new, hi_new)
+    fresh = OpeningState(
+        footprint.origin,
+        footprint.u,
+        footprint.n,
+        lo_new,
+        hi_new,
+        footprint.flank_m,
+        True,
+        tried=state.tried,
+    )
+    if not state.seen:
+        return fresh
+    cross = state.u.real * footprint.u.imag - state.u.imag * footprint.u.real
+    mid = 0.5 * (footprint.start + footprint.end)
+    same_line = (
+        abs(cross) < math.sin(params.merge_angle_rad)
+        and abs(_dot(mid - state.origin, state.n)) < params.merge_offset_m
+        and _dot(footprint.n, state.n) > 0.0
+    )
+    if same_line:
+        s1 = _dot(footprint.start - state.origin, state.u)
+        s2 = _dot(footprint.end - state.origin, state.u)
+        s1, s2 = min(s1, s2), max(s1, s2)
+        if s1 <= state.hi + params.join_m and s2 >= state.lo - params.join_m:
+            lo, hi = min(state.lo, s1), max(state.hi, s2)
+            if footprint.flank_m < state.flank_m:
+                # Re-project the interval's ends onto the line seen from nearer.
+                first = state.origin + lo * state.u
+                last = state.origin + hi * state.u
+                p1 = _dot(first - footprint.origin, footprint.u)
+                p2 = _dot(last - footprint.origin, footprint.u)
+                return state._replace(
+                    origin=footprint.origin,
+                    u=footprint.u,
+                    n=footprint.n,
+                    lo=min(p1, p2, lo_new),
+                    hi=max(p1, p2, hi_new),
+                    flank_m=footprint.flank_m,
+                )
+            return state._replace(lo=lo, hi=hi)
+    if state.phase == 0 and hi_new - lo_new > state.hi - state.lo:
+        return fresh
+    return state
+
+
+def opening_target(
+    state: OpeningState,
+    *,
+    pose: tuple[float, float, float],
+    goal: tuple[float, float],
+    t_s: float,
+    obstructed: bool,
+    radius_m: float,
+    params: OpeningParams,
+) -> tuple[OpeningState, tuple[float, float] | None, bool]:
+    """The next phase, the point to drive to instead of the goal (None: the goal) and whether
+    to turn toward it before driving on (going through, not yet facing the opening).
+
+    Watching (0): the opening is wide enough, the goal lies beyond its line by more than the
+    radius and the robot before it, no abandoned opening is near and ``obstructed`` (L1
+    engaged) -> approaching (1), or going through (2) at once when the robot is already in
+    front of the opening and squarely facing it. Approaching: drive to the approach point,
+    then go through; going through: drive to the point beyond, done (watching, the opening
+    forgotten) once the whole body is past the line. Past ``timeout_s``, or no nearer to the
+    point driven to for ``stall_s``: abandoned."""
+    if not state.seen:
+        return state, None, False
+    x, y, phi = pose
+    position = complex(x, y)
+    centre = state.origin + 0.5 * (state.lo + state.hi) * state.u
+    across = _dot(position - centre, state.n)  # < 0: before the line
+    if state.phase == 0:
+        wide = state.hi - state.lo >= 2.0 * (radius_m + params.side_margin_m)
+        beyond = _dot(complex(*goal) - centre, state.n) > radius_m
+        tried = any(abs(centre - c) < params.tried_m for c in state.tried)
+        if not (wide and beyond and across < -radius_m and obstructed and not tried):
+            return state, None, False
+        state = state._replace(phase=1, t_start_s=t_s, best_m=math.inf, t_best_s=t_s)
+    if t_s - state.t_start_s > params.timeout_s:
+        return _abandoned(state, centre), None, False
+    along = abs(_dot(position - centre, state.u))
+    room = 0.5 * (state.hi - state.lo) - radius_m  # how far off the centre the body fits
+    if state.phase == 2 and across < -radius_m and along > room + params.reached_m:
+        # Drifted out of the opening's lane: approach again.
+        state = state._replace(phase=1, best_m=math.inf)
+    facing = _dot(complex(math.cos(phi), math.sin(phi)), state.n) > math.cos(params.square_rad)
+    if state.phase == 1:
+        approach = centre - params.approach_m * state.n
+        if not (abs(position - approach) < params.reached_m or (along < room and facing)):
+            moving = _toward(state, approach, position, t_s, params)
+            if moving is None:
+                return _abandoned(state, centre), None, False
+            return moving, (approach.real, approach.imag), False
+        state = state._replace(phase=2, best_m=math.inf)
+    if across > radius_m + params.side_margin_m:
+        return OpeningState(tried=state.tried), None, False
+    through = centre + params.through_m * state.n
+    moving = _toward(state, through, position, t_s, params)
+    if moving is None:
+        return _abandoned(state, centre), None, False
+    return moving, (through.real, through.imag), not facing and across < 0.0
+
+
+def _abandoned(state: OpeningState, centre: complex) -> OpeningState:
+    """Nothing watched, and ``centre`` remembered as tried."""
+    return OpeningState(tried=(*state.tried, centre))
+
+
+def _toward(
+    state: OpeningState, point: complex, position: complex, t_s: float, params: OpeningParams
+) -> OpeningState | None:
+    """The state with the progress toward ``point`` noted, or None when the robot has come no
+    ``progress_m`` nearer to it for ``stall_s`` (L1 holds it off: the opening is not one)."""
+    distance = abs(position - point)
+    if distance < state.best_m - params.progress_m:
+        return state._replace(best_m=distance, t_best_s=t_s)
+    if t_s - state.t_best_s > params.stall_s:
+        return None
+    return state
