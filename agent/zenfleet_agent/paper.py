@@ -9,7 +9,10 @@ when the robot made no progress for ``stuck_after_s`` (the U-trap), and two uses
 other agents heard over Layer 6 (``Observation.neighbours``): L1 also avoids where the moving
 ones will be (:mod:`zenfleet_agent.paper_layers.neighbour_prediction`), and the mover shield
 checks the command against the non-yielding ones
-(:mod:`zenfleet_agent.paper_layers.mover_shield`).
+(:mod:`zenfleet_agent.paper_layers.mover_shield`); and the openings completion
+(:mod:`zenfleet_agent.paper_layers.openings`): a gap in a wall between the robot and its goal,
+certified free by the sensors, is driven through (the point L2 drives to, and L1's goal
+bearing, are then one before or through the gap).
 
 All the layers' internals are exposed in ``ControlOutput.arb`` (A, B, Δφ_OA, Δφ_DTG, φ_ref,
 v_ref) and ``wheels_ref_mps``.
@@ -179,6 +182,10 @@ class PaperController:
                 range_m=pf.sensor_range_m,
                 fov_rad=pf.sensor_fov_rad,
                 params=p.openings,
+                others=[
+                    (complex(n.x_m, n.y_m), n.radius_m + p.openings.agent_margin_m)
+                    for n in obs.neighbours
+                ],
             ):
                 opening = merge(opening, footprint, p.openings)
             opening, via, turn_first = opening_target(

@@ -19,8 +19,13 @@ line, the robot before it and L1 is engaged (the wall is in the way), the robot 
 through: first to a point ``approach_m`` before the opening's centre (so it faces the opening
 square on), then to a point ``through_m`` beyond it. L1 keeps running throughout (it threads
 the edges as a passage, and the clearance floor still guards the body); the interval and so
-the centre keep growing as more of the opening is certified. A manoeuvre that takes longer
-than ``timeout_s`` is abandoned and its opening not tried again.
+the centre keep growing as more of the opening is certified. While the robot turns toward
+the opening in place, the controller lets L1 not steer and drives no speed (turning in place
+moves no part of a disc-shaped body), and L1 threads the opening as a passage the caller
+vouches for (``avoidance_step(passage=True)``). A manoeuvre that takes longer than
+``timeout_s``, or comes no ``progress_m`` nearer to its point for ``stall_s`` (L1 holds it
+off: not an opening for this body), is abandoned and its opening not tried again. An echo on
+another agent heard over Layer 6 is no wall: a cone it flanks certifies nothing.
 
 Everything here is pure and scalar (a ring gives at most a few candidates per tick): world
 points are ``complex`` x + iy as in :mod:`.l1_avoidance`.
@@ -66,6 +71,7 @@ class OpeningParams:
     stall_s: float = 3.0  # come no nearer by progress_m to where it drives for this long
     progress_m: float = 0.05
     tried_m: float = 0.3  # an abandoned opening: no other one within this is tried
+    agent_margin_m: float = 0.15  # an echo this near another agent's disc lies on it
 
 
 class Footprint(NamedTuple):
@@ -112,11 +118,12 @@ def _flank(
     nearer_m: float,
     angles_rad: Sequence[float],
     echo: Callable[[int, float], complex | None],
+    others: Sequence[tuple[complex, float]],
     params: OpeningParams,
 ) -> tuple[complex, int] | None:
     """The nearest sensor j from i in direction ``step`` around the ring whose echo is nearer
     than ``nearer_m``, within ``flank_max_rad`` of sensor i: (its echo point, j); None if
-    there is none."""
+    there is none, or if that echo lies on another agent (within ``others``' discs)."""
     count = len(angles_rad)
     for k in range(1, count):
         j = (i + step * k) % count
@@ -126,6 +133,8 @@ def _flank(
             return None
         point = echo(j, nearer_m)
         if point is not None:
+            if any(abs(point - centre) < reach for centre, reach in others):
+                return None  # bounded by another agent, not a wall
             return point, j
     return None
 
@@ -139,6 +148,7 @@ def footprints(
     range_m: float,
     fov_rad: float,
     params: OpeningParams,
+    others: Sequence[tuple[complex, float]] = (),
 ) -> list[Footprint]:
     """The footprints of this tick's free cones (see the module docstring), in ring order.
 
@@ -146,7 +156,10 @@ def footprints(
     ``fov_rad`` around its axis; a reading at or beyond ``range_m`` (+inf too) sees nothing, a
     NaN or negative one is broken (no echo, and it certifies nothing). Its flanks are the
     nearest sensors round the ring on either side (within ``flank_max_rad``) whose echoes
-    are nearer than ``flank_max_m`` and than its own reading less ``depth_m``."""
+    are nearer than ``flank_max_m`` and than its own reading less ``depth_m``. ``others``:
+    discs (centre x + iy, radius) of the other agents heard over Layer 6, widened by
+    ``agent_margin_m``: an echo on one is no wall (an opening beside a robot is not one in a
+    wall, and it moves), so a cone flanked by it has no footprint."""
     x, y, phi = pose
     count = len(ranges_m)
     if count < 3:
@@ -170,9 +183,19 @@ def footprints(
         reach = min(r, range_m)  # at or beyond the range (inf too): nothing seen
         # Flanks: echoes nearer than this cone's own by the depth at least.
         nearer = min(params.flank_max_m, reach - params.depth_m)
-        a = _flank(i, -1, nearer_m=nearer, angles_rad=angles_rad, echo=echo, params=params)
+        a = _flank(
+            i, -1, nearer_m=nearer, angles_rad=angles_rad, echo=echo, others=others, params=params
+        )
         b = (
-            _flank(i, 1, nearer_m=nearer, angles_rad=angles_rad, echo=echo, params=params)
+            _flank(
+                i,
+                1,
+                nearer_m=nearer,
+                angles_rad=angles_rad,
+                echo=echo,
+                others=others,
+                params=params,
+            )
             if a is not None
             else None
         )

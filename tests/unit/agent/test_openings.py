@@ -71,6 +71,41 @@ def test_no_footprint_without_an_echo_on_both_sides_or_with_a_short_reading() ->
     assert found(ring(s1=1.5, s15=1.5)) == []
 
 
+def test_a_cone_flanked_by_another_agent_certifies_no_opening() -> None:
+    ranges = ring(s1=0.9, s15=0.9)
+    flank = (RADIUS + 0.9) * complex(math.cos(ANGLES[1]), math.sin(ANGLES[1]))
+    others = [(flank + 0.1 + 0j, 0.2 + PARAMS.agent_margin_m)]  # a robot behind that echo
+    assert (
+        footprints(
+            ranges,
+            ANGLES,
+            pose=(0.0, 0.0, 0.0),
+            radius_m=RADIUS,
+            range_m=RANGE,
+            fov_rad=FOV,
+            params=PARAMS,
+            others=others,
+        )
+        == []
+    )
+    far = [(flank + 2.0 + 0j, 0.35)]  # an agent elsewhere changes nothing
+    assert (
+        len(
+            footprints(
+                ranges,
+                ANGLES,
+                pose=(0.0, 0.0, 0.0),
+                radius_m=RADIUS,
+                range_m=RANGE,
+                fov_rad=FOV,
+                params=PARAMS,
+                others=far,
+            )
+        )
+        == 1
+    )
+
+
 def test_footprints_follow_the_pose() -> None:
     (fp,) = found(ring(s1=0.9, s15=0.9), pose=(1.0, 2.0, 0.5 * math.pi))
     assert abs(fp.n - 1j) < 1e-9  # facing +y: the wall is ahead in +y
