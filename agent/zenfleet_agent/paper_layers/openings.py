@@ -74,6 +74,10 @@ class OpeningParams:
     agent_margin_m: float = 0.15  # an echo this near another agent's disc lies on it
 
 
+#: How many abandoned openings a state remembers.
+TRIED_KEPT = 16
+
+
 class Footprint(NamedTuple):
     """A free cone's footprint on a wall line: the line through the flank echoes (a point on
     it, its unit direction ``u`` and unit normal ``n`` pointing away from the robot), the
@@ -344,8 +348,9 @@ def opening_target(
 
 
 def _abandoned(state: OpeningState, centre: complex) -> OpeningState:
-    """Nothing watched, and ``centre`` remembered as tried."""
-    return OpeningState(tried=(*state.tried, centre))
+    """Nothing watched, and ``centre`` remembered as tried (the last ``TRIED_KEPT``: a state
+    built every tick stays bounded however long the robot keeps trying)."""
+    return OpeningState(tried=(*state.tried, centre)[-TRIED_KEPT:])
 
 
 def _toward(

@@ -9,6 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from zenfleet_agent.paper_layers.openings import (
+    TRIED_KEPT,
     Footprint,
     OpeningParams,
     OpeningState,
@@ -226,3 +227,11 @@ def test_a_manoeuvre_past_its_time_is_abandoned_and_not_tried_again() -> None:
     assert via is None and not state.seen and state.tried == (1 + 0j,)
     again = merge(state, footprint(-0.3, 0.3), PARAMS)
     assert target(again, (0.0, 1.0, 0.0), t_s=40.0)[1] is None
+
+
+def test_only_the_last_abandoned_openings_are_remembered() -> None:
+    far = tuple(complex(10.0 + k, 0.0) for k in range(TRIED_KEPT))  # none near this one
+    started, via, _ = target(WIDE._replace(tried=far), (0.0, 1.0, 0.0))
+    assert via is not None
+    abandoned = target(started, (0.0, 1.0, 0.0), t_s=PARAMS.timeout_s + 1.0)[0]
+    assert abandoned.tried == (*far[1:], 1 + 0j)  # the oldest forgotten
