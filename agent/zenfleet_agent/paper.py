@@ -171,12 +171,23 @@ class PaperController:
             )
             return rest, stopped("blocked")
 
+        ring: Ring = ()
+        ranges = obs.ranges_m.tolist()
+        if layers.oa:
+            ring = ring_points(
+                ranges,
+                self._angles,
+                pose=obs.pose,
+                radius_m=pf.radius_m,
+                range_m=pf.sensor_range_m,
+            )
         # Openings (a completion): the point driven to may be one through a gap in a wall.
         opening, aim, turn_first = state.opening, goal, False
         if p.openings is not None and layers.oa and layers.dtg:
             for footprint in footprints(
-                obs.ranges_m.tolist(),
+                ranges,
                 self._angles,
+                ring=ring,
                 pose=obs.pose,
                 radius_m=pf.radius_m,
                 range_m=pf.sensor_range_m,
@@ -203,15 +214,7 @@ class PaperController:
         goal_bearing = math.atan2(aim[1] - y, aim[0] - x)
         oa = NO_AVOIDANCE
         avoidance = state.avoidance
-        ring: Ring = ()
         if layers.oa:
-            ring = ring_points(
-                obs.ranges_m.tolist(),
-                self._angles,
-                pose=obs.pose,
-                radius_m=pf.radius_m,
-                range_m=pf.sensor_range_m,
-            )
             foreseen: list[complex] = []
             if p.foresight is not None and obs.neighbours:
                 v = 0.5 * (obs.wheels_mps[0] + obs.wheels_mps[1])

@@ -147,6 +147,7 @@ def footprints(
     ranges_m: Sequence[float],
     angles_rad: Sequence[float],
     *,
+    ring: Sequence[complex | None],
     pose: tuple[float, float, float],
     radius_m: float,
     range_m: float,
@@ -156,7 +157,9 @@ def footprints(
 ) -> list[Footprint]:
     """The footprints of this tick's free cones (see the module docstring), in ring order.
 
-    Sensor i sits on the rim at ``angles_rad[i]`` from the heading and sees a cone of
+    ``ring`` is :func:`.l1_avoidance.ring_points` of the same readings (each sensor's echo as
+    a world point, or None). Sensor i sits on the rim at ``angles_rad[i]`` from the heading
+    and sees a cone of
     ``fov_rad`` around its axis; a reading at or beyond ``range_m`` (+inf too) sees nothing, a
     NaN or negative one is broken (no echo, and it certifies nothing). Its flanks are the
     nearest sensors round the ring on either side (within ``flank_max_rad``) whose echoes
@@ -168,15 +171,12 @@ def footprints(
     count = len(ranges_m)
     if count < 3:
         return []
-    limit = range_m * (1.0 - 1e-9)
     centre = complex(x, y)
 
     def echo(j: int, nearer_m: float) -> complex | None:
-        r = ranges_m[j]
-        if not (math.isfinite(r) and 0.0 <= r < limit and r < nearer_m):
+        if not 0.0 <= ranges_m[j] < nearer_m:  # (NaN fails too)
             return None
-        mount = phi + angles_rad[j]
-        return centre + (radius_m + r) * complex(math.cos(mount), math.sin(mount))
+        return ring[j]
 
     found: list[Footprint] = []
     cos_grazing = math.cos(params.grazing_rad)

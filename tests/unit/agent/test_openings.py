@@ -4,10 +4,12 @@ footprints merge into one opening, and the manoeuvre's phases."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from hypothesis import given
 from hypothesis import strategies as st
 
+from zenfleet_agent.paper_layers.l1_avoidance import ring_points
 from zenfleet_agent.paper_layers.openings import (
     TRIED_KEPT,
     Footprint,
@@ -34,10 +36,19 @@ def ring(**readings: float) -> list[float]:
 
 
 def found(
-    ranges: list[float], pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ranges: list[float], pose: tuple[float, float, float] = (0.0, 0.0, 0.0), **others: Any
 ) -> list[Footprint]:
+    ring = ring_points(ranges, ANGLES, pose=pose, radius_m=RADIUS, range_m=RANGE)
     return footprints(
-        ranges, ANGLES, pose=pose, radius_m=RADIUS, range_m=RANGE, fov_rad=FOV, params=PARAMS
+        ranges,
+        ANGLES,
+        ring=ring,
+        pose=pose,
+        radius_m=RADIUS,
+        range_m=RANGE,
+        fov_rad=FOV,
+        params=PARAMS,
+        **others,
     )
 
 
@@ -76,35 +87,9 @@ def test_a_cone_flanked_by_another_agent_certifies_no_opening() -> None:
     ranges = ring(s1=0.9, s15=0.9)
     flank = (RADIUS + 0.9) * complex(math.cos(ANGLES[1]), math.sin(ANGLES[1]))
     others = [(flank + 0.1 + 0j, 0.2 + PARAMS.agent_margin_m)]  # a robot behind that echo
-    assert (
-        footprints(
-            ranges,
-            ANGLES,
-            pose=(0.0, 0.0, 0.0),
-            radius_m=RADIUS,
-            range_m=RANGE,
-            fov_rad=FOV,
-            params=PARAMS,
-            others=others,
-        )
-        == []
-    )
+    assert found(ranges, others=others) == []
     far = [(flank + 2.0 + 0j, 0.35)]  # an agent elsewhere changes nothing
-    assert (
-        len(
-            footprints(
-                ranges,
-                ANGLES,
-                pose=(0.0, 0.0, 0.0),
-                radius_m=RADIUS,
-                range_m=RANGE,
-                fov_rad=FOV,
-                params=PARAMS,
-                others=far,
-            )
-        )
-        == 1
-    )
+    assert len(found(ranges, others=far)) == 1
 
 
 def test_footprints_follow_the_pose() -> None:
