@@ -56,6 +56,7 @@ from zenfleet_agent.paper_layers.openings import (
     footprints,
     merge,
     opening_target,
+    ring_geometry,
 )
 from zenfleet_agent.paper_layers.prediction import Ring
 from zenfleet_protocol.messages import Arbitration
@@ -133,6 +134,12 @@ class PaperController:
         self.platform = platform
         self.params = params or PaperParams()
         self._angles = [float(a) for a in platform.sensor_angles_rad]
+        openings = self.params.openings
+        self._ring_geometry = (
+            None
+            if openings is None
+            else ring_geometry(self._angles, fov_rad=platform.sensor_fov_rad, params=openings)
+        )
 
     def initial_state(self) -> PaperState:
         return PaperState()
@@ -183,15 +190,15 @@ class PaperController:
             )
         # Openings (a completion): the point driven to may be one through a gap in a wall.
         opening, aim, turn_first = state.opening, goal, False
-        if p.openings is not None and layers.oa and layers.dtg:
+        geometry = self._ring_geometry
+        if p.openings is not None and geometry is not None and layers.oa and layers.dtg:
             for footprint in footprints(
                 ranges,
-                self._angles,
                 ring=ring,
+                geometry=geometry,
                 pose=obs.pose,
                 radius_m=pf.radius_m,
                 range_m=pf.sensor_range_m,
-                fov_rad=pf.sensor_fov_rad,
                 params=p.openings,
                 others=[
                     (complex(n.x_m, n.y_m), n.radius_m + p.openings.agent_margin_m)

@@ -3,9 +3,9 @@
  *
  * Each function is a transcription of the pure-Python reference of the same name in
  * l1_avoidance.py (scan_points, ring_points, corridor_window, fit_walls, straddled, steer,
- * remember), l2_goal.py (goal_step), l0_motion.py (motion_step) or arbitration.py
- * (arbitration_step) that performs the same IEEE double operations in the same order, so that
- * its results are bit-identical to the reference's, including the signs of zeros, infinities
+ * remember), l2_goal.py (goal_step), l0_motion.py (motion_step), arbitration.py
+ * (arbitration_step) or openings.py (footprints) that performs the same IEEE double operations
+ * in the same order, so that its results are bit-identical to the reference's, including the signs of zeros, infinities
  * and NaNs:
  *
  * - a world point is a Python complex; `p - c` and `a * b` of two complex numbers are CPython's
@@ -1294,6 +1294,220 @@ static PyObject *remember(PyObject *self, PyObject *const *args, Py_ssize_t narg
     return Py_BuildValue("(NlN)", slots, (slot + 1) % ticks, points);
 }
 
+PyDoc_STRVAR(footprints_doc,
+             "footprints(ranges, ring, orders, mounts, edges, centre, heading, radius_m,"
+             " range_m, cos_grazing, flank_max_m, depth_m, others)\n"
+             "--\n\n"
+             "openings.footprints' loop compiled: a list of (origin, u, n, start, end, flank_m)"
+             " tuples, bit-identical to the reference (the same exceptions at the same point);"
+             " None when an input is not exactly of the types ring_geometry and ring_points"
+             " build.");
+
+static inline double c_dot(cplx a, cplx b) { return a.real * b.real + a.imag * b.imag; }
+
+/* float * complex: the float taken as complex(f, 0.0), the full product (see the header). */
+static inline cplx f_prod(double f, cplx z) {
+    cplx w = {f, 0.0};
+    return c_prod(w, z);
+}
+
+static inline cplx c_sum(cplx a, cplx b) {
+    cplx r = {a.real + b.real, a.imag + b.imag};
+    return r;
+}
+
+/* A tuple of exactly `n` items, each a tuple of ints in [0, n): one side of ring_geometry's
+ * orders. */
+static int index_tuple(PyObject *t, Py_ssize_t n) {
+    if (!PyTuple_CheckExact(t)) {
+        return 0;
+    }
+    for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(t); k++) {
+        PyObject *j = PyTuple_GET_ITEM(t, k);
+        if (!PyLong_CheckExact(j)) {
+            return 0;
+        }
+        Py_ssize_t v = PyLong_AsSsize_t(j);
+        if (v == -1 && PyErr_Occurred()) {
+            PyErr_Clear();
+            return 0;
+        }
+        if (v < 0 || v >= n) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* The first index of `side` whose echo is nearer than `nearer` (ring item a complex and
+ * 0 <= range < nearer), or -1. */
+static Py_ssize_t first_flank(PyObject *side, PyObject **ranges, PyObject **ring, double nearer) {
+    for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(side); k++) {
+        Py_ssize_t j = PyLong_AsSsize_t(PyTuple_GET_ITEM(side, k));
+        double r = PyFloat_AS_DOUBLE(ranges[j]);
+        if (ring[j] != Py_None && 0.0 <= r && r < nearer) {
+            return j;
+        }
+    }
+    return -1;
+}
+
+static PyObject *footprints(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 13) {
+        PyErr_Format(PyExc_TypeError, "footprints() takes 13 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    PyObject **ranges;
+    Py_ssize_t n;
+    PyObject *ring_seq = args[1], *orders = args[2], *mounts = args[3], *edges = args[4];
+    PyObject *others = args[12];
+    cplx centre, heading;
+    double radius, range, cos_grazing, flank_max, depth_m;
+    if (!float_items(args[0], &ranges, &n) || !PyList_CheckExact(ring_seq) ||
+        PyList_GET_SIZE(ring_seq) != n || !PyTuple_CheckExact(orders) ||
+        PyTuple_GET_SIZE(orders) != n || !PyTuple_CheckExact(mounts) ||
+        PyTuple_GET_SIZE(mounts) != n || !PyTuple_CheckExact(edges) ||
+        PyTuple_GET_SIZE(edges) != n || !get_complex(args[5], &centre) ||
+        !get_complex(args[6], &heading) || !get_float(args[7], &radius) ||
+        !get_float(args[8], &range) || !get_float(args[9], &cos_grazing) ||
+        !get_float(args[10], &flank_max) || !get_float(args[11], &depth_m) ||
+        !(PyList_CheckExact(others) || PyTuple_CheckExact(others))) {
+        Py_RETURN_NONE;
+    }
+    PyObject **ring = PySequence_Fast_ITEMS(ring_seq);
+    /* Every item is checked before any arithmetic (see straddled). */
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *p = ring[i], *o = PyTuple_GET_ITEM(orders, i);
+        PyObject *m = PyTuple_GET_ITEM(mounts, i), *e = PyTuple_GET_ITEM(edges, i);
+        if ((p != Py_None && !PyComplex_CheckExact(p)) || !PyTuple_CheckExact(o) ||
+            PyTuple_GET_SIZE(o) != 2 || !index_tuple(PyTuple_GET_ITEM(o, 0), n) ||
+            !index_tuple(PyTuple_GET_ITEM(o, 1), n) || !PyComplex_CheckExact(m) ||
+            !PyTuple_CheckExact(e) || PyTuple_GET_SIZE(e) != 2 ||
+            !PyComplex_CheckExact(PyTuple_GET_ITEM(e, 0)) ||
+            !PyComplex_CheckExact(PyTuple_GET_ITEM(e, 1))) {
+            Py_RETURN_NONE;
+        }
+    }
+    Py_ssize_t n_others = PySequence_Fast_GET_SIZE(others);
+    PyObject **discs = PySequence_Fast_ITEMS(others);
+    for (Py_ssize_t k = 0; k < n_others; k++) {
+        PyObject *disc = discs[k];
+        if (!PyTuple_CheckExact(disc) || PyTuple_GET_SIZE(disc) != 2 ||
+            !PyComplex_CheckExact(PyTuple_GET_ITEM(disc, 0)) ||
+            !PyFloat_CheckExact(PyTuple_GET_ITEM(disc, 1))) {
+            Py_RETURN_NONE;
+        }
+    }
+    PyObject *found = PyList_New(0);
+    if (found == NULL) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double r = PyFloat_AS_DOUBLE(ranges[i]);
+        if (!(r >= 0.0)) {
+            continue;
+        }
+        double reach = r < range ? r : range;
+        double nearer = reach - depth_m;
+        if (flank_max < nearer) { /* min(reach - depth_m, flank_max) */
+            nearer = flank_max;
+        }
+        if (!(nearer > 0.0)) {
+            continue;
+        }
+        PyObject *order = PyTuple_GET_ITEM(orders, i);
+        Py_ssize_t a_j = first_flank(PyTuple_GET_ITEM(order, 0), ranges, ring, nearer);
+        if (a_j < 0) {
+            continue;
+        }
+        Py_ssize_t b_j = first_flank(PyTuple_GET_ITEM(order, 1), ranges, ring, nearer);
+        if (b_j < 0) {
+            continue;
+        }
+        cplx a, b;
+        get_complex(ring[a_j], &a);
+        get_complex(ring[b_j], &b);
+        int on_agent = 0;
+        for (int side = 0; side < 2 && !on_agent; side++) {
+            cplx p = side == 0 ? a : b;
+            for (Py_ssize_t k = 0; k < n_others; k++) {
+                PyObject *disc = discs[k];
+                cplx c;
+                get_complex(PyTuple_GET_ITEM(disc, 0), &c);
+                double d;
+                if (c_abs(c_diff(p, c), &d) < 0) {
+                    Py_DECREF(found);
+                    return NULL;
+                }
+                if (d < PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(disc, 1))) {
+                    on_agent = 1;
+                    break;
+                }
+            }
+        }
+        if (on_agent) {
+            continue;
+        }
+        cplx chord = c_diff(b, a);
+        double length;
+        if (c_abs(chord, &length) < 0) {
+            Py_DECREF(found);
+            return NULL;
+        }
+        if (!(length > 0.05)) {
+            continue;
+        }
+        cplx u = {chord.real / length, chord.imag / length};
+        cplx mount, right, left;
+        get_complex(PyTuple_GET_ITEM(mounts, i), &mount);
+        PyObject *edge = PyTuple_GET_ITEM(edges, i);
+        get_complex(PyTuple_GET_ITEM(edge, 0), &right);
+        get_complex(PyTuple_GET_ITEM(edge, 1), &left);
+        cplx sensor = c_sum(centre, f_prod(radius, c_prod(heading, mount)));
+        cplx unit_i = {0.0, 1.0};
+        cplx nrm = c_prod(u, unit_i);
+        double depth = c_dot(c_diff(a, sensor), nrm);
+        if (depth < 0.0) {
+            nrm.real = -nrm.real;
+            nrm.imag = -nrm.imag;
+            depth = -depth;
+        }
+        if (!(depth > 0.0)) {
+            continue;
+        }
+        cplx first = c_prod(heading, right), second = c_prod(heading, left);
+        double c1 = c_dot(first, nrm), c2 = c_dot(second, nrm);
+        if (!(c1 > cos_grazing && c2 > cos_grazing)) {
+            continue;
+        }
+        if (c1 == 0.0 || c2 == 0.0) {
+            Py_DECREF(found);
+            zero_division();
+            return NULL;
+        }
+        double t1 = depth / c1, t2 = depth / c2;
+        double far = t2 > t1 ? t2 : t1; /* max(t1, t2) */
+        if (reach < far + depth_m) {
+            continue;
+        }
+        double ra = PyFloat_AS_DOUBLE(ranges[a_j]), rb = PyFloat_AS_DOUBLE(ranges[b_j]);
+        double flank = rb > ra ? rb : ra; /* max(ra, rb) */
+        cplx start = c_sum(sensor, f_prod(t1, first)), end = c_sum(sensor, f_prod(t2, second));
+        PyObject *item = Py_BuildValue("(ODDDDd)", ring[a_j], &(Py_complex){u.real, u.imag},
+                                       &(Py_complex){nrm.real, nrm.imag},
+                                       &(Py_complex){start.real, start.imag},
+                                       &(Py_complex){end.real, end.imag}, flank);
+        if (item == NULL || PyList_Append(found, item) < 0) {
+            Py_XDECREF(item);
+            Py_DECREF(found);
+            return NULL;
+        }
+        Py_DECREF(item);
+    }
+    return found;
+}
+
 static PyMethodDef methods[] = {
     {"scan", (PyCFunction)(void (*)(void))scan, METH_FASTCALL, scan_doc},
     {"ring_points", (PyCFunction)(void (*)(void))ring_points, METH_FASTCALL, ring_points_doc},
@@ -1307,6 +1521,7 @@ static PyMethodDef methods[] = {
     {"arbitration_step", (PyCFunction)(void (*)(void))arbitration_step, METH_FASTCALL,
      arbitration_step_doc},
     {"remember", (PyCFunction)(void (*)(void))remember, METH_FASTCALL, remember_doc},
+    {"footprints", (PyCFunction)(void (*)(void))footprints, METH_FASTCALL, footprints_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -156,3 +156,19 @@ def remember(
     memory_ticks: object,
     /,
 ) -> tuple[tuple[tuple[complex, ...], ...], int, list[complex]] | None: ...
+def footprints(
+    ranges: list[float],
+    ring: list[complex | None],
+    orders: tuple[tuple[tuple[int, ...], tuple[int, ...]], ...],
+    mounts: tuple[complex, ...],
+    edges: tuple[tuple[complex, complex], ...],
+    centre: complex,
+    heading: complex,
+    radius_m: float,
+    range_m: float,
+    cos_grazing: float,
+    flank_max_m: float,
+    depth_m: float,
+    others: list[tuple[complex, float]] | tuple[tuple[complex, float], ...],
+    /,
+) -> list[tuple[complex, complex, complex, complex, complex, float]] | None: ...

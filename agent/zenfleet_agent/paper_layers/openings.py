@@ -34,17 +34,21 @@ points are ``complex`` x + iy as in :mod:`.l1_avoidance`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+from zenfleet_agent.paper_layers import compiled
 
 __all__ = [
     "Footprint",
     "OpeningParams",
     "OpeningState",
+    "RingGeometry",
     "footprints",
     "merge",
     "opening_target",
+    "ring_geometry",
 ]
 
 
@@ -115,125 +119,139 @@ def _dot(a: complex, b: complex) -> float:
     return a.real * b.real + a.imag * b.imag
 
 
-def _flank(
-    i: int,
-    step: int,
-    *,
-    nearer_m: float,
-    angles_rad: Sequence[float],
-    echo: Callable[[int, float], complex | None],
-    others: Sequence[tuple[complex, float]],
-    params: OpeningParams,
-) -> tuple[complex, int] | None:
-    """The nearest sensor j from i in direction ``step`` around the ring whose echo is nearer
-    than ``nearer_m``, within ``flank_max_rad`` of sensor i: (its echo point, j); None if
-    there is none, or if that echo lies on another agent (within ``others``' discs)."""
+class RingGeometry(NamedTuple):
+    """What :func:`footprints` needs of a platform's ring, constant for it (built once by
+    :func:`ring_geometry`): per sensor, the sensors that may flank it (those before it and
+    those after it round the ring, nearest first), the unit vector of its mount and those of
+    its certified cone's two edges, all in the robot frame (x ahead, y left)."""
+
+    orders: tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]
+    mounts: tuple[complex, ...]
+    edges: tuple[tuple[complex, complex], ...]
+
+
+def ring_geometry(
+    angles_rad: Sequence[float], *, fov_rad: float, params: OpeningParams
+) -> RingGeometry:
+    """The ring of sensors at ``angles_rad`` (from the heading) seeing cones of ``fov_rad``:
+    a sensor's flanks are looked for round the ring (i − 1, i − 2, … and i + 1, i + 2, …,
+    cyclically) up to the first sensor further than ``flank_max_rad`` from it; its cone is
+    certified over ``cone_fraction`` of its width."""
     count = len(angles_rad)
-    for k in range(1, count):
-        j = (i + step * k) % count
-        if abs(math.remainder(angles_rad[j] - angles_rad[i], 2.0 * math.pi)) > (
-            params.flank_max_rad
-        ):
-            return None
-        point = echo(j, nearer_m)
-        if point is not None:
-            if any(abs(point - centre) < reach for centre, reach in others):
-                return None  # bounded by another agent, not a wall
-            return point, j
-    return None
+    orders = []
+    for i in range(count):
+        sides: list[tuple[int, ...]] = []
+        for step in (-1, 1):
+            side: list[int] = []
+            for k in range(1, count):
+                j = (i + step * k) % count
+                apart = abs(math.remainder(angles_rad[j] - angles_rad[i], 2.0 * math.pi))
+                if apart > params.flank_max_rad:
+                    break
+                side.append(j)
+            sides.append(tuple(side))
+        orders.append((sides[0], sides[1]))
+    half = 0.5 * fov_rad * params.cone_fraction
+    mounts = tuple(complex(math.cos(a), math.sin(a)) for a in angles_rad)
+    edges = tuple(
+        (
+            complex(math.cos(a - half), math.sin(a - half)),
+            complex(math.cos(a + half), math.sin(a + half)),
+        )
+        for a in angles_rad
+    )
+    return RingGeometry(tuple(orders), mounts, edges)
 
 
 def footprints(
     ranges_m: Sequence[float],
-    angles_rad: Sequence[float],
     *,
     ring: Sequence[complex | None],
+    geometry: RingGeometry,
     pose: tuple[float, float, float],
     radius_m: float,
     range_m: float,
-    fov_rad: float,
     params: OpeningParams,
     others: Sequence[tuple[complex, float]] = (),
 ) -> list[Footprint]:
     """The footprints of this tick's free cones (see the module docstring), in ring order.
 
     ``ring`` is :func:`.l1_avoidance.ring_points` of the same readings (each sensor's echo as
-    a world point, or None). Sensor i sits on the rim at ``angles_rad[i]`` from the heading
-    and sees a cone of
-    ``fov_rad`` around its axis; a reading at or beyond ``range_m`` (+inf too) sees nothing, a
-    NaN or negative one is broken (no echo, and it certifies nothing). Its flanks are the
-    nearest sensors round the ring on either side (within ``flank_max_rad``) whose echoes
-    are nearer than ``flank_max_m`` and than its own reading less ``depth_m``. ``others``:
-    discs (centre x + iy, radius) of the other agents heard over Layer 6, widened by
-    ``agent_margin_m``: an echo on one is no wall (an opening beside a robot is not one in a
-    wall, and it moves), so a cone flanked by it has no footprint."""
+    a world point, or None), ``geometry`` the ring's :func:`ring_geometry`. A reading at or
+    beyond ``range_m`` (+inf too) sees nothing, a NaN or negative one is broken (no echo, and
+    it certifies nothing). A sensor's flanks are the nearest sensors round the ring on either
+    side (within ``flank_max_rad``) whose echoes are nearer than ``flank_max_m`` and than its
+    own reading less ``depth_m``. ``others``: discs (centre x + iy, radius) of the other
+    agents heard over Layer 6, widened by ``agent_margin_m``: an echo on one is no wall (an
+    opening beside a robot is not one in a wall, and it moves), so a cone flanked by it has
+    no footprint."""
     x, y, phi = pose
-    count = len(ranges_m)
-    if count < 3:
+    if len(ranges_m) < 3:
         return []
-    centre = complex(x, y)
-
-    def echo(j: int, nearer_m: float) -> complex | None:
-        if not 0.0 <= ranges_m[j] < nearer_m:  # (NaN fails too)
-            return None
-        return ring[j]
-
-    found: list[Footprint] = []
+    centre, heading = complex(x, y), complex(math.cos(phi), math.sin(phi))
     cos_grazing = math.cos(params.grazing_rad)
-    for i in range(count):
-        r = ranges_m[i]
+    flank_max, depth_m = params.flank_max_m, params.depth_m
+    kernel = compiled.KERNEL
+    if kernel is not None:
+        orders, mounts, edges = geometry
+        limits = (radius_m, range_m, cos_grazing, flank_max, depth_m)
+        args = (ranges_m, ring, orders, mounts, edges, centre, heading, *limits, others)
+        compiled_found: list[tuple[Any, ...]] | None = kernel.footprints(*args)
+        if compiled_found is not None:  # None: an input the kernel does not take
+            return [Footprint(*t) for t in compiled_found]
+    # The reference (the kernel's footprints does the same IEEE operations in the same order).
+    found: list[Footprint] = []
+    for i, r in enumerate(ranges_m):
         if not r >= 0.0:
             continue  # NaN or negative: a broken reading certifies nothing
-        reach = min(r, range_m)  # at or beyond the range (inf too): nothing seen
-        # Flanks: echoes nearer than this cone's own by the depth at least.
-        nearer = min(params.flank_max_m, reach - params.depth_m)
-        a = _flank(
-            i, -1, nearer_m=nearer, angles_rad=angles_rad, echo=echo, others=others, params=params
-        )
-        b = (
-            _flank(
-                i,
-                1,
-                nearer_m=nearer,
-                angles_rad=angles_rad,
-                echo=echo,
-                others=others,
-                params=params,
-            )
-            if a is not None
-            else None
-        )
-        if a is None or b is None:
+        reach = r if r < range_m else range_m  # at or beyond the range (inf too): nothing
+        # Flanks: the nearest echoes round the ring nearer than this cone's own by the depth
+        # at least (and than flank_max_m).
+        nearer = min(reach - depth_m, flank_max)
+        if not nearer > 0.0:
             continue
-        (a_point, a_j), (b_point, b_j) = a, b
+        before, after = geometry.orders[i]
+        a_j = b_j = -1
+        for j in before:
+            if ring[j] is not None and 0.0 <= ranges_m[j] < nearer:  # (NaN fails)
+                a_j = j
+                break
+        if a_j < 0:
+            continue
+        for j in after:
+            if ring[j] is not None and 0.0 <= ranges_m[j] < nearer:
+                b_j = j
+                break
+        if b_j < 0:
+            continue
+        a_point, b_point = ring[a_j], ring[b_j]
+        if a_point is None or b_point is None:  # (not: checked above; for the type)
+            continue
+        if others and any(abs(p - c) < d for p in (a_point, b_point) for c, d in others):
+            continue  # bounded by another agent, not a wall
         chord = b_point - a_point
         length = abs(chord)
         if not length > 0.05:
             continue
-        u = chord / length
-        mount = phi + angles_rad[i]
-        sensor = centre + radius_m * complex(math.cos(mount), math.sin(mount))
+        u = complex(chord.real / length, chord.imag / length)
+        sensor = centre + radius_m * (heading * geometry.mounts[i])
         n = u * 1j
         depth = _dot(a_point - sensor, n)
         if depth < 0.0:
             n, depth = -n, -depth
         if not depth > 0.0:
             continue
-        hits: list[complex] = []
-        half = 0.5 * fov_rad * params.cone_fraction
-        for edge in (mount - half, mount + half):
-            direction = complex(math.cos(edge), math.sin(edge))
-            c = _dot(direction, n)
-            if c <= cos_grazing:
-                break
-            t = depth / c
-            if reach < t + params.depth_m:
-                break
-            hits.append(sensor + t * direction)
-        if len(hits) == 2:
-            found.append(
-                Footprint(a_point, u, n, hits[0], hits[1], max(ranges_m[a_j], ranges_m[b_j]))
-            )
+        # The certified cone's edges meet the line at sensor + t·direction, t = depth / cos.
+        right, left = geometry.edges[i]
+        first, second = heading * right, heading * left
+        c1, c2 = _dot(first, n), _dot(second, n)
+        if not (c1 > cos_grazing and c2 > cos_grazing):
+            continue
+        t1, t2 = depth / c1, depth / c2
+        if reach < max(t1, t2) + depth_m:
+            continue
+        flank = max(ranges_m[a_j], ranges_m[b_j])
+        found.append(Footprint(a_point, u, n, sensor + t1 * first, sensor + t2 * second, flank))
     return found
 
 
@@ -241,52 +259,57 @@ def merge(state: OpeningState, footprint: Footprint, params: OpeningParams) -> O
     """The opening with one more footprint: joined to it when on its line and touching its
     interval (the line is then replaced by the footprint's when that one was seen from
     nearer), else it replaces an opening not being driven through when wider."""
-    lo_new = _dot(footprint.start - footprint.origin, footprint.u)
-    hi_new = _dot(footprint.end - footprint.origin, footprint.u)
-    lo_new, hi_new = min(lo_new, hi_new), max(lo_new, hi_new)
-    fresh = OpeningState(
-        footprint.origin,
-        footprint.u,
-        footprint.n,
-        lo_new,
-        hi_new,
-        footprint.flank_m,
+    origin, u = footprint.origin, footprint.u
+    lo_new, hi_new = _dot(footprint.start - origin, u), _dot(footprint.end - origin, u)
+    if hi_new < lo_new:
+        lo_new, hi_new = hi_new, lo_new
+    if state.seen:
+        cross = state.u.real * u.imag - state.u.imag * u.real
+        mid = 0.5 * (footprint.start + footprint.end)
+        if (
+            abs(cross) < math.sin(params.merge_angle_rad)
+            and abs(_dot(mid - state.origin, state.n)) < params.merge_offset_m
+            and _dot(footprint.n, state.n) > 0.0
+        ):
+            s1 = _dot(footprint.start - state.origin, state.u)
+            s2 = _dot(footprint.end - state.origin, state.u)
+            if s2 < s1:
+                s1, s2 = s2, s1
+            if s1 <= state.hi + params.join_m and s2 >= state.lo - params.join_m:
+                lo, hi = min(state.lo, s1), max(state.hi, s2)
+                if footprint.flank_m < state.flank_m:
+                    # Re-project the interval's ends onto the line seen from nearer.
+                    p1 = _dot(state.origin + lo * state.u - origin, u)
+                    p2 = _dot(state.origin + hi * state.u - origin, u)
+                    lo, hi = min(p1, p2, lo_new), max(p1, p2, hi_new)
+                    return _moved(state, footprint, lo, hi)
+                if lo == state.lo and hi == state.hi:
+                    return state
+                return _moved(state, None, lo, hi)
+        if state.phase != 0 or hi_new - lo_new <= state.hi - state.lo:
+            return state
+    return OpeningState(
+        origin, u, footprint.n, lo_new, hi_new, footprint.flank_m, True, tried=state.tried
+    )
+
+
+def _moved(state: OpeningState, line: Footprint | None, lo: float, hi: float) -> OpeningState:
+    """``state`` with the interval [lo, hi], on ``line``'s line (and its flank reading) when
+    given, else on its own (positional: ``_replace`` costs ~1 µs more, every tick)."""
+    return OpeningState(
+        state.origin if line is None else line.origin,
+        state.u if line is None else line.u,
+        state.n if line is None else line.n,
+        lo,
+        hi,
+        state.flank_m if line is None else line.flank_m,
         True,
-        tried=state.tried,
+        state.phase,
+        state.t_start_s,
+        state.best_m,
+        state.t_best_s,
+        state.tried,
     )
-    if not state.seen:
-        return fresh
-    cross = state.u.real * footprint.u.imag - state.u.imag * footprint.u.real
-    mid = 0.5 * (footprint.start + footprint.end)
-    same_line = (
-        abs(cross) < math.sin(params.merge_angle_rad)
-        and abs(_dot(mid - state.origin, state.n)) < params.merge_offset_m
-        and _dot(footprint.n, state.n) > 0.0
-    )
-    if same_line:
-        s1 = _dot(footprint.start - state.origin, state.u)
-        s2 = _dot(footprint.end - state.origin, state.u)
-        s1, s2 = min(s1, s2), max(s1, s2)
-        if s1 <= state.hi + params.join_m and s2 >= state.lo - params.join_m:
-            lo, hi = min(state.lo, s1), max(state.hi, s2)
-            if footprint.flank_m < state.flank_m:
-                # Re-project the interval's ends onto the line seen from nearer.
-                first = state.origin + lo * state.u
-                last = state.origin + hi * state.u
-                p1 = _dot(first - footprint.origin, footprint.u)
-                p2 = _dot(last - footprint.origin, footprint.u)
-                return state._replace(
-                    origin=footprint.origin,
-                    u=footprint.u,
-                    n=footprint.n,
-                    lo=min(p1, p2, lo_new),
-                    hi=max(p1, p2, hi_new),
-                    flank_m=footprint.flank_m,
-                )
-            return state._replace(lo=lo, hi=hi)
-    if state.phase == 0 and hi_new - lo_new > state.hi - state.lo:
-        return fresh
-    return state
 
 
 def opening_target(

@@ -25,12 +25,12 @@ from unittest import mock
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from zenfleet_agent.controller import Observation, Platform
 from zenfleet_agent.paper import PaperController, static_params
-from zenfleet_agent.paper_layers import arbitration, compiled
+from zenfleet_agent.paper_layers import arbitration, compiled, openings
 from zenfleet_agent.paper_layers import l0_motion as l0
 from zenfleet_agent.paper_layers import l1_avoidance as l1
 from zenfleet_agent.paper_layers import l2_goal as l2
@@ -1019,3 +1019,111 @@ def test_paper_steps_are_the_reference(
     with running(None):
         want = run()
     assert same(got, want)
+
+
+# ---- openings.footprints (the openings completion's per-sensor loop)
+
+
+def reference_footprints(*args: Any, **kwargs: Any) -> list[openings.Footprint]:
+    with running(None):
+        return openings.footprints(*args, **kwargs)
+
+
+# Readings that make walls with gaps (echoes within the flank reach, free cones at the range)
+# most of the time, and anything else now and then.
+ring_readings = (
+    st.floats(0.05, 1.2) | st.just(2.0) | st.floats(0.0, 2.5) | st.floats(-1.0, 3.0) | SPECIAL
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    ranges=st.lists(ring_readings, min_size=3, max_size=24)
+    | st.lists(ring_readings, min_size=16, max_size=16),
+    uneven=st.booleans(),
+    pose=st.tuples(ordinary | SPECIAL, ordinary | SPECIAL, st.floats(-10.0, 10.0)),
+    radius=st.floats(0.0, 0.5) | SPECIAL,
+    range_m=st.just(2.0) | st.floats(0.5, 3.0) | SPECIAL,
+    params=st.just(openings.OpeningParams())
+    | st.builds(
+        openings.OpeningParams,
+        flank_max_m=threshold,
+        depth_m=threshold,
+        grazing_rad=st.floats(0.0, 3.2) | SPECIAL,
+        cone_fraction=st.floats(0.0, 1.0),
+        flank_max_rad=st.floats(0.0, 3.2),
+    ),
+    others=st.lists(
+        st.tuples(st.builds(complex, ordinary | SPECIAL, ordinary | SPECIAL), threshold),
+        max_size=3,
+    ),
+)
+def test_footprints_are_the_reference(
+    kernel: ModuleType,
+    *,
+    ranges: list[float],
+    uneven: bool,
+    pose: tuple[float, float, float],
+    radius: float,
+    range_m: float,
+    params: openings.OpeningParams,
+    others: list[tuple[complex, float]],
+) -> None:
+    count = len(ranges)
+    angles = [
+        2 * math.pi * i / count + (0.3 * math.sin(7 * i) if uneven else 0.0) for i in range(count)
+    ]
+    geometry = openings.ring_geometry(angles, fov_rad=math.radians(20.0), params=params)
+    ring = reference_ring(ranges, angles, pose=pose, radius_m=radius, range_m=range_m)
+
+    def call(function: Callable[..., Any]) -> Callable[[], Any]:
+        return lambda: function(
+            ranges,
+            ring=ring,
+            geometry=geometry,
+            pose=pose,
+            radius_m=radius,
+            range_m=range_m,
+            params=params,
+            others=others,
+        )
+
+    with running(kernel):
+        assert_same(call(openings.footprints), call(reference_footprints))
+    found = outcome(call(reference_footprints))
+    event(f"footprints: {len(found[1]) if found[0] == 'ok' else 'raised'}"[:16])
+
+
+def test_footprints_find_a_gap_in_a_wall_as_the_reference_does(kernel: ModuleType) -> None:
+    # A wall 0.9 m ahead with a gap straight ahead, and one more seen past a parked robot.
+    ranges = [2.0] + [0.9] + [2.0] * 13 + [0.9]
+    pose = (1.0, 2.0, 0.3)
+    params = openings.OpeningParams()
+    geometry = openings.ring_geometry(ANGLES, fov_rad=math.radians(20.0), params=params)
+    ring = reference_ring(ranges, ANGLES, pose=pose, radius_m=0.2, range_m=2.0)
+    kwargs = {"ring": ring, "geometry": geometry, "pose": pose, "radius_m": 0.2, "range_m": 2.0}
+    want = reference_footprints(ranges, params=params, **kwargs)
+    with running(kernel):
+        got = openings.footprints(ranges, params=params, **kwargs)
+    assert len(want) == 1 and same(got, want)
+    assert all(type(fp) is openings.Footprint for fp in got)
+
+
+def test_footprints_decline_inputs_they_do_not_reproduce(kernel: ModuleType) -> None:
+    params = openings.OpeningParams()
+    geometry = openings.ring_geometry(ANGLES, fov_rad=math.radians(20.0), params=params)
+    ranges = [2.0, 0.9] + [2.0] * 13 + [0.9]
+    ring = reference_ring(ranges, ANGLES, pose=(0.0, 0.0, 0.0), radius_m=0.2, range_m=2.0)
+    orders, mounts, edges = geometry
+    limits = (0j, 1 + 0j, 0.2, 2.0, 0.4, 1.2, 0.3)
+    assert kernel.footprints(ranges, ring, orders, mounts, edges, *limits, []) is not None
+    bad_orders = (((16,), (1,)), *orders[1:])  # an index out of the ring
+    for args in (
+        ([1, *ranges[1:]], ring, orders, mounts, edges),  # an int reading
+        (ranges, tuple(ring), orders, mounts, edges),  # the ring not a list
+        (ranges, ring[:-1], orders, mounts, edges),  # lengths differ
+        (ranges, ring, bad_orders, mounts, edges),
+        (ranges, ring, orders, mounts[:-1], edges),
+    ):
+        assert kernel.footprints(*args, *limits, []) is None
+    assert kernel.footprints(ranges, ring, orders, mounts, edges, *limits, [(0j, 1)]) is None

@@ -18,6 +18,7 @@ from zenfleet_agent.paper_layers.openings import (
     footprints,
     merge,
     opening_target,
+    ring_geometry,
 )
 
 PARAMS = OpeningParams()
@@ -25,6 +26,7 @@ ANGLES = [2.0 * math.pi * i / 16 for i in range(16)]  # sensor 0 ahead, counter-
 FOV = math.radians(20.0)
 RANGE = 2.0
 RADIUS = 0.2
+GEOMETRY = ring_geometry(ANGLES, fov_rad=FOV, params=PARAMS)
 
 
 def ring(**readings: float) -> list[float]:
@@ -41,12 +43,11 @@ def found(
     ring = ring_points(ranges, ANGLES, pose=pose, radius_m=RADIUS, range_m=RANGE)
     return footprints(
         ranges,
-        ANGLES,
         ring=ring,
+        geometry=GEOMETRY,
         pose=pose,
         radius_m=RADIUS,
         range_m=RANGE,
-        fov_rad=FOV,
         params=PARAMS,
         **others,
     )
@@ -81,6 +82,21 @@ def test_no_footprint_without_an_echo_on_both_sides_or_with_a_short_reading() ->
     assert len(found(ring(s0=1.5, s1=0.9, s15=0.9))) == 1
     # Flanks beyond flank_max_m are no wall to look through.
     assert found(ring(s1=1.5, s15=1.5)) == []
+
+
+def test_flanks_are_looked_for_round_the_ring_within_the_limit_nearest_first() -> None:
+    orders = GEOMETRY.orders  # 22.5° apart, within 70°: three a side
+    assert PARAMS.flank_max_rad == math.radians(70.0)
+    assert orders[0] == ((15, 14, 13), (1, 2, 3))
+    assert orders[15] == ((14, 13, 12), (0, 1, 2))
+    # An uneven ring: the list stops at the first sensor beyond the limit.
+    uneven = [0.0, math.radians(30.0), math.radians(120.0), math.radians(200.0)]
+    assert ring_geometry(uneven, fov_rad=FOV, params=PARAMS).orders == (
+        ((), (1,)),
+        ((0,), ()),
+        ((), ()),
+        ((), ()),
+    )
 
 
 def test_a_cone_flanked_by_another_agent_certifies_no_opening() -> None:
