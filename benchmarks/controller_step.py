@@ -47,7 +47,7 @@ import pytest
 from zenfleet_agent.controller import Controller, Observation, Platform
 from zenfleet_agent.controllers import controller_names, make_controller
 from zenfleet_agent.paper import PaperController, static_params
-from zenfleet_agent.paper_layers import compiled, l0_motion, l1_avoidance, l2_goal
+from zenfleet_agent.paper_layers import compiled, l0_motion, l1_avoidance, l2_goal, openings
 from zenfleet_agent.paper_layers.prediction import PredictionParams, predict
 from zenfleet_protocol.messages import Enables
 
@@ -185,9 +185,31 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
         *(points, centre, rot, 0.2, -0.2, -0.05, 0.2 + 0.5 * a.lateral_margin_m, half),
         *(a.lateral_fade_m, half + a.lateral_fade_m * (1.0 + 1e-6), a.influence_m),
         *(a.influence_m - a.near_m, a.floor_m, a.min_distance_m, a.centre_m),
-        *(max(a.floor_m, a.centre_m), 7.2, -a.k_rep),
+        *(max(a.floor_m, a.centre_m), 7.2, -a.k_rep, a.lateral_fade_per_m),
     )
     kernel = compiled.KERNEL
+    assert p.openings is not None
+    geometry = openings.ring_geometry(angles, fov_rad=PLATFORM.sensor_fov_rad, params=p.openings)
+
+    def footprints_call() -> Any:
+        return openings.footprints(
+            RANGES.tolist(),
+            ring=ring,
+            geometry=geometry,
+            pose=pose,
+            radius_m=0.2,
+            range_m=2.0,
+            params=p.openings,
+        )
+
+    found = footprints_call()
+
+    def merge_call() -> Any:
+        assert p.openings is not None
+        merged = openings.OpeningState()
+        for footprint in found:
+            merged = openings.merge(merged, footprint, p.openings)
+        return merged
 
     def ring_call() -> Any:
         return l1_avoidance.ring_points(
@@ -203,6 +225,9 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
         f"L1 per-point loop ({len(points)} points), reference": lambda: l1_avoidance.scan_points(
             *scan_args
         ),
+        f"openings footprints ({len(found)} found)": footprints_call,
+        "openings footprints, pure-Python reference": on_reference(footprints_call),
+        f"openings merge of the {len(found)}": merge_call,
         "L1 avoidance_step": l1(p.avoidance),
         "L1 avoidance_step of paper-static": l1(static),
         # The echo tracker is off in paper (horizons ()); timed with its own defaults.
