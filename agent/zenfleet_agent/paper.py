@@ -53,9 +53,7 @@ from zenfleet_agent.paper_layers.neighbour_prediction import (
 from zenfleet_agent.paper_layers.openings import (
     OpeningParams,
     OpeningState,
-    footprints,
-    merge,
-    opening_target,
+    opening_step,
     ring_geometry,
 )
 from zenfleet_agent.paper_layers.prediction import Ring
@@ -179,8 +177,9 @@ class PaperController:
             return rest, stopped("blocked")
 
         ring: Ring = ()
-        ranges = obs.ranges_m.tolist()
+        ranges: list[float] = []
         if layers.oa:
+            ranges = obs.ranges_m.tolist()
             ring = ring_points(
                 ranges,
                 self._angles,
@@ -188,31 +187,22 @@ class PaperController:
                 radius_m=pf.radius_m,
                 range_m=pf.sensor_range_m,
             )
-        # Openings (a completion): the point driven to may be one through a gap in a wall.
+        # Openings (a completion): the point driven to may be one before or through a gap.
         opening, aim, turn_first = state.opening, goal, False
         geometry = self._ring_geometry
         if p.openings is not None and geometry is not None and layers.oa and layers.dtg:
-            for footprint in footprints(
-                ranges,
+            opening, via, turn_first = opening_step(
+                state.opening,
+                ranges_m=ranges,
                 ring=ring,
                 geometry=geometry,
-                pose=obs.pose,
-                radius_m=pf.radius_m,
-                range_m=pf.sensor_range_m,
-                params=p.openings,
-                others=[
-                    (complex(n.x_m, n.y_m), n.radius_m + p.openings.agent_margin_m)
-                    for n in obs.neighbours
-                ],
-            ):
-                opening = merge(opening, footprint, p.openings)
-            opening, via, turn_first = opening_target(
-                opening,
                 pose=obs.pose,
                 goal=goal,
                 t_s=obs.t_s,
                 obstructed=state.avoidance.side != 0,
+                others=[(complex(n.x_m, n.y_m), n.radius_m) for n in obs.neighbours],
                 radius_m=pf.radius_m,
+                range_m=pf.sensor_range_m,
                 params=p.openings,
             )
             aim = via or goal

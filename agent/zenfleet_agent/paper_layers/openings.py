@@ -47,6 +47,7 @@ __all__ = [
     "RingGeometry",
     "footprints",
     "merge",
+    "opening_step",
     "opening_target",
     "ring_geometry",
 ]
@@ -309,6 +310,48 @@ def _moved(state: OpeningState, line: Footprint | None, lo: float, hi: float) ->
         state.best_m,
         state.t_best_s,
         state.tried,
+    )
+
+
+def opening_step(
+    state: OpeningState,
+    *,
+    ranges_m: Sequence[float],
+    ring: Sequence[complex | None],
+    geometry: RingGeometry,
+    pose: tuple[float, float, float],
+    goal: tuple[float, float],
+    t_s: float,
+    obstructed: bool,
+    others: Sequence[tuple[complex, float]],
+    radius_m: float,
+    range_m: float,
+    params: OpeningParams,
+) -> tuple[OpeningState, tuple[float, float] | None, bool]:
+    """One tick of the completion: this tick's :func:`footprints` merged into the opening,
+    then :func:`opening_target` (its return). ``others``: the other agents' discs (centre,
+    radius) as heard over Layer 6, widened here by ``agent_margin_m``."""
+    margin = params.agent_margin_m
+    widened = [(c, r + margin) for c, r in others]
+    for footprint in footprints(
+        ranges_m,
+        ring=ring,
+        geometry=geometry,
+        pose=pose,
+        radius_m=radius_m,
+        range_m=range_m,
+        params=params,
+        others=widened,
+    ):
+        state = merge(state, footprint, params)
+    return opening_target(
+        state,
+        pose=pose,
+        goal=goal,
+        t_s=t_s,
+        obstructed=obstructed,
+        radius_m=radius_m,
+        params=params,
     )
 
 

@@ -17,6 +17,7 @@ from zenfleet_agent.paper_layers.openings import (
     OpeningState,
     footprints,
     merge,
+    opening_step,
     opening_target,
     ring_geometry,
 )
@@ -106,6 +107,36 @@ def test_a_cone_flanked_by_another_agent_certifies_no_opening() -> None:
     assert found(ranges, others=others) == []
     far = [(flank + 2.0 + 0j, 0.35)]  # an agent elsewhere changes nothing
     assert len(found(ranges, others=far)) == 1
+
+
+def test_a_step_merges_the_ticks_footprints_and_widens_the_other_agents_discs() -> None:
+    ranges = ring(s1=0.9, s15=0.9)
+    pose = (0.0, 0.0, 0.0)
+    ring_ = ring_points(ranges, ANGLES, pose=pose, radius_m=RADIUS, range_m=RANGE)
+
+    def step(others: list[tuple[complex, float]]) -> OpeningState:
+        state, via, _ = opening_step(
+            OpeningState(),
+            ranges_m=ranges,
+            ring=ring_,
+            geometry=GEOMETRY,
+            pose=pose,
+            goal=GOAL,
+            t_s=0.0,
+            obstructed=True,
+            others=others,
+            radius_m=RADIUS,
+            range_m=RANGE,
+            params=PARAMS,
+        )
+        assert via is None  # one cone's footprint: narrower than the body
+        return state
+
+    assert step([]).seen
+    flank = ring_[1]
+    assert flank is not None
+    # A robot of radius 0.05 m whose rim is 0.1 m from the echo: within the widening.
+    assert not step([(flank + 0.15 + 0j, 0.05)]).seen
 
 
 def test_footprints_follow_the_pose() -> None:
