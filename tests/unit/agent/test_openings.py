@@ -112,13 +112,13 @@ def test_a_cone_flanked_by_another_agent_certifies_no_opening() -> None:
 def test_a_step_merges_the_ticks_footprints_and_widens_the_other_agents_discs() -> None:
     ranges = ring(s1=0.9, s15=0.9)
     pose = (0.0, 0.0, 0.0)
-    ring_ = ring_points(ranges, ANGLES, pose=pose, radius_m=RADIUS, range_m=RANGE)
+    echoes = ring_points(ranges, ANGLES, pose=pose, radius_m=RADIUS, range_m=RANGE)
 
     def step(others: list[tuple[complex, float]]) -> OpeningState:
         state, via, _ = opening_step(
             OpeningState(),
             ranges_m=ranges,
-            ring=ring_,
+            ring=echoes,
             geometry=GEOMETRY,
             pose=pose,
             goal=GOAL,
@@ -133,7 +133,7 @@ def test_a_step_merges_the_ticks_footprints_and_widens_the_other_agents_discs() 
         return state
 
     assert step([]).seen
-    flank = ring_[1]
+    flank = echoes[1]
     assert flank is not None
     # A robot of radius 0.05 m whose rim is 0.1 m from the echo: within the widening.
     assert not step([(flank + 0.15 + 0j, 0.05)]).seen
