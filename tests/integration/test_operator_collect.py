@@ -9,12 +9,14 @@ import time
 from pathlib import Path
 
 import pytest
+import zenoh
 
-from fleet_harness import Fleet
+from fleet_harness import Fleet, wait_until
 from operator_harness import client_of, operator, start_agent, start_fleet, wait_alive
 from zenfleet_operator.client import FleetClient
 from zenfleet_operator.collect import collect
 from zenfleet_operator.store import LogStore
+from zenfleet_protocol import keys
 
 pytestmark = pytest.mark.integration
 
@@ -80,6 +82,10 @@ def test_an_agent_killed_mid_collect_is_resumed_without_holes(fleet: Fleet) -> N
     a1 = start_agent(fleet, "a1")
     wait_alive(fleet, ("a1",))
     db = fleet.tmp / "fleet.sqlite"
+    assert fleet.probe is not None
+    # Watched from before the kill: the restarted agent must not be taken for the dead one
+    # (the router may still hold the old token, and route the next query to the dead one).
+    a1_liveliness = fleet.probe.watch_liveliness(keys.alive_agent("a1"))
     with client_of(fleet) as client, LogStore(db) as store:
         _wait_records(client, "a1", 60)
         pages = 0
@@ -98,6 +104,12 @@ def test_an_agent_killed_mid_collect_is_resumed_without_holes(fleet: Fleet) -> N
         assert interrupted.fetched == 40 and interrupted.gaps == 0
         assert store.next_seq("a1") == interrupted.last + 1  # type: ignore[operator]
 
+        wait_until(
+            a1_liveliness,
+            lambda samples: any(s.kind == zenoh.SampleKind.DELETE for s in samples),
+            timeout_s=30.0,
+            what="the killed a1's liveliness token to go",
+        )
         start_agent(fleet, "a1")  # same --log-dir: its memory survived the kill
         wait_alive(fleet, ("a1",))
         (resumed,) = collect(client, store, ["a1"], chunk=20, timeout_s=5.0)
