@@ -29,6 +29,12 @@ from zenfleet_agent.controller import ControlOutput, Observation, Platform, stop
 from zenfleet_agent.paper_layers import compiled
 from zenfleet_agent.paper_layers.arbitration import arbitration_step
 from zenfleet_agent.paper_layers.enables import active_layers
+from zenfleet_agent.paper_layers.give_way import (
+    GiveWayParams,
+    give_way,
+    give_way_movers,
+    off_movers,
+)
 from zenfleet_agent.paper_layers.l0_motion import (
     MotionParams,
     MotionState,
@@ -91,6 +97,10 @@ class PaperParams:
     # Beyond the paper: a gap in a wall between the robot and its goal, certified free by the
     # sensors, is driven through (paper_layers/openings.py); None = off.
     openings: OpeningParams | None = field(default_factory=OpeningParams)
+    # Beyond the paper: L2 aims along a heading that gives way to the non-yielding movers
+    # heard over Layer 6 when the straight course meets one (paper_layers/give_way.py); None =
+    # off.
+    give_way: GiveWayParams | None = field(default_factory=GiveWayParams)
 
 
 class PaperState(NamedTuple):
@@ -108,12 +118,13 @@ class PaperState(NamedTuple):
     best_distance_m: float = math.inf
     best_t_s: float = 0.0
     opening: OpeningState = OpeningState()  # the opening watched or driven through
+    give_way_side: int = 0  # the side of the goal a give-way aim lies on (0: none)
 
 
 def static_params() -> PaperParams:
     """The ablation: everything as ``paper`` but without velocity awareness (no Layer-6
-    foresight in L1, no mover shield; the echo tracker is off in both)."""
-    return dataclasses.replace(PaperParams(), shield=None, foresight=None)
+    foresight in L1, no mover shield, no giving way; the echo tracker is off in both)."""
+    return dataclasses.replace(PaperParams(), shield=None, foresight=None, give_way=None)
 
 
 #: L1's output when it does not run (``oa`` disabled).
@@ -206,7 +217,28 @@ class PaperController:
                 params=p.openings,
             )
             aim = via or goal
-        goal_memory = state.goal if opening.phase == state.opening.phase else GoalState()
+        cruise = p.cruise_fraction * pf.max_wheel_speed_mps
+        # Giving way to non-yielding movers (a completion), unless an opening is being used.
+        side, clear_of = 0, []
+        if p.give_way is not None and obs.neighbours and layers.dtg and opening.phase == 0:
+            movers = give_way_movers(obs.neighbours, x_m=x, y_m=y, params=p.give_way)
+            way = give_way(
+                movers,
+                x_m=x,
+                y_m=y,
+                goal=goal,
+                speed_mps=cruise,
+                radius_m=pf.radius_m,
+                side=state.give_way_side,
+                params=p.give_way,
+            )
+            side, aim, cruise = way.side, way.aim or goal, way.speed_mps
+            if way.clear:
+                clear_of = movers
+        same_aim = opening.phase == state.opening.phase and (side != 0) == (
+            state.give_way_side != 0
+        )
+        goal_memory = state.goal if same_aim else GoalState()
         aim_distance = distance if aim is goal else math.hypot(aim[0] - x, aim[1] - y)
         goal_bearing = math.atan2(aim[1] - y, aim[0] - x)
         oa = NO_AVOIDANCE
@@ -215,16 +247,25 @@ class PaperController:
             foreseen: list[complex] = []
             if p.foresight is not None and obs.neighbours:
                 v = 0.5 * (obs.wheels_mps[0] + obs.wheels_mps[1])
+                # Giving way keeps the course clear of the non-yielding movers' paths; their
+                # foreseen points would only push the robot along them.
                 foreseen = predicted_points(
-                    obs.neighbours,
+                    [n for n in obs.neighbours if n.yields]
+                    if p.give_way is not None
+                    else obs.neighbours,
                     x_m=x,
                     y_m=y,
                     params=p.foresight,
                     robot_velocity_mps=(v * math.cos(phi), v * math.sin(phi)),
                 )
+            # A course clear of the movers given way to need not turn from their echoes: it
+            # passes behind them where they are now (the shield still checks it).
+            seen = ring
+            if clear_of and p.give_way is not None:
+                seen = off_movers(ring, clear_of, margin_m=p.give_way.echo_margin_m)
             avoidance, oa = avoidance_step(
                 avoidance,
-                ring=ring,
+                ring=seen,
                 pose=obs.pose,
                 radius_m=pf.radius_m,
                 goal_bearing_rad=goal_bearing if layers.dtg else None,
@@ -267,7 +308,6 @@ class PaperController:
         )
         memory = (phi, state.weight, state.phi_ref, p.weight_release_per_tick, p.urgent_floor)
         heading = (p.heading_smoothing, p.heading_rate_rad_per_s, pf.dt_s)
-        cruise = p.cruise_fraction * pf.max_wheel_speed_mps
         # Turning toward an opening before going through it: at the least speed.
         speed_distance = 0.0 if turn_first else aim_distance
         speeds = (cruise, pf.max_wheel_speed_mps, speed_distance if layers.dtg else None)
@@ -310,8 +350,8 @@ class PaperController:
                 params=p.shield,
             )
         # The fields in order (motion, avoidance, goal, phi_ref, weight, target, arrived,
-        # blocked, best_distance_m, best_t_s, opening), positional: keywords cost ~1 µs more
-        # per tick.
+        # blocked, best_distance_m, best_t_s, opening, give_way_side), positional: keywords
+        # cost ~1 µs more per tick.
         new_state = PaperState(
             motion,
             avoidance,
@@ -324,6 +364,7 @@ class PaperController:
             best_distance,
             best_t,
             opening,
+            side,
         )
         arb = Arbitration(
             A=A, B=B, dphi_oa=oa.dphi, dphi_dtg=dphi_dtg, phi_ref=phi_ref, v_ref=v_ref

@@ -17,6 +17,16 @@ from zenfleet_world.scenario import load_scenario
 pytestmark = pytest.mark.integration
 
 
+def _off_line_m(
+    pose: tuple[float, float, float],
+    start: tuple[float, float, float],
+    goal: tuple[float, float],
+) -> float:
+    """How far ``pose`` lies from the straight line through ``start`` and ``goal`` (m)."""
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    return abs(dx * (pose[1] - start[1]) - dy * (pose[0] - start[0])) / math.hypot(dx, dy)
+
+
 @pytest.mark.parametrize("name", ["paper-stationary", "paper-moving"])
 def test_the_paper_scenario_succeeds_over_real_processes(fleet: Fleet, name: str) -> None:
     scenario = load_scenario(name)
@@ -60,7 +70,13 @@ def test_the_paper_scenario_succeeds_over_real_processes(fleet: Fleet, name: str
         assert goal is not None
         assert math.dist(state.pose[:2], goal) <= 0.1 + 1e-9
         assert state.controller == "paper"
-        assert agent_id in avoided  # the arbitration telemetry shows the avoidance at work
+        # The obstacles were avoided, not missed by luck: the robot left the straight line
+        # from its start to its goal; among the stationary ones L1 did it, and the
+        # arbitration telemetry shows it (A > 0.5); the movers were given way to (L2's aim).
+        (start,) = [a.start for a in scenario.agents if a.id == agent_id]
+        assert max(_off_line_m(p[agent_id], start, goal) for p in poses.values()) > 0.2
+        if name == "paper-stationary":
+            assert agent_id in avoided
     # Lockstep reproduces the in-process bench run tick for tick, to the bit.
     reference = run_in_process(scenario, controller="paper")
     for tick, agents in sorted(poses.items()):

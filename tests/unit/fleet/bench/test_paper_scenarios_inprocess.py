@@ -26,7 +26,8 @@ def test_the_paper_scenario_succeeds_with_zero_contacts(name: str) -> None:
     for m in robots:
         assert m.success, m
         assert m.contacts == 0
-        assert m.min_clearance_m > 0.05  # measured 0.076 / 0.103 (docs/benchmarks.md)
+        # Issue 8's target; measured 0.139 / 0.220 (docs/benchmarks.md, 2026-12-18).
+        assert m.min_clearance_m >= 0.1
     # Nobody at all touched anything: the movers were dodged, not shoved.
     assert all(m.contacts == 0 for m in metrics)
 
@@ -92,3 +93,17 @@ def test_a_narrow_gap_in_a_wall_is_found_and_driven_through(seed: int) -> None:
     result = run_in_process(wallgap(seed, width_d=1.5), controller="paper")
     (m,) = agent_metrics(result, shortest=_no_shortest)
     assert m.success and m.contacts == 0, m
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_movers_crossing_the_way_are_passed_behind_not_run_beside(seed: int) -> None:
+    from zenfleet.bench.families import movers
+
+    # Before giving way, seed 0's robot turned ahead of the first mover and ran beside it
+    # for 16 s, to the arena wall: a path 1.6 times the straight line, 41 s to the goal.
+    result = run_in_process(movers(seed), controller="paper")
+    metrics = agent_metrics(result, shortest=_no_shortest)
+    (m,) = [m for m in metrics if m.role == "robot"]
+    assert m.success and m.contacts == 0, m
+    assert m.straight_ratio is not None and m.straight_ratio <= 1.1, m
+    assert m.min_clearance_m >= 0.15, m

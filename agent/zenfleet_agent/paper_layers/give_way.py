@@ -1,0 +1,178 @@
+"""Give way to non-yielding movers: L2's aim turned to a conflict-free heading (beyond the paper).
+
+The paper's L1 turns away from where a mover's echoes are (and, with the Layer-6 foresight,
+from where they will be). A mover that crosses the robot's way does not stop being in the way
+when the robot turns *along* its path: measured in ``movers`` seed 0, the robot turned left
+ahead of a mover crossing from its right, then ran beside it for 16 s, pushed on by each new
+prediction, until the arena wall stopped the mover (41 s to the goal where apf took 26 s).
+
+A non-yielding mover (one whose broadcast ``enables.oa`` is off, :mod:`zenfleet_agent.neighbours`)
+keeps its velocity, so the headings the robot can hold without meeting it are known in
+advance. Each tick, with such movers within ``range_m``:
+
+1. the straight course to the goal at ``speed_mps`` is checked against each mover's
+   constant-velocity path over ``horizon_s`` (closed-form closest approach of two discs); if it
+   keeps ``conflict_m`` (rim to rim) from all of them, nothing happens;
+2. otherwise the headings ``step_rad`` apart up to ``max_turn_rad`` either side of the goal
+   are checked the same way, and the robot aims along the free one nearest the goal, a heading
+   that passes *behind* a mover (crosses its path after it) costing ``behind_bonus_rad`` less —
+   a robot that passes ahead must outrun it, one that passes behind only has to wait for it;
+3. the side chosen (left or right of the goal) is latched while the straight course stays in
+   conflict, so the aim does not jump between passing ahead and behind.
+
+The aim is a point ``aim_m`` along that heading (nearer when the goal is): L2 drives to it and
+L1 takes its bearing as the goal's, so L1 and the shield (:mod:`.mover_shield`) still guard
+against everything sensed. Reactive neighbours are left to L1 (both avoid). Everything here is
+pure and scalar: a handful of movers, at most ``2·max_turn/step + 1`` headings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from zenfleet_agent.neighbours import Neighbour
+
+__all__ = ["GiveWay", "GiveWayParams", "give_way", "give_way_movers", "off_movers"]
+
+
+@dataclass(frozen=True, slots=True)
+class GiveWayParams:
+    """Distances in m (gaps rim to rim), times in s, angles in rad, speeds in m/s."""
+
+    horizon_s: float = 5.0
+    conflict_m: float = 0.2
+    range_m: float = 4.0
+    min_speed_mps: float = 0.05
+    step_rad: float = math.radians(7.5)
+    max_turn_rad: float = math.radians(90.0)
+    behind_bonus_rad: float = math.radians(30.0)
+    aim_m: float = 1.5
+    # Slower courses too (fractions of the cruise speed; 0 waits where the robot is), each
+    # costing ``slow_cost_rad`` × the speed given up, as a turn of that angle would.
+    speed_fractions: tuple[float, ...] = (1.0, 0.6, 0.3, 0.0)
+    slow_cost_rad: float = math.radians(90.0)
+    # An echo this near a mover's disc (its broadcast centre and radius) is that mover's.
+    echo_margin_m: float = 0.15
+
+
+def give_way_movers(
+    neighbours: Sequence[Neighbour], *, x_m: float, y_m: float, params: GiveWayParams
+) -> list[Neighbour]:
+    """The non-yielding neighbours within ``range_m`` moving at ``min_speed_mps`` or more."""
+    return [
+        n
+        for n in neighbours
+        if not n.yields
+        and math.hypot(n.vx_mps, n.vy_mps) >= params.min_speed_mps
+        and math.hypot(n.x_m - x_m, n.y_m - y_m) <= params.range_m
+    ]
+
+
+def _closest(
+    heading_rad: float,
+    movers: Sequence[Neighbour],
+    *,
+    x_m: float,
+    y_m: float,
+    speed_mps: float,
+    radius_m: float,
+    horizon_s: float,
+) -> tuple[float, bool]:
+    """(the least rim-to-rim gap to any mover over the horizon, whether the robot is behind
+    the mover it comes nearest at that moment) for the robot at ``speed_mps`` along
+    ``heading_rad``."""
+    vx, vy = speed_mps * math.cos(heading_rad), speed_mps * math.sin(heading_rad)
+    least, behind = math.inf, True
+    for m in movers:
+        dx, dy = m.x_m - x_m, m.y_m - y_m  # the mover relative to the robot
+        wx, wy = m.vx_mps - vx, m.vy_mps - vy
+        ww = wx * wx + wy * wy
+        t = 0.0 if ww < 1e-12 else min(max(-(dx * wx + dy * wy) / ww, 0.0), horizon_s)
+        rx, ry = dx + wx * t, dy + wy * t
+        gap = math.hypot(rx, ry) - radius_m - m.radius_m
+        if gap < least:
+            # Behind: the robot (at −r relative) lies against the mover's direction of travel.
+            least, behind = gap, (-rx * m.vx_mps - ry * m.vy_mps) < 0.0
+    return least, behind
+
+
+class GiveWay(NamedTuple):
+    """One tick of giving way: ``side`` of the goal the aim lies on (+1 left, −1 right, 0 the
+    straight course; pass it back next tick), ``aim`` the point to drive to instead of the
+    goal (None: the goal), ``speed_mps`` the speed to hold, and ``clear`` whether the course
+    taken keeps ``conflict_m`` from every mover over the horizon (False: no candidate does)."""
+
+    side: int
+    aim: tuple[float, float] | None
+    speed_mps: float
+    clear: bool
+
+
+def give_way(
+    movers: Sequence[Neighbour],
+    *,
+    x_m: float,
+    y_m: float,
+    goal: tuple[float, float],
+    speed_mps: float,
+    radius_m: float,
+    side: int,
+    params: GiveWayParams,
+) -> GiveWay:
+    """The course that gives way to ``movers`` (:func:`give_way_movers`) for a robot at
+    ``(x_m, y_m)`` cruising at ``speed_mps`` toward ``goal``; see the module docstring."""
+    straight = GiveWay(0, None, speed_mps, True)
+    dx, dy = goal[0] - x_m, goal[1] - y_m
+    distance = math.hypot(dx, dy)
+    if not movers or distance < 1e-9:
+        return straight
+    bearing = math.atan2(dy, dx)
+
+    def course(heading_rad: float, speed: float) -> tuple[float, bool]:
+        return _closest(
+            heading_rad,
+            movers,
+            x_m=x_m,
+            y_m=y_m,
+            speed_mps=speed,
+            radius_m=radius_m,
+            horizon_s=params.horizon_s,
+        )
+
+    if course(bearing, speed_mps)[0] >= params.conflict_m:
+        return straight
+    best: tuple[float, int, float, float] | None = None  # (cost, side, heading, speed)
+    steps = int(params.max_turn_rad / params.step_rad + 1e-9)
+    for fraction in params.speed_fractions:
+        speed = fraction * speed_mps
+        slower = params.slow_cost_rad * (1.0 - fraction)
+        turns = (0,) if speed == 0.0 else range(0 if fraction < 1.0 else 1, steps + 1)
+        for k in turns:
+            for s in (1, -1) if k else (0,):
+                heading = bearing + s * k * params.step_rad
+                gap, behind = course(heading, speed)
+                if gap < params.conflict_m:
+                    continue
+                cost = k * params.step_rad + slower - (params.behind_bonus_rad if behind else 0.0)
+                if s * side < 0:
+                    cost += 4.0 * params.max_turn_rad  # the latched side first
+                if best is None or cost < best[0]:
+                    best = (cost, s, heading, speed)
+    if best is None:
+        return GiveWay(side, None, speed_mps, False)
+    _, chosen, heading, speed = best
+    reach = min(params.aim_m, distance)
+    aim = (x_m + reach * math.cos(heading), y_m + reach * math.sin(heading))
+    return GiveWay(chosen, aim, speed, True)
+
+
+def off_movers(
+    ring: Sequence[complex | None], movers: Sequence[Neighbour], *, margin_m: float
+) -> list[complex | None]:
+    """``ring`` (world points x + iy, None where a sensor sees nothing) with the echoes within
+    ``margin_m`` of a mover's disc removed (None)."""
+    discs = [(complex(m.x_m, m.y_m), m.radius_m + margin_m) for m in movers]
+    return [None if p is None or any(abs(p - c) < r for c, r in discs) else p for p in ring]

@@ -1,0 +1,166 @@
+"""Giving way to non-yielding movers: the course L2 aims along when the straight one meets one."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from zenfleet_agent.neighbours import Neighbour
+from zenfleet_agent.paper_layers.give_way import (
+    GiveWay,
+    GiveWayParams,
+    give_way,
+    give_way_movers,
+    off_movers,
+)
+
+PARAMS = GiveWayParams()
+RADIUS_M = 0.2
+CRUISE_MPS = 0.4
+
+
+def mover(x: float, y: float, vx: float, vy: float, *, yields: bool = False) -> Neighbour:
+    return Neighbour("m1", x, y, vx, vy, 0.2, yields)
+
+
+def way_for(
+    movers: list[Neighbour], *, goal: tuple[float, float] = (5.0, 0.0), side: int = 0
+) -> GiveWay:
+    """The course for a robot at the origin cruising toward ``goal``."""
+    return give_way(
+        movers,
+        x_m=0.0,
+        y_m=0.0,
+        goal=goal,
+        speed_mps=CRUISE_MPS,
+        radius_m=RADIUS_M,
+        side=side,
+        params=PARAMS,
+    )
+
+
+def course_gap_m(
+    start: tuple[float, float], aim: tuple[float, float], speed_mps: float, m: Neighbour
+) -> tuple[float, float]:
+    """Independent check, sampled every 1 ms over the horizon: (the least rim-to-rim gap to
+    ``m`` of a robot holding ``speed_mps`` from ``start`` toward ``aim``, the robot's position
+    along the mover's direction of travel, relative to the mover, at that moment)."""
+    heading = math.atan2(aim[1] - start[1], aim[0] - start[0])
+    ux, uy = math.cos(heading), math.sin(heading)
+    speed = math.hypot(m.vx_mps, m.vy_mps)
+    least, along = math.inf, 0.0
+    for k in range(round(PARAMS.horizon_s * 1000) + 1):
+        t = k * 1e-3
+        rx = start[0] + speed_mps * ux * t - (m.x_m + m.vx_mps * t)
+        ry = start[1] + speed_mps * uy * t - (m.y_m + m.vy_mps * t)
+        gap = math.hypot(rx, ry) - RADIUS_M - m.radius_m
+        if gap < least:
+            least, along = gap, (rx * m.vx_mps + ry * m.vy_mps) / speed
+    return least, along
+
+
+def test_a_free_straight_course_is_kept() -> None:
+    # Crossing well behind the robot (it is 3 m to the right and moving away).
+    away = mover(2.0, -3.0, 0.0, -0.3)
+    way = way_for([away])
+    assert (way.side, way.aim, way.speed_mps, way.clear) == (0, None, CRUISE_MPS, True)
+    nothing = way_for([])
+    assert nothing.aim is None and nothing.clear
+
+
+def test_a_mover_crossing_from_the_right_is_passed_behind() -> None:
+    # movers seed 0 at t = 0.5 s: the robot heading east meets a mover coming north from its
+    # right front, at the same moment, 2 m ahead; it used to turn left and run beside it.
+    m = mover(1.6, -1.3, 0.0, 0.3)
+    start = (0.0, 0.0)
+    straight_gap, _ = course_gap_m(start, (5.0, 0.0), CRUISE_MPS, m)
+    assert straight_gap < PARAMS.conflict_m  # a conflict as built
+    way = way_for([m])
+    assert way.clear and way.aim is not None
+    assert way.side == -1  # right: toward where the mover comes from
+    gap, along = course_gap_m(start, way.aim, way.speed_mps, m)
+    assert gap >= PARAMS.conflict_m - 1e-3
+    assert along < 0.0  # behind it at the closest approach
+    assert math.hypot(*way.aim) <= PARAMS.aim_m + 1e-9
+
+
+def test_the_latched_side_is_kept_while_it_has_a_free_course() -> None:
+    m = mover(1.6, -1.3, 0.0, 0.3)
+    ahead = way_for([m], side=+1)
+    assert ahead.side == +1 and ahead.aim is not None and ahead.aim[1] > 0.0
+    gap, _ = course_gap_m((0.0, 0.0), ahead.aim, ahead.speed_mps, m)
+    assert gap >= PARAMS.conflict_m - 1e-3
+
+
+def test_a_head_on_mover_is_turned_from_and_a_close_crossing_waited_for() -> None:
+    head_on = mover(2.0, 0.0, -0.4, 0.0)
+    dodge = way_for([head_on])
+    assert dodge.clear and dodge.aim is not None and dodge.side != 0
+    gap, _ = course_gap_m((0.0, 0.0), dodge.aim, dodge.speed_mps, head_on)
+    assert gap >= PARAMS.conflict_m - 1e-3
+    # A fast mover about to cross just ahead: slowing down (or waiting) lets it pass.
+    crossing = mover(0.75, -0.8, 0.0, 0.5)
+    wait = way_for([crossing])
+    assert wait.clear and wait.aim is not None
+    gap, along = course_gap_m((0.0, 0.0), wait.aim, wait.speed_mps, crossing)
+    assert gap >= PARAMS.conflict_m - 1e-3
+    assert along < 0.0
+
+
+def test_only_non_yielding_movers_near_enough_and_fast_enough_are_given_way_to() -> None:
+    near = mover(1.0, 0.0, 0.0, 0.3)
+    kept = give_way_movers(
+        [
+            near,
+            mover(1.0, 0.0, 0.0, 0.3, yields=True),
+            mover(9.0, 0.0, 0.0, 0.3),
+            mover(1.0, 0.0, 0.0, 0.01),
+        ],
+        x_m=0.0,
+        y_m=0.0,
+        params=PARAMS,
+    )
+    assert kept == [near]
+
+
+def test_only_the_echoes_on_a_movers_disc_are_removed() -> None:
+    m = mover(1.0, 0.0, 0.0, 0.3)
+    ring = [complex(0.8, 0.0), None, complex(1.0, 0.34), complex(1.0, 0.36), complex(-1.0, 0.0)]
+    assert off_movers(ring, [m], margin_m=0.15) == [
+        None,
+        None,
+        None,
+        complex(1.0, 0.36),
+        complex(-1.0, 0.0),
+    ]
+    assert off_movers(ring, [], margin_m=0.15) == ring
+
+
+finite = st.floats(-5.0, 5.0, allow_nan=False)
+velocity = st.floats(-0.5, 0.5, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    movers=st.lists(st.tuples(finite, finite, velocity, velocity), min_size=1, max_size=4),
+    goal=st.tuples(finite, finite),
+    side=st.sampled_from([-1, 0, 1]),
+)
+def test_a_clear_course_keeps_its_gap_to_every_mover(
+    movers: list[tuple[float, float, float, float]], goal: tuple[float, float], side: int
+) -> None:
+    neighbours = [Neighbour(f"m{k}", *m, 0.2, False) for k, m in enumerate(movers)]
+    way = way_for(neighbours, goal=goal, side=side)
+    assert way.side in (-1, 0, 1)
+    assert 0.0 <= way.speed_mps <= CRUISE_MPS
+    if way.aim is None:
+        return
+    assert math.isfinite(way.aim[0]) and math.isfinite(way.aim[1])
+    assert math.hypot(*way.aim) <= PARAMS.aim_m + 1e-9
+    assert way.clear
+    for n in neighbours:
+        if math.hypot(n.vx_mps, n.vy_mps) > 1e-6:
+            gap, _ = course_gap_m((0.0, 0.0), way.aim, way.speed_mps, n)
+            assert gap >= PARAMS.conflict_m - 2e-3
