@@ -5,7 +5,7 @@
 FAMILIES is a comma list of bench suites (``corridor,gap``, ``families``, ``paper``); every
 variant runs on seeds 0..SEEDS-1 of every case in one process, so rows are comparable. A KEY is
 a field of ``PaperParams`` or, prefixed ``av_``, of ``AvoidanceParams`` (``op_``: of
-``OpeningParams``); ``old=`` (no keys) is
+``OpeningParams``, ``gw_``: of ``GiveWayParams``); ``old=`` (no keys) is
 the default controller. Printed per case and variant: success (within the goal tolerance at
 some tick, zero contacts, within the scenario's duration — as ``zenfleet bench``), robots with
 contact, the median turn-rate sign changes per metre (|ω| > 0.05 rad/s, as the bench), and the
@@ -35,10 +35,13 @@ def params(overrides: dict[str, Any]) -> PaperParams:
     base = PaperParams()
     av = {k[3:]: v for k, v in overrides.items() if k.startswith("av_")}
     op = {k[3:]: v for k, v in overrides.items() if k.startswith("op_")}
-    top = {k: v for k, v in overrides.items() if not k.startswith(("av_", "op_"))}
+    gw = {k[3:]: v for k, v in overrides.items() if k.startswith("gw_")}
+    top = {k: v for k, v in overrides.items() if not k.startswith(("av_", "op_", "gw_"))}
     avoidance = dataclasses.replace(base.avoidance, **av)
     if op and base.openings is not None:
         top["openings"] = dataclasses.replace(base.openings, **op)
+    if gw and base.give_way is not None:
+        top["give_way"] = dataclasses.replace(base.give_way, **gw)
     return dataclasses.replace(base, avoidance=avoidance, **top)
 
 

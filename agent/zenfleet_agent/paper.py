@@ -262,7 +262,13 @@ class PaperController:
             # passes behind them where they are now (the shield still checks it).
             seen = ring
             if clear_of and p.give_way is not None:
-                seen = off_movers(ring, clear_of, margin_m=p.give_way.echo_margin_m)
+                seen = off_movers(
+                    ring,
+                    clear_of,
+                    centre=complex(x, y),
+                    keep_within_m=pf.radius_m + p.give_way.echo_keep_m,
+                    margin_m=p.give_way.echo_margin_m,
+                )
             avoidance, oa = avoidance_step(
                 avoidance,
                 ring=seen,

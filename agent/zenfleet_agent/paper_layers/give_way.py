@@ -54,8 +54,11 @@ class GiveWayParams:
     # costing ``slow_cost_rad`` × the speed given up, as a turn of that angle would.
     speed_fractions: tuple[float, ...] = (1.0, 0.6, 0.3, 0.0)
     slow_cost_rad: float = math.radians(90.0)
-    # An echo this near a mover's disc (its broadcast centre and radius) is that mover's.
+    # An echo this near a mover's disc (its broadcast centre and radius) is that mover's, and
+    # L1 need not turn from it on a clear course, unless it is this near the robot's rim (a
+    # broadcast can be wrong; passing behind a mover keeps conflict_m from it anyway).
     echo_margin_m: float = 0.15
+    echo_keep_m: float = 0.15
 
 
 def give_way_movers(
@@ -170,9 +173,20 @@ def give_way(
 
 
 def off_movers(
-    ring: Sequence[complex | None], movers: Sequence[Neighbour], *, margin_m: float
+    ring: Sequence[complex | None],
+    movers: Sequence[Neighbour],
+    *,
+    centre: complex,
+    keep_within_m: float,
+    margin_m: float,
 ) -> list[complex | None]:
     """``ring`` (world points x + iy, None where a sensor sees nothing) with the echoes within
-    ``margin_m`` of a mover's disc removed (None)."""
+    ``margin_m`` of a mover's disc removed (None), except those within ``keep_within_m`` of the
+    robot's ``centre``: what is that near is avoided whatever Layer 6 says is there."""
     discs = [(complex(m.x_m, m.y_m), m.radius_m + margin_m) for m in movers]
-    return [None if p is None or any(abs(p - c) < r for c, r in discs) else p for p in ring]
+    return [
+        p
+        if p is None or abs(p - centre) < keep_within_m or all(abs(p - c) >= r for c, r in discs)
+        else None
+        for p in ring
+    ]

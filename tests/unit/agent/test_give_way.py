@@ -125,17 +125,19 @@ def test_only_non_yielding_movers_near_enough_and_fast_enough_are_given_way_to()
     assert kept == [near]
 
 
-def test_only_the_echoes_on_a_movers_disc_are_removed() -> None:
+def test_only_the_echoes_on_a_movers_disc_and_not_near_the_robot_are_removed() -> None:
     m = mover(1.0, 0.0, 0.0, 0.3)
-    ring = [complex(0.8, 0.0), None, complex(1.0, 0.34), complex(1.0, 0.36), complex(-1.0, 0.0)]
-    assert off_movers(ring, [m], margin_m=0.15) == [
-        None,
-        None,
-        None,
-        complex(1.0, 0.36),
-        complex(-1.0, 0.0),
-    ]
-    assert off_movers(ring, [], margin_m=0.15) == ring
+    on_disc = [complex(0.8, 0.0), complex(1.0, 0.34), complex(1.2, 0.0)]
+    off_disc = [complex(1.0, 0.36), complex(-1.0, 0.0)]
+    ring = [*on_disc, None, *off_disc]
+
+    def removed(movers: list[Neighbour], keep_within_m: float) -> list[complex | None]:
+        return off_movers(ring, movers, centre=0j, keep_within_m=keep_within_m, margin_m=0.15)
+
+    assert removed([m], 0.35) == [None, None, None, None, *off_disc]
+    assert removed([], 0.35) == ring
+    # Within keep_within_m of the robot's centre an echo stays, whatever Layer 6 says.
+    assert removed([m], 0.81) == [complex(0.8, 0.0), None, None, None, *off_disc]
 
 
 finite = st.floats(-5.0, 5.0, allow_nan=False)

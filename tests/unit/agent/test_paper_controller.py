@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from zenfleet_agent import orca
 from zenfleet_agent.controller import CONTROL_STATUSES, ControlOutput, Observation, Platform
 from zenfleet_agent.controllers import DEFAULT_CONTROLLER, controller_names, make_controller
+from zenfleet_agent.neighbours import Neighbour
 from zenfleet_agent.paper import PaperController, PaperParams
 from zenfleet_protocol.messages import Enables
 
@@ -126,6 +128,21 @@ def test_it_never_drives_forward_into_what_it_sees() -> None:
     for out in outs:
         v_right, v_left = out.wheels_ref_mps
         assert (v_right + v_left) / 2 <= 1e-12
+
+
+def test_a_mover_broadcast_on_what_it_sees_does_not_hide_it() -> None:
+    # A non-yielding neighbour heard over Layer 6 on the echo 0.1 m ahead (a wrong or stale
+    # broadcast), crossing: giving way finds a clear course and drops that mover's echoes
+    # from L1, but never those this near the rim, so L1 still turns from it.
+    wall = FREE.copy()
+    wall[0] = 0.1  # one echo, dead ahead, inside the ghost's disc + 0.15 m
+    ghost = Neighbour("ghost", 1.61, 1.0, 0.0, 0.3, 0.2, False)
+    seq = [
+        dataclasses.replace(obs(tick=k, ranges=wall, wheels=(0.3, 0.3)), neighbours=(ghost,))
+        for k in range(5)
+    ]
+    last = run(PaperController(PLATFORM), seq)[-1]
+    assert last.arb.A == 1.0 and last.arb.dphi_oa != 0.0
 
 
 def test_an_obstacle_ahead_engages_avoidance_and_oa_disabled_ignores_it() -> None:
