@@ -43,7 +43,7 @@ class GiveWayParams:
     """Distances in m (gaps rim to rim), times in s, angles in rad, speeds in m/s."""
 
     horizon_s: float = 5.0
-    conflict_m: float = 0.2
+    conflict_m: float = 0.3
     range_m: float = 4.0
     min_speed_mps: float = 0.05
     step_rad: float = math.radians(7.5)

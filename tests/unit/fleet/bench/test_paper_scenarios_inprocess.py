@@ -100,10 +100,11 @@ def test_movers_crossing_the_way_are_passed_behind_not_run_beside(seed: int) -> 
     from zenfleet.bench.families import movers
 
     # Before giving way, seed 0's robot turned ahead of the first mover and ran beside it
-    # for 16 s, to the arena wall: a path 1.6 times the straight line, 41 s to the goal.
+    # for 16 s, to the arena wall: paths 1.59 / 1.63 times the straight line, closest 0.142
+    # / 0.105 m (seeds 0 / 1); giving way: 1.02 / 1.15, 0.305 / 0.301 m (2026-12-18).
     result = run_in_process(movers(seed), controller="paper")
     metrics = agent_metrics(result, shortest=_no_shortest)
     (m,) = [m for m in metrics if m.role == "robot"]
     assert m.success and m.contacts == 0, m
-    assert m.straight_ratio is not None and m.straight_ratio <= 1.1, m
-    assert m.min_clearance_m >= 0.15, m
+    assert m.straight_ratio is not None and m.straight_ratio <= 1.25, m
+    assert m.min_clearance_m >= 0.25, m
