@@ -33,6 +33,7 @@ from zenfleet_agent.paper_layers.give_way import (
     GiveWayParams,
     give_way,
     give_way_movers,
+    give_way_plan,
     off_movers,
 )
 from zenfleet_agent.paper_layers.l0_motion import (
@@ -149,6 +150,8 @@ class PaperController:
             if openings is None
             else ring_geometry(self._angles, fov_rad=platform.sensor_fov_rad, params=openings)
         )
+        way = self.params.give_way
+        self._give_way_plan = () if way is None else give_way_plan(way)
 
     def initial_state(self) -> PaperState:
         return PaperState()
@@ -230,6 +233,7 @@ class PaperController:
                 speed_mps=cruise,
                 radius_m=pf.radius_m,
                 side=state.give_way_side,
+                plan=self._give_way_plan,
                 params=p.give_way,
             )
             side, aim, cruise = way.side, way.aim or goal, way.speed_mps

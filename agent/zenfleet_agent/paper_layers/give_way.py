@@ -35,7 +35,15 @@ from typing import NamedTuple
 
 from zenfleet_agent.neighbours import Neighbour
 
-__all__ = ["GiveWay", "GiveWayParams", "give_way", "give_way_movers", "off_movers"]
+__all__ = [
+    "Candidate",
+    "GiveWay",
+    "GiveWayParams",
+    "give_way",
+    "give_way_movers",
+    "give_way_plan",
+    "off_movers",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,31 +83,54 @@ def give_way_movers(
 
 
 def _closest(
-    heading_rad: float,
-    movers: Sequence[Neighbour],
-    *,
-    x_m: float,
-    y_m: float,
-    speed_mps: float,
-    radius_m: float,
+    vx: float,
+    vy: float,
+    movers: Sequence[tuple[float, float, float, float, float]],
     horizon_s: float,
 ) -> tuple[float, bool]:
     """(the least rim-to-rim gap to any mover over the horizon, whether the robot is behind
-    the mover it comes nearest at that moment) for the robot at ``speed_mps`` along
-    ``heading_rad``."""
-    vx, vy = speed_mps * math.cos(heading_rad), speed_mps * math.sin(heading_rad)
+    the mover it comes nearest at that moment) for the robot moving at ``(vx, vy)``;
+    ``movers``: (dx, dy, vx, vy, radius sum) relative to the robot's centre."""
     least, behind = math.inf, True
-    for m in movers:
-        dx, dy = m.x_m - x_m, m.y_m - y_m  # the mover relative to the robot
-        wx, wy = m.vx_mps - vx, m.vy_mps - vy
+    for dx, dy, mvx, mvy, reach in movers:
+        wx, wy = mvx - vx, mvy - vy
         ww = wx * wx + wy * wy
         t = 0.0 if ww < 1e-12 else min(max(-(dx * wx + dy * wy) / ww, 0.0), horizon_s)
         rx, ry = dx + wx * t, dy + wy * t
-        gap = math.hypot(rx, ry) - radius_m - m.radius_m
+        gap = math.hypot(rx, ry) - reach
         if gap < least:
             # Behind: the robot (at −r relative) lies against the mover's direction of travel.
-            least, behind = gap, (-rx * m.vx_mps - ry * m.vy_mps) < 0.0
+            least, behind = gap, (-rx * mvx - ry * mvy) < 0.0
     return least, behind
+
+
+class Candidate(NamedTuple):
+    """A course tried when the straight one is in conflict: ``turn_rad`` from the goal's
+    bearing (its sign the side, +1 left), at ``fraction`` of the cruise speed, costing
+    ``base_cost_rad`` before the bonus for passing behind; ``order`` breaks ties."""
+
+    base_cost_rad: float
+    order: int
+    side: int
+    turn_rad: float
+    fraction: float
+
+
+def give_way_plan(params: GiveWayParams) -> tuple[Candidate, ...]:
+    """Every candidate course of :func:`give_way`, cheapest first (built once per controller).
+
+    In ``order``: each speed fraction in turn, its turns from the least, left before right;
+    waiting (fraction 0) is one candidate, straight on at cruise none (it is checked first)."""
+    steps = int(params.max_turn_rad / params.step_rad + 1e-9)
+    out: list[Candidate] = []
+    for fraction in params.speed_fractions:
+        slower = params.slow_cost_rad * (1.0 - fraction)
+        turns = (0,) if fraction == 0.0 else range(0 if fraction < 1.0 else 1, steps + 1)
+        for k in turns:
+            for s in (1, -1) if k else (0,):
+                turn = k * params.step_rad
+                out.append(Candidate(turn + slower, len(out), s, s * turn, fraction))
+    return tuple(sorted(out))
 
 
 class GiveWay(NamedTuple):
@@ -123,53 +154,54 @@ def give_way(
     speed_mps: float,
     radius_m: float,
     side: int,
+    plan: Sequence[Candidate],
     params: GiveWayParams,
 ) -> GiveWay:
     """The course that gives way to ``movers`` (:func:`give_way_movers`) for a robot at
-    ``(x_m, y_m)`` cruising at ``speed_mps`` toward ``goal``; see the module docstring."""
+    ``(x_m, y_m)`` cruising at ``speed_mps`` toward ``goal``; see the module docstring.
+    ``plan``: :func:`give_way_plan` of ``params``. The chosen course is the clear candidate
+    of least cost (its base cost, less ``behind_bonus_rad`` if it passes behind, candidates on
+    the side other than a latched one after all others), ties to the lower ``order``; the
+    candidates are tried cheapest first and the search stops once none left can beat it."""
     straight = GiveWay(0, None, speed_mps, True)
     dx, dy = goal[0] - x_m, goal[1] - y_m
     distance = math.hypot(dx, dy)
     if not movers or distance < 1e-9:
         return straight
     bearing = math.atan2(dy, dx)
-
-    def course(heading_rad: float, speed: float) -> tuple[float, bool]:
-        return _closest(
-            heading_rad,
-            movers,
-            x_m=x_m,
-            y_m=y_m,
-            speed_mps=speed,
-            radius_m=radius_m,
-            horizon_s=params.horizon_s,
-        )
-
-    if course(bearing, speed_mps)[0] >= params.conflict_m:
+    relative = [
+        (m.x_m - x_m, m.y_m - y_m, m.vx_mps, m.vy_mps, radius_m + m.radius_m) for m in movers
+    ]
+    horizon, conflict, bonus = params.horizon_s, params.conflict_m, params.behind_bonus_rad
+    cos, sin = math.cos, math.sin
+    ux, uy = cos(bearing), sin(bearing)
+    if _closest(speed_mps * ux, speed_mps * uy, relative, horizon)[0] >= conflict:
         return straight
-    best: tuple[float, int, float, float] | None = None  # (cost, side, heading, speed)
-    steps = int(params.max_turn_rad / params.step_rad + 1e-9)
-    for fraction in params.speed_fractions:
-        speed = fraction * speed_mps
-        slower = params.slow_cost_rad * (1.0 - fraction)
-        turns = (0,) if speed == 0.0 else range(0 if fraction < 1.0 else 1, steps + 1)
-        for k in turns:
-            for s in (1, -1) if k else (0,):
-                heading = bearing + s * k * params.step_rad
-                gap, behind = course(heading, speed)
-                if gap < params.conflict_m:
-                    continue
-                cost = k * params.step_rad + slower - (params.behind_bonus_rad if behind else 0.0)
-                if s * side < 0:
-                    cost += 4.0 * params.max_turn_rad  # the latched side first
-                if best is None or cost < best[0]:
-                    best = (cost, s, heading, speed)
+    best: tuple[float, int, Candidate] | None = None
+    # The latched side (and straight on) first; the other side only if none of those is clear.
+    for wrong_side in (False, True):
+        for c in plan:
+            if (c.side * side < 0) != wrong_side:
+                continue
+            if best is not None and c.base_cost_rad - bonus > best[0]:
+                break  # sorted by base cost: nothing further can beat (or tie) the best
+            speed = c.fraction * speed_mps
+            heading = bearing + c.turn_rad
+            gap, behind = _closest(speed * cos(heading), speed * sin(heading), relative, horizon)
+            if gap < conflict:
+                continue
+            key = (c.base_cost_rad - (bonus if behind else 0.0), c.order, c)
+            if best is None or key[:2] < best[:2]:
+                best = key
+        if best is not None:
+            break
     if best is None:
         return GiveWay(side, None, speed_mps, False)
-    _, chosen, heading, speed = best
+    chosen = best[2]
+    heading = bearing + chosen.turn_rad
     reach = min(params.aim_m, distance)
-    aim = (x_m + reach * math.cos(heading), y_m + reach * math.sin(heading))
-    return GiveWay(chosen, aim, speed, True)
+    aim = (x_m + reach * cos(heading), y_m + reach * sin(heading))
+    return GiveWay(chosen.side, aim, chosen.fraction * speed_mps, True)
 
 
 def off_movers(

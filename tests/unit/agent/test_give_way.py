@@ -11,12 +11,15 @@ from zenfleet_agent.neighbours import Neighbour
 from zenfleet_agent.paper_layers.give_way import (
     GiveWay,
     GiveWayParams,
+    _closest,
     give_way,
     give_way_movers,
+    give_way_plan,
     off_movers,
 )
 
 PARAMS = GiveWayParams()
+PLAN = give_way_plan(PARAMS)
 RADIUS_M = 0.2
 CRUISE_MPS = 0.4
 
@@ -37,6 +40,7 @@ def way_for(
         speed_mps=CRUISE_MPS,
         radius_m=RADIUS_M,
         side=side,
+        plan=PLAN,
         params=PARAMS,
     )
 
@@ -166,3 +170,71 @@ def test_a_clear_course_keeps_its_gap_to_every_mover(
         if math.hypot(n.vx_mps, n.vy_mps) > 1e-6:
             gap, _ = course_gap_m((0.0, 0.0), way.aim, way.speed_mps, n)
             assert gap >= PARAMS.conflict_m - 2e-3
+
+
+def exhaustive(
+    movers: list[Neighbour], *, goal: tuple[float, float], side: int
+) -> tuple[int, float, float] | None:
+    """Reference of the choice, every candidate tried (the same closed-form gap as the layer:
+    what is checked here is the pruned, ordered search): (side, heading, speed) of the clear
+    candidate of least cost, ties to the first in the plan's order (each speed in turn, its
+    turns from the least, left first), the latched side's candidates before the other's."""
+    bearing = math.atan2(goal[1], goal[0])
+    relative = [(m.x_m, m.y_m, m.vx_mps, m.vy_mps, RADIUS_M + m.radius_m) for m in movers]
+    best: tuple[float, int, float, float] | None = None
+    steps = int(PARAMS.max_turn_rad / PARAMS.step_rad + 1e-9)
+    for fraction in PARAMS.speed_fractions:
+        turns = (0,) if fraction == 0.0 else range(0 if fraction < 1.0 else 1, steps + 1)
+        for k in turns:
+            for s in (1, -1) if k else (0,):
+                heading = bearing + s * k * PARAMS.step_rad
+                speed = fraction * CRUISE_MPS
+                vx, vy = speed * math.cos(heading), speed * math.sin(heading)
+                gap, behind = _closest(vx, vy, relative, PARAMS.horizon_s)
+                if gap < PARAMS.conflict_m:
+                    continue
+                cost = k * PARAMS.step_rad + PARAMS.slow_cost_rad * (1.0 - fraction)
+                cost -= PARAMS.behind_bonus_rad if behind else 0.0
+                cost += 1000.0 if s * side < 0 else 0.0
+                if best is None or cost < best[0]:
+                    best = (cost, s, heading, speed)
+    return None if best is None else best[1:]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    movers=st.lists(
+        st.tuples(
+            st.floats(0.8, 3.0), st.floats(-3.0, 3.0), st.floats(-0.4, 0.4), st.floats(0.1, 0.4)
+        ),
+        min_size=1,
+        max_size=4,
+    ),
+    side=st.sampled_from([-1, 0, 1]),
+)
+def test_the_pruned_search_chooses_what_trying_every_candidate_does(
+    movers: list[tuple[float, float, float, float]], side: int
+) -> None:
+    # Each mover comes toward the robot's line, so most draws are in conflict.
+    neighbours = [
+        Neighbour(f"m{k}", x, y, vx, math.copysign(vy, -y), 0.2, False)
+        for k, (x, y, vx, vy) in enumerate(movers)
+    ]
+    goal = (5.0, 0.0)
+    way = way_for(neighbours, goal=goal, side=side)
+    relative = [(n.x_m, n.y_m, n.vx_mps, n.vy_mps, RADIUS_M + n.radius_m) for n in neighbours]
+    if _closest(CRUISE_MPS, 0.0, relative, PARAMS.horizon_s)[0] >= PARAMS.conflict_m:
+        assert way == (0, None, CRUISE_MPS, True)
+        return
+    expected = exhaustive(neighbours, goal=goal, side=side)
+    if expected is None:
+        assert way == (side, None, CRUISE_MPS, False)
+        return
+    chosen_side, heading, speed = expected
+    reach = min(PARAMS.aim_m, 5.0)
+    assert way == (
+        chosen_side,
+        (reach * math.cos(heading), reach * math.sin(heading)),
+        speed,
+        True,
+    )
