@@ -65,6 +65,36 @@ def movers_near(
     ]
 
 
+def _arcs(
+    v: np.ndarray, w: np.ndarray, t: np.ndarray, pose: tuple[float, float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 1's exact arcs from ``pose`` for commands (v, ω) (a straight line where ω = 0),
+    sampled at times ``t``: (x, y), each (commands, samples)."""
+    x, y, phi = pose
+    turning = np.abs(w) > 1e-9
+    w_safe = np.where(turning, w, 1.0)[:, None]
+    heading = phi + w[:, None] * t
+    arc_x = (v[:, None] / w_safe) * (np.sin(heading) - math.sin(phi))
+    arc_y = -(v[:, None] / w_safe) * (np.cos(heading) - math.cos(phi))
+    line = v[:, None] * t
+    rx = x + np.where(turning[:, None], arc_x, line * math.cos(phi))
+    ry = y + np.where(turning[:, None], arc_y, line * math.sin(phi))
+    return rx, ry
+
+
+def _mover_gaps(
+    rx: np.ndarray, ry: np.ndarray, t: np.ndarray, movers: Sequence[Neighbour], radius_m: float
+) -> np.ndarray:
+    """The least gap (m, rim to rim) per command between the robot's sampled path and every
+    mover's constant-velocity one."""
+    gap = np.full(rx.shape[0], np.inf)
+    for m in movers:
+        mx, my = m.x_m + m.vx_mps * t, m.y_m + m.vy_mps * t
+        d = np.hypot(rx - mx, ry - my).min(axis=1) - (radius_m + m.radius_m)
+        gap = np.minimum(gap, d)
+    return gap
+
+
 def shield(
     wheels_mps: tuple[float, float],
     *,
@@ -79,7 +109,7 @@ def shield(
     """``(wheels (vR, vL) m/s, whether the shield replaced the command)``; see the module
     docstring. ``echoes``: this tick's ring of sensed points (x + iy, world frame; None where a
     sensor sees nothing)."""
-    x, y, phi = pose
+    x, y = pose[0], pose[1]
     movers = movers_near(neighbours, x=x, y=y, params=params)
     if not movers:
         return wheels_mps, False
@@ -87,6 +117,12 @@ def shield(
     vmax = max_wheel_speed_mps
     v_nom = 0.5 * (wheels_mps[0] + wheels_mps[1])
     w_nom = (wheels_mps[0] - wheels_mps[1]) / base
+    t = params.step_s * np.arange(1, max(1, round(params.horizon_s / params.step_s)) + 1)
+    # The nominal command alone first: in the common case it keeps the margin and the grid
+    # below is never built (the same arithmetic per command, so the same gaps to the bit).
+    nominal = np.array([v_nom]), np.array([w_nom])
+    if _mover_gaps(*_arcs(*nominal, t, pose), t, movers, radius_m)[0] >= params.margin_m:
+        return wheels_mps, False
     w_max = 2.0 * vmax / base
     grid_v, grid_w = np.meshgrid(
         np.array([f * vmax for f in params.speeds]),
@@ -98,23 +134,8 @@ def shield(
     feasible = np.abs(v) + 0.5 * np.abs(w) * base <= vmax * (1.0 + 1e-9)
     feasible[0] = True  # the nominal command, whatever it is
     v, w = v[feasible], w[feasible]
-    t = params.step_s * np.arange(1, max(1, round(params.horizon_s / params.step_s)) + 1)
-    # Eq. 1's exact arc from the current pose (a straight line where ω = 0).
-    turning = np.abs(w) > 1e-9
-    w_safe = np.where(turning, w, 1.0)[:, None]
-    heading = phi + w[:, None] * t
-    arc_x = (v[:, None] / w_safe) * (np.sin(heading) - math.sin(phi))
-    arc_y = -(v[:, None] / w_safe) * (np.cos(heading) - math.cos(phi))
-    line = v[:, None] * t
-    rx = x + np.where(turning[:, None], arc_x, line * math.cos(phi))
-    ry = y + np.where(turning[:, None], arc_y, line * math.sin(phi))
-    gap = np.full(len(v), np.inf)
-    for m in movers:
-        mx, my = m.x_m + m.vx_mps * t, m.y_m + m.vy_mps * t
-        d = np.hypot(rx - mx, ry - my).min(axis=1) - (radius_m + m.radius_m)
-        gap = np.minimum(gap, d)
-    if gap[0] >= params.margin_m:
-        return wheels_mps, False
+    rx, ry = _arcs(v, w, t, pose)
+    gap = _mover_gaps(rx, ry, t, movers, radius_m)
     seen_points = [p for p in echoes if p is not None]
     if seen_points:
         points = np.asarray(seen_points, dtype=np.complex128)
