@@ -38,10 +38,17 @@ PLAN: list[tuple[str, str, int]] = [
     ("orca", "*", 3),
     ("straight", "paper-", 1),
     ("straight", "*", 2),
-    # The issue's >= 100-seed targets (clutter; four movers), last; "-100" is dropped.
+    # The issue's >= 100-seed targets (clutter; four movers), and the families where both
+    # paper and apf succeed on few seeds, on the same 100 seeds for both, last; "-100" is
+    # dropped.
     ("paper-100", "clutter", 100),
     ("paper-100", "movers", 100),
     ("paper-100", "crossing", 100),
+    ("paper-100", "swap", 100),
+    ("apf-100", "clutter", 100),
+    ("apf-100", "movers", 100),
+    ("apf-100", "crossing", 100),
+    ("apf-100", "swap", 100),
 ]
 
 

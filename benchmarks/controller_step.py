@@ -27,6 +27,7 @@ and checks their outputs equal.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import math
 import os
@@ -46,8 +47,16 @@ import pytest
 
 from zenfleet_agent.controller import Controller, Observation, Platform
 from zenfleet_agent.controllers import controller_names, make_controller
+from zenfleet_agent.neighbours import Neighbour
 from zenfleet_agent.paper import PaperController, static_params
-from zenfleet_agent.paper_layers import compiled, l0_motion, l1_avoidance, l2_goal, openings
+from zenfleet_agent.paper_layers import (
+    compiled,
+    give_way,
+    l0_motion,
+    l1_avoidance,
+    l2_goal,
+    openings,
+)
 from zenfleet_agent.paper_layers.prediction import PredictionParams, predict
 from zenfleet_protocol.messages import Enables
 
@@ -82,12 +91,28 @@ def observation(tick: int) -> Observation:
     )
 
 
-def warmed(controller: Controller[Any]) -> tuple[Callable[[], Any], Any]:
+#: Four non-yielding movers crossing the robot's way (the ``movers`` family's layout, relative
+#: to the benchmark pose): the straight course meets the first, so the robot gives way.
+MOVERS = tuple(
+    Neighbour(f"m{k}", 2.0 + dx, 3.0 + dy, 0.0, vy, 0.2, False)
+    for k, (dx, dy, vy) in enumerate(
+        ((1.6, -1.3, 0.3), (3.0, 1.5, -0.3), (4.5, -2.0, 0.3), (6.0, 2.0, -0.3))
+    )
+)
+
+
+def among_movers(tick: int) -> Observation:
+    return dataclasses.replace(observation(tick), neighbours=MOVERS)
+
+
+def warmed(
+    controller: Controller[Any], seen: Callable[[int], Observation] = observation
+) -> tuple[Callable[[], Any], Any]:
     """A call of one step on a warm state (memories and tracks filled), and its output."""
     state = controller.initial_state()
     for k in range(20):
-        state, _ = controller.step(state, observation(k))
-    obs = observation(21)
+        state, _ = controller.step(state, seen(k))
+    obs = seen(21)
     return (lambda: controller.step(state, obs)), controller.step(state, obs)[1]
 
 
@@ -192,6 +217,7 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
     geometry = openings.ring_geometry(angles, fov_rad=PLATFORM.sensor_fov_rad, params=p.openings)
 
     def footprints_call() -> Any:
+        assert p.openings is not None
         return openings.footprints(
             RANGES.tolist(),
             ring=ring,
@@ -216,8 +242,28 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
             RANGES.tolist(), angles, pose=pose, radius_m=0.2, range_m=2.0
         )
 
+    assert p.give_way is not None
+    plan = give_way.give_way_plan(p.give_way)
+    movers_step, _ = warmed(PaperController(PLATFORM), among_movers)
+
+    def give_way_call() -> Any:
+        assert p.give_way is not None
+        return give_way.give_way(
+            MOVERS,
+            x_m=x,
+            y_m=y,
+            goal=(9.0, 3.0),
+            speed_mps=0.4,
+            radius_m=0.2,
+            side=0,
+            plan=plan,
+            params=p.give_way,
+        )
+
     parts: dict[str, Callable[[], Any]] = {
         "whole step": lambda: controller.step(state, obs),
+        "whole step among 4 crossing movers (giving way)": movers_step,
+        "give_way, 4 movers, in conflict": give_way_call,
         "whole step, pure-Python references": on_reference(lambda: controller.step(state, obs)),
         "step with oa disabled (no L1)": lambda: controller.step(state, blind),
         "L1 ring_points": ring_call,
@@ -259,6 +305,10 @@ def breakdown(repeat: int) -> dict[str, tuple[float, float]]:
 
 def test_paper_step(benchmark: Any) -> None:
     benchmark(stepper("paper"))
+
+
+def test_paper_step_among_movers(benchmark: Any) -> None:
+    benchmark(warmed(make_controller("paper", PLATFORM), among_movers)[0])
 
 
 def test_paper_static_step(benchmark: Any) -> None:
