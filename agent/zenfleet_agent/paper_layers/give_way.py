@@ -1,29 +1,33 @@
-"""Give way to non-yielding movers: L2's aim turned to a conflict-free heading (beyond the paper).
+"""Give way to non-yielding movers: L2's aim turned to a conflict-free course (beyond the paper).
 
 The paper's L1 turns away from where a mover's echoes are (and, with the Layer-6 foresight,
 from where they will be). A mover that crosses the robot's way does not stop being in the way
 when the robot turns *along* its path: measured in ``movers`` seed 0, the robot turned left
 ahead of a mover crossing from its right, then ran beside it for 16 s, pushed on by each new
-prediction, until the arena wall stopped the mover (41 s to the goal where apf took 26 s).
+prediction, until the arena wall stopped the mover (40 s to the goal where apf took 26 s).
 
 A non-yielding mover (one whose broadcast ``enables.oa`` is off, :mod:`zenfleet_agent.neighbours`)
-keeps its velocity, so the headings the robot can hold without meeting it are known in
+keeps its velocity, so the courses the robot can hold without meeting it are known in
 advance. Each tick, with such movers within ``range_m``:
 
 1. the straight course to the goal at ``speed_mps`` is checked against each mover's
    constant-velocity path over ``horizon_s`` (closed-form closest approach of two discs); if it
    keeps ``conflict_m`` (rim to rim) from all of them, nothing happens;
-2. otherwise the headings ``step_rad`` apart up to ``max_turn_rad`` either side of the goal
-   are checked the same way, and the robot aims along the free one nearest the goal, a heading
-   that passes *behind* a mover (crosses its path after it) costing ``behind_bonus_rad`` less —
-   a robot that passes ahead must outrun it, one that passes behind only has to wait for it;
+2. otherwise the candidate courses of :func:`give_way_plan` are checked the same way: headings
+   ``step_rad`` apart up to ``max_turn_rad`` either side of the goal's, at each of
+   ``speed_fractions`` of the cruise speed (0: wait). The clear one of least cost wins: its
+   turn, plus ``slow_cost_rad`` × the speed fraction given up, less ``behind_bonus_rad`` if it
+   passes *behind* the mover it comes nearest (crosses its path after it) — a robot that
+   passes ahead must outrun the mover, one that passes behind only has to wait for it;
 3. the side chosen (left or right of the goal) is latched while the straight course stays in
-   conflict, so the aim does not jump between passing ahead and behind.
+   conflict, so the course does not jump between passing ahead and behind.
 
-The aim is a point ``aim_m`` along that heading (nearer when the goal is): L2 drives to it and
-L1 takes its bearing as the goal's, so L1 and the shield (:mod:`.mover_shield`) still guard
-against everything sensed. Reactive neighbours are left to L1 (both avoid). Everything here is
-pure and scalar: a handful of movers, at most ``2·max_turn/step + 1`` headings.
+The aim is a point ``aim_m`` along that heading (nearer when the goal is): L2 drives to it at
+the chosen speed and L1 takes its bearing as the goal's. While the course is clear the
+controller drops those movers' echoes from L1 (:func:`off_movers`, except the ones near the
+rim), and the shield (:mod:`.mover_shield`) still checks the command. Reactive neighbours are
+left to L1 (both avoid). Everything here is pure and scalar: a handful of movers, 75
+candidates with the defaults, tried cheapest first.
 """
 
 from __future__ import annotations
