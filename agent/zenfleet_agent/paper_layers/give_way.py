@@ -58,6 +58,9 @@ class GiveWayParams:
     conflict_m: float = 0.3
     range_m: float = 4.0
     min_speed_mps: float = 0.05
+    # A broadcast velocity above this is not believed (no robot here is that fast; a pose that
+    # jumped, or a lie): such a neighbour is left to L1 and the shield.
+    max_speed_mps: float = 10.0
     step_rad: float = math.radians(7.5)
     max_turn_rad: float = math.radians(90.0)
     behind_bonus_rad: float = math.radians(30.0)
@@ -76,12 +79,13 @@ class GiveWayParams:
 def give_way_movers(
     neighbours: Sequence[Neighbour], *, x_m: float, y_m: float, params: GiveWayParams
 ) -> list[Neighbour]:
-    """The non-yielding neighbours within ``range_m`` moving at ``min_speed_mps`` or more."""
+    """The non-yielding neighbours within ``range_m`` moving at ``min_speed_mps`` up to
+    ``max_speed_mps``."""
     return [
         n
         for n in neighbours
         if not n.yields
-        and math.hypot(n.vx_mps, n.vy_mps) >= params.min_speed_mps
+        and params.min_speed_mps <= math.hypot(n.vx_mps, n.vy_mps) <= params.max_speed_mps
         and math.hypot(n.x_m - x_m, n.y_m - y_m) <= params.range_m
     ]
 

@@ -121,6 +121,7 @@ def test_only_non_yielding_movers_near_enough_and_fast_enough_are_given_way_to()
             mover(1.0, 0.0, 0.0, 0.3, yields=True),
             mover(9.0, 0.0, 0.0, 0.3),
             mover(1.0, 0.0, 0.0, 0.01),
+            mover(1.0, 0.0, 0.0, 1e300),  # a pose that jumped, or a lie: not believed
         ],
         x_m=0.0,
         y_m=0.0,

@@ -103,6 +103,45 @@ def test_any_finite_input_gives_finite_wheels_within_limits(
         assert out.status in CONTROL_STATUSES
 
 
+big = st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    neighbours=st.lists(
+        st.tuples(
+            big | coord,
+            big | coord,
+            big | st.floats(-1.0, 1.0),
+            big | st.floats(-1.0, 1.0),
+            st.floats(0.01, 2.0),
+            st.booleans(),
+        ),
+        max_size=5,
+    ),
+    ranges=st.lists(st.floats(0.0, 2.0), min_size=16, max_size=16),
+    pose=st.tuples(coord, coord, st.floats(-10.0, 10.0)),
+)
+def test_any_finite_neighbours_give_finite_wheels_within_limits(
+    neighbours: list[tuple[float, float, float, float, float, bool]],
+    ranges: list[float],
+    pose: tuple[float, float, float],
+) -> None:
+    # The Layer-6 neighbours are finite by construction (NeighbourTable drops the rest), but a
+    # broadcast may put them anywhere, at any speed.
+    heard = tuple(Neighbour(f"n{k}", *n) for k, n in enumerate(neighbours))
+    seq = [
+        dataclasses.replace(
+            obs(tick=k, pose=pose, wheels=(0.2, 0.2), ranges=np.array(ranges)), neighbours=heard
+        )
+        for k in range(4)
+    ]
+    for out in run(PaperController(PLATFORM), seq):
+        assert all(math.isfinite(w) and abs(w) <= 0.5 + 1e-12 for w in out.wheels_ref_mps)
+        assert 0.0 <= out.arb.A <= 1.0
+        assert all(math.isfinite(v) for v in (out.arb.dphi_oa, out.arb.phi_ref, out.arb.v_ref))
+
+
 def test_drive_disabled_stands_still() -> None:
     (out,) = run(PaperController(PLATFORM), [obs(enables=Enables(drive=False))])
     assert out.wheels_ref_mps == (0.0, 0.0) and out.status == "stopped"
