@@ -5,11 +5,12 @@ goal) each produce a desired orientation change; arbitration fuses them by geome
 into φ_ref, which is smoothed, and a speed v_ref; L0 turns (v_ref, φ_ref) into wheel references
 (eq. 2–10), capped so the robot never drives into a point it sees in its path. Beyond the
 paper: a goal latch (``arrived``), a progress monitor that reports ``blocked`` and stops
-when the robot made no progress for ``stuck_after_s`` (the U-trap), and two uses of the
+when the robot made no progress for ``stuck_after_s`` (the U-trap), and three uses of the
 other agents heard over Layer 6 (``Observation.neighbours``): L1 also avoids where the moving
-ones will be (:mod:`zenfleet_agent.paper_layers.neighbour_prediction`), and the mover shield
-checks the command against the non-yielding ones
-(:mod:`zenfleet_agent.paper_layers.mover_shield`); and the openings completion
+reactive ones will be (:mod:`zenfleet_agent.paper_layers.neighbour_prediction`), L2 aims
+along a course that gives way to the non-yielding ones
+(:mod:`zenfleet_agent.paper_layers.give_way`), and the mover shield checks the command
+against them (:mod:`zenfleet_agent.paper_layers.mover_shield`); and the openings completion
 (:mod:`zenfleet_agent.paper_layers.openings`): a gap in a wall between the robot and its goal,
 certified free by the sensors, is driven through (the point L2 drives to, and L1's goal
 bearing, are then one before or through the gap).
@@ -223,7 +224,13 @@ class PaperController:
         cruise = p.cruise_fraction * pf.max_wheel_speed_mps
         # Giving way to non-yielding movers (a completion), unless an opening is being used.
         side, clear_of = 0, []
-        if p.give_way is not None and obs.neighbours and layers.dtg and opening.phase == 0:
+        if (
+            p.give_way is not None
+            and obs.neighbours
+            and layers.oa
+            and layers.dtg
+            and opening.phase == 0
+        ):
             movers = give_way_movers(obs.neighbours, x_m=x, y_m=y, params=p.give_way)
             way = give_way(
                 movers,

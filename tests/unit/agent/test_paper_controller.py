@@ -142,6 +142,20 @@ def test_any_finite_neighbours_give_finite_wheels_within_limits(
         assert all(math.isfinite(v) for v in (out.arb.dphi_oa, out.arb.phi_ref, out.arb.v_ref))
 
 
+def test_oa_disabled_gives_way_to_nobody() -> None:
+    # A non-reactive agent (the paper's MO1-MO4) keeps its course whatever it hears over
+    # Layer 6: giving way, like the shield, is obstacle avoidance (L3's oa).
+    crossing = Neighbour("m1", 2.0, 0.2, 0.0, 0.3, 0.2, False)
+    blind = Enables(oa=False)
+    alone = [obs(tick=k, wheels=(0.3, 0.3), enables=blind) for k in range(10)]
+    heard = [dataclasses.replace(o, neighbours=(crossing,)) for o in alone]
+    with_oa = [dataclasses.replace(o, enables=Enables()) for o in heard]
+    expected = [out.wheels_ref_mps for out in run(PaperController(PLATFORM), alone)]
+    assert [out.wheels_ref_mps for out in run(PaperController(PLATFORM), heard)] == expected
+    # ... while with oa enabled the same neighbour changes the course.
+    assert [out.wheels_ref_mps for out in run(PaperController(PLATFORM), with_oa)] != expected
+
+
 def test_drive_disabled_stands_still() -> None:
     (out,) = run(PaperController(PLATFORM), [obs(enables=Enables(drive=False))])
     assert out.wheels_ref_mps == (0.0, 0.0) and out.status == "stopped"
