@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 from zenfleet_protocol.messages import AgentState
 
-__all__ = ["Neighbour", "NeighbourTable"]
+__all__ = ["Neighbour", "NeighbourTable", "non_yielding_movers"]
 
 #: States kept per agent: the two a tick needs, plus early arrivals of the next ticks.
 _KEPT_PER_AGENT = 4
@@ -47,6 +47,26 @@ class Neighbour:
     vy_mps: float
     radius_m: float
     yields: bool
+
+
+def non_yielding_movers(
+    neighbours: Collection[Neighbour],
+    *,
+    x_m: float,
+    y_m: float,
+    range_m: float,
+    min_speed_mps: float,
+    max_speed_mps: float = math.inf,
+) -> list[Neighbour]:
+    """The neighbours that do not avoid (``yields`` False) within ``range_m`` of ``(x_m, y_m)``
+    (centre to centre), moving at ``min_speed_mps`` up to ``max_speed_mps``, in order."""
+    return [
+        n
+        for n in neighbours
+        if not n.yields
+        and min_speed_mps <= math.hypot(n.vx_mps, n.vy_mps) <= max_speed_mps
+        and math.hypot(n.x_m - x_m, n.y_m - y_m) <= range_m
+    ]
 
 
 @dataclass

@@ -37,7 +37,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from zenfleet_agent.neighbours import Neighbour
+from zenfleet_agent.neighbours import Neighbour, non_yielding_movers
 
 __all__ = [
     "Candidate",
@@ -81,13 +81,14 @@ def give_way_movers(
 ) -> list[Neighbour]:
     """The non-yielding neighbours within ``range_m`` moving at ``min_speed_mps`` up to
     ``max_speed_mps``."""
-    return [
-        n
-        for n in neighbours
-        if not n.yields
-        and params.min_speed_mps <= math.hypot(n.vx_mps, n.vy_mps) <= params.max_speed_mps
-        and math.hypot(n.x_m - x_m, n.y_m - y_m) <= params.range_m
-    ]
+    return non_yielding_movers(
+        neighbours,
+        x_m=x_m,
+        y_m=y_m,
+        range_m=params.range_m,
+        min_speed_mps=params.min_speed_mps,
+        max_speed_mps=params.max_speed_mps,
+    )
 
 
 def _closest(

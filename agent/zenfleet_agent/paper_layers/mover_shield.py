@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from zenfleet_agent.neighbours import Neighbour
+from zenfleet_agent.neighbours import Neighbour, non_yielding_movers
 
 __all__ = ["ShieldParams", "shield"]
 
@@ -56,13 +56,9 @@ def movers_near(
     neighbours: Sequence[Neighbour], *, x: float, y: float, params: ShieldParams
 ) -> list[Neighbour]:
     """The non-yielding neighbours within ``range_m`` moving at ``min_speed_mps`` or more."""
-    return [
-        n
-        for n in neighbours
-        if not n.yields
-        and math.hypot(n.vx_mps, n.vy_mps) >= params.min_speed_mps
-        and math.hypot(n.x_m - x, n.y_m - y) <= params.range_m
-    ]
+    return non_yielding_movers(
+        neighbours, x_m=x, y_m=y, range_m=params.range_m, min_speed_mps=params.min_speed_mps
+    )
 
 
 def _arcs(
