@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from message_fixtures import agent_state
-from zenfleet_agent.neighbours import NeighbourTable
+from zenfleet_agent.neighbours import Neighbour, NeighbourTable, non_yielding_movers
 from zenfleet_protocol.messages import AgentState
 
 DT = 0.05
@@ -106,3 +106,25 @@ def test_the_state_of_tick_0_gives_a_position_but_never_a_velocity() -> None:
     assert at_2.x_m == 1.02 and at_2.vx_mps == 0.0
     (at_3,) = table.at(3, 3 * DT, lockstep=True, radius_of=radius)
     assert at_3.vx_mps == pytest.approx(0.4)
+
+
+def test_non_yielding_movers_are_those_that_do_not_avoid_near_enough_and_in_the_speed_band() -> (
+    None
+):
+    def n(agent_id: str, x: float, vy: float, *, yields: bool = False) -> Neighbour:
+        return Neighbour(agent_id, x, 0.0, 0.0, vy, 0.2, yields)
+
+    heard = [
+        n("kept", 1.0, 0.3),
+        n("reactive", 1.0, 0.3, yields=True),
+        n("far", 5.0, 0.3),
+        n("parked", 1.0, 0.01),
+        n("too-fast", 1.0, 20.0),
+        n("at-the-edge", 3.0, 10.0),
+    ]
+    chosen = non_yielding_movers(
+        heard, x_m=0.0, y_m=0.0, range_m=3.0, min_speed_mps=0.05, max_speed_mps=10.0
+    )
+    assert [m.id for m in chosen] == ["kept", "at-the-edge"]
+    unbounded = non_yielding_movers(heard, x_m=0.0, y_m=0.0, range_m=3.0, min_speed_mps=0.05)
+    assert [m.id for m in unbounded] == ["kept", "too-fast", "at-the-edge"]
