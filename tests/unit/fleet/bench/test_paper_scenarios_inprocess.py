@@ -26,7 +26,7 @@ def test_the_paper_scenario_succeeds_with_zero_contacts(name: str) -> None:
     for m in robots:
         assert m.success, m
         assert m.contacts == 0
-        # Issue 8's target; measured 0.139 / 0.220 (docs/benchmarks.md, 2026-12-18).
+        # Issue 8's target; measured 0.139 / 0.305 (docs/benchmarks.md, 2026-12-18).
         assert m.min_clearance_m >= 0.1
     # Nobody at all touched anything: the movers were dodged, not shoved.
     assert all(m.contacts == 0 for m in metrics)
@@ -96,7 +96,7 @@ def test_a_narrow_gap_in_a_wall_is_found_and_driven_through(seed: int) -> None:
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_movers_crossing_the_way_are_passed_behind_not_run_beside(seed: int) -> None:
+def test_movers_crossing_the_way_are_given_way_not_run_beside(seed: int) -> None:
     from zenfleet.bench.families import movers
 
     # Before giving way, seed 0's robot turned ahead of the first mover and ran beside it
