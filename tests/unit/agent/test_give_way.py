@@ -145,32 +145,50 @@ def test_only_the_echoes_on_a_movers_disc_and_not_near_the_robot_are_removed() -
     assert removed([m], 0.81) == [complex(0.8, 0.0), None, None, None, *off_disc]
 
 
-finite = st.floats(-5.0, 5.0, allow_nan=False)
-velocity = st.floats(-0.5, 0.5, allow_nan=False)
-
-
 @settings(max_examples=200, deadline=None)
 @given(
-    movers=st.lists(st.tuples(finite, finite, velocity, velocity), min_size=1, max_size=4),
-    goal=st.tuples(finite, finite),
+    movers=st.lists(
+        st.tuples(
+            st.floats(0.8, 3.0), st.floats(-3.0, 3.0), st.floats(-0.4, 0.4), st.floats(0.1, 0.4)
+        ),
+        min_size=1,
+        max_size=4,
+    ),
+    bearing=st.floats(-math.pi, math.pi),
+    distance=st.floats(0.5, 8.0),
     side=st.sampled_from([-1, 0, 1]),
 )
 def test_a_clear_course_keeps_its_gap_to_every_mover(
-    movers: list[tuple[float, float, float, float]], goal: tuple[float, float], side: int
+    movers: list[tuple[float, float, float, float]], bearing: float, distance: float, side: int
 ) -> None:
-    neighbours = [Neighbour(f"m{k}", *m, 0.2, False) for k, m in enumerate(movers)]
-    way = way_for(neighbours, goal=goal, side=side)
+    # Movers ahead of the robot (in the goal's frame) coming toward its line, so that most
+    # draws are in conflict and a course is chosen (a random layout rarely is: 8 of 200).
+    c, s = math.cos(bearing), math.sin(bearing)
+    neighbours = []
+    for k, (along, across, v_along, speed_across) in enumerate(movers):
+        v_across = math.copysign(speed_across, -across)
+        neighbours.append(
+            Neighbour(
+                f"m{k}",
+                along * c - across * s,
+                along * s + across * c,
+                v_along * c - v_across * s,
+                v_along * s + v_across * c,
+                0.2,
+                False,
+            )
+        )
+    way = way_for(neighbours, goal=(distance * c, distance * s), side=side)
     assert way.side in (-1, 0, 1)
     assert 0.0 <= way.speed_mps <= CRUISE_MPS
     if way.aim is None:
         return
     assert math.isfinite(way.aim[0]) and math.isfinite(way.aim[1])
-    assert math.hypot(*way.aim) <= PARAMS.aim_m + 1e-9
+    assert math.hypot(*way.aim) <= min(PARAMS.aim_m, distance) + 1e-9
     assert way.clear
     for n in neighbours:
-        if math.hypot(n.vx_mps, n.vy_mps) > 1e-6:
-            gap, _ = course_gap_m((0.0, 0.0), way.aim, way.speed_mps, n)
-            assert gap >= PARAMS.conflict_m - 2e-3
+        gap, _ = course_gap_m((0.0, 0.0), way.aim, way.speed_mps, n)
+        assert gap >= PARAMS.conflict_m - 2e-3
 
 
 def exhaustive(
