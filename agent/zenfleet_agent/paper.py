@@ -258,19 +258,18 @@ class PaperController:
             foreseen: list[complex] = []
             if p.foresight is not None and obs.neighbours:
                 v = 0.5 * (obs.wheels_mps[0] + obs.wheels_mps[1])
-                # Giving way keeps the course clear of the non-yielding movers' paths; their
+                # A course clear of the movers given way to keeps clear of their paths; their
                 # foreseen points would only push the robot along them.
+                given_way_to = {m.id for m in clear_of}
                 foreseen = predicted_points(
-                    [n for n in obs.neighbours if n.yields]
-                    if p.give_way is not None
-                    else obs.neighbours,
+                    [n for n in obs.neighbours if n.id not in given_way_to],
                     x_m=x,
                     y_m=y,
                     params=p.foresight,
                     robot_velocity_mps=(v * math.cos(phi), v * math.sin(phi)),
                 )
-            # A course clear of the movers given way to need not turn from their echoes: it
-            # passes behind them where they are now (the shield still checks it).
+            # Nor need it turn from their echoes: it passes behind them where they are now
+            # (the shield still checks it).
             seen = ring
             if clear_of and p.give_way is not None:
                 seen = off_movers(

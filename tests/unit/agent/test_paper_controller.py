@@ -156,6 +156,20 @@ def test_oa_disabled_gives_way_to_nobody() -> None:
     assert [out.wheels_ref_mps for out in run(PaperController(PLATFORM), with_oa)] != expected
 
 
+def test_a_mover_not_given_way_to_is_still_foreseen() -> None:
+    # With dtg off nothing is given way to: L1's foresight still turns the robot from where a
+    # non-yielding mover coming at it will be, before any sensor sees it.
+    coming = Neighbour("m1", 2.4, 1.0, -0.3, 0.0, 0.2, False)
+    avoid_only = Enables(dtg=False)
+    seq = [
+        dataclasses.replace(
+            obs(tick=k, wheels=(0.3, 0.3), enables=avoid_only), neighbours=(coming,)
+        )
+        for k in range(3)
+    ]
+    assert any(out.arb.dphi_oa != 0.0 for out in run(PaperController(PLATFORM), seq))
+
+
 def test_drive_disabled_stands_still() -> None:
     (out,) = run(PaperController(PLATFORM), [obs(enables=Enables(drive=False))])
     assert out.wheels_ref_mps == (0.0, 0.0) and out.status == "stopped"
