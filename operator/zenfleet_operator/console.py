@@ -16,6 +16,7 @@ from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical
+from textual.css.query import NoMatches
 from textual.suggester import Suggester
 from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
 
@@ -132,6 +133,10 @@ class OperatorConsole(App[None]):
     def refresh_fleet(self) -> None:
         """Poll the client's inboxes and update the table and the events pane."""
         try:
+            table = self.query_one("#fleet", DataTable)
+        except NoMatches:  # the app is closing: its widgets go before its timers stop
+            return
+        try:
             updates = self.client.poll()
         except Exception as exc:  # never let the timer die: show it
             self.show_error(f"polling failed: {exc}")
@@ -139,7 +144,6 @@ class OperatorConsole(App[None]):
         for update in updates:
             if isinstance(update, EventUpdate):
                 self.say(event_line(update.agent_id, update.event))
-        table = self.query_one("#fleet", DataTable)
         now = self.client.now_s()
         for view in self.client.view.all():
             row = fleet_row(view, now)

@@ -202,4 +202,7 @@ def test_random_command_lines_never_crash_the_console(fleet: Fleet) -> None:
                 assert app.last_error is not None  # the garbage was refused, inline
 
         asyncio.run(drive())
+        # A poll that comes after the widgets are gone (the app closing: a make test run once
+        # failed with NoMatches from the timer's tick) does nothing.
+        app.refresh_fleet()
     assert app.return_code in (None, 0)
