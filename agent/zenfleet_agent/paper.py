@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
 from zenfleet_agent.paper_layers import compiled
@@ -51,6 +51,7 @@ from zenfleet_agent.paper_layers.l1_avoidance import (
     AvoidanceState,
     avoidance_step,
     ring_points,
+    threat_at,
 )
 from zenfleet_agent.paper_layers.l2_goal import GoalParams, GoalState, goal_step
 from zenfleet_agent.paper_layers.mover_shield import ShieldParams, shield
@@ -86,6 +87,12 @@ class PaperParams:
     weight_release_per_tick: float = 1.0
     heading_rate_rad_per_s: float = math.inf
     urgent_floor: float = 2.0  # floor depth above which neither limit applies (>1: never)
+    # Beyond the paper: the threat that scales A is this much L1's threat at the heading the
+    # tick commands, the rest at the current heading (0: the paper's, at the current heading
+    # only). A depends on the heading through the swept path; evaluated at the current one
+    # alone, the heading loop through A overshoots at a 20 Hz tick (docs/controller.md "The
+    # threat at the commanded heading").
+    commanded_threat: float = 0.5
     arrive_hysteresis: float = 2.0  # stay arrived until distance > this * tolerance
     stuck_after_s: float = 30.0
     follow_corridors: bool = True  # in a corridor a goal ahead (±90°) does not steer (step)
@@ -121,6 +128,16 @@ class PaperState(NamedTuple):
     best_t_s: float = 0.0
     opening: OpeningState = OpeningState()  # the opening watched or driven through
     give_way_side: int = 0  # the side of the goal a give-way aim lies on (0: none)
+
+
+def arbitrated(args: tuple[Any, ...], tuning: tuple[Any, ...]) -> tuple[float, float, float, float]:
+    """Arbitration (eq. 26-27), φ_ref's smoothing and rate limit, v_ref and its hard cap from
+    :func:`.arbitration_step`'s positional arguments (L1's and L2's outputs ``args``, then
+    the memories and the ``tuning``): the kernel's when built (None: an input it does not
+    take), else the reference."""
+    kernel = compiled.KERNEL
+    found = None if kernel is None else kernel.arbitration_step(*args, *tuning)
+    return found or arbitration_step(*args, *tuning)
 
 
 def static_params() -> PaperParams:
@@ -308,10 +325,10 @@ class PaperController:
             # behind (its bearing, not Δφ_DTG, which is about half of it) still turns the
             # robot round.
             dphi_dtg = 0.0
-        # Arbitration (eq. 26-27), φ_ref's smoothing and rate limit, v_ref and its hard cap:
-        # the kernel's when built (None: an input it does not take), else the reference.
-        # Turning in place toward an opening moves no part of a disc-shaped body: L1 does not
-        # steer then (it would hold the heading along the wall), and u1 is 0 below.
+        # Arbitration (eq. 26-27), φ_ref's smoothing and rate limit, v_ref and its hard cap
+        # (:func:`arbitrated`). Turning in place toward an opening moves no part of a
+        # disc-shaped body: L1 does not steer then (it would hold the heading along the wall),
+        # and u1 is 0 below.
         steering = NO_AVOIDANCE if turn_first else oa
         args = (
             steering.engaged,
@@ -329,15 +346,22 @@ class PaperController:
         speeds = (cruise, pf.max_wheel_speed_mps, speed_distance if layers.dtg else None)
         shaping = (p.goal_gain_per_s, oa.d_ahead_m if layers.oa else math.inf, p.slow_m)
         limits = (p.stop_m, p.min_speed_fraction)
-        kernel = compiled.KERNEL
-        arbitrated = (
-            None
-            if kernel is None
-            else kernel.arbitration_step(*args, *memory, *heading, *speeds, *shaping, *limits)
-        )
-        A, phi_ref, v_ref, v_safe = arbitrated or arbitration_step(
-            *args, *memory, *heading, *speeds, *shaping, *limits
-        )
+        tuning = (*memory, *heading, *speeds, *shaping, *limits)
+        A, phi_ref, v_ref, v_safe = arbitrated(args, tuning)
+        share = p.commanded_threat
+        if share > 0.0 and steering.engaged:
+            # The threat at the heading this tick commands, averaged with the current one's
+            # (a half-implicit step of the heading loop through A), and arbitrated again.
+            ahead = threat_at(
+                oa.points,
+                pose=(x, y, phi_ref),
+                radius_m=pf.radius_m,
+                goal_distance_m=aim_distance if layers.dtg else None,
+                params=p.avoidance,
+                passage=opening.phase == 2,
+            )
+            threat = (1.0 - share) * steering.threat + share * ahead
+            A, phi_ref, v_ref, v_safe = arbitrated((*args[:2], threat, *args[3:]), tuning)
         B = 1.0 - A
         motion, (u1, u2) = motion_step(
             state.motion or initial_motion_state(x, y),

@@ -137,7 +137,8 @@ class AvoidanceOutput(NamedTuple):
     ``threat`` in [0, 1] the largest gate weight among the points (how much they are in the
     way), which scales the angle-based weight A; ``dphi_centre`` the corridor-centring turn
     (a completion: 0 unless obstacles are near on both sides); ``corridor`` whether they are
-    (the arbitration then follows the corridor rather than the goal).
+    (the arbitration then follows the corridor rather than the goal); ``points`` the points
+    L1 weighed (world x + iy: the memory's, then the predicted ones), for :func:`threat_at`.
     """
 
     engaged: bool
@@ -150,6 +151,7 @@ class AvoidanceOutput(NamedTuple):
     threat: float = 0.0
     dphi_centre: float = 0.0
     corridor: bool = False
+    points: Sequence[complex] = ()
 
 
 def sensed_points(
@@ -649,6 +651,102 @@ def scan(kernel: ModuleType | None, args: tuple[Any, ...], limits: tuple[float, 
     return found or scan_points(*args, *limits)
 
 
+#: What :func:`gated` finds: (d_ahead, d_near, d_left, d_right, gates, force, corridor), as
+#: :data:`Scan` after the passage switch, ``corridor`` whether points lie near on both sides.
+Gated = tuple[
+    float, float, float, float, list[tuple[float, float]], tuple[float, float] | None, bool
+]
+
+
+def gated(
+    points: Sequence[complex],
+    centre: complex,
+    rot: complex,
+    *,
+    radius_m: float,
+    goal_distance_m: float | None,
+    params: AvoidanceParams,
+    passage: bool,
+) -> Gated:
+    """The swept-path gates of ``points`` for a robot at ``centre`` heading along ``rot``
+    (``rel * rot`` = x_r + i y_r, see :func:`avoidance_step`, whose rules these are): the
+    per-point loop, and again on the narrow path when a passage or corridor calls for it."""
+    kernel = compiled.KERNEL
+    radius, behind_back = radius_m, -radius_m
+    behind = -0.25 * radius_m
+    lane = radius_m + 0.5 * params.lateral_margin_m
+    half, fade = radius_m + params.lateral_margin_m, params.lateral_fade_m
+    outside = half + fade * (1.0 + 1e-6)  # beyond this |y_r| no gate (checked exactly below)
+    influence = params.influence_m
+    span = params.influence_m - params.near_m
+    floor_m, min_d, centre_m = params.floor_m, params.min_distance_m, params.centre_m
+    close = max(floor_m, centre_m)
+    beyond = math.inf if goal_distance_m is None else goal_distance_m + radius_m
+    neg_k = -params.k_rep
+    args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, outside)
+    limits = (influence, span, floor_m, min_d, centre_m, close, beyond, neg_k)
+    widening = (params.lateral_fade_per_m,)
+    d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits + widening)
+    # A corridor (completion 3): points near on both sides beside the robot.
+    corridor = max(d_left, d_right) < centre_m
+    # A passage the caller vouches for (an opening certified free, .openings) is threaded
+    # with the body's own width.
+    margin = 0.0 if passage else params.passage_margin_m
+    narrow = radius_m + margin
+    if gates and narrow < half:
+        inner = narrow + fade * (1.0 + 1e-6)
+        reach = radius_m + influence
+        if (
+            corridor
+            or passage
+            or straddled(
+                points, centre, rot, inner_m=inner, outer_m=outside, reach_m=reach, beyond_m=beyond
+            )
+        ):
+            # A passage the wide path would not enter but the narrow one clears (a corridor
+            # is one along its length): thread it.
+            lane, half = radius_m + 0.5 * margin, narrow
+            args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, inner)
+            # The fade stays at lateral_fade_m here: widened ahead it would take in the very
+            # edges the narrow path threads (and a corridor's walls, which centring handles).
+            widening = (0.0,)
+            d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits + widening)
+    if corridor:
+        # Wall points ahead are "in the way" only because of the heading error that centring
+        # corrects; in a corridor only what is close ahead steers, its gate falling linearly
+        # to 0 at corridor_ahead_m (a cut there made A flick between 0 and 1 each tick).
+        ahead = params.corridor_ahead_m
+        gates = [(d, g * (ahead - d) / ahead) for d, g in gates if d < ahead]
+    return d_ahead, d_near, d_left, d_right, gates, force, corridor
+
+
+def threat_at(
+    points: Sequence[complex],
+    *,
+    pose: tuple[float, float, float],
+    radius_m: float,
+    goal_distance_m: float | None,
+    params: AvoidanceParams,
+    passage: bool = False,
+) -> float:
+    """The ``threat`` :func:`avoidance_step` would report for ``points`` (its output's
+    ``points``) with the robot at ``pose``: the largest gate (0: none, and then L1 engages
+    only through the clearance floor, if at all)."""
+    x, y, phi = pose
+    rot = complex(math.cos(phi), -math.sin(phi))
+    gates = gated(
+        points,
+        complex(x, y),
+        rot,
+        radius_m=radius_m,
+        goal_distance_m=goal_distance_m,
+        params=params,
+        passage=passage,
+    )[4]
+    # A positive gate always comes with a force (its point pushes): L1 engages with it.
+    return max([g for _, g in gates]) if gates else 0.0
+
+
 def avoidance_step(
     state: AvoidanceState,
     *,
@@ -706,48 +804,20 @@ def avoidance_step(
         tracks, echo_predicted = predict(tracks, ring, dt_s=dt_s, params=params.prediction)
         points += echo_predicted
     points += predicted
-    c, s = math.cos(phi), math.sin(phi)
-    centre, rot = complex(x, y), complex(c, -s)  # rel * rot = x_r + i y_r: x_r = rel·(c, s)
-    radius, behind_back = radius_m, -radius_m
-    behind = -0.25 * radius_m
-    lane = radius_m + 0.5 * params.lateral_margin_m
-    half, fade = radius_m + params.lateral_margin_m, params.lateral_fade_m
-    outside = half + fade * (1.0 + 1e-6)  # beyond this |y_r| no gate (checked exactly below)
-    influence = params.influence_m
-    span = params.influence_m - params.near_m
-    floor_m, min_d, centre_m = params.floor_m, params.min_distance_m, params.centre_m
-    close = max(floor_m, centre_m)
-    beyond = math.inf if goal_distance_m is None else goal_distance_m + radius_m
-    neg_k = -params.k_rep
-    args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, outside)
-    limits = (influence, span, floor_m, min_d, centre_m, close, beyond, neg_k)
-    widening = (params.lateral_fade_per_m,)
-    d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits + widening)
-    # A corridor (completion 3): points near on both sides beside the robot.
-    corridor = max(d_left, d_right) < centre_m
-    # A passage the caller vouches for (an opening certified free, .openings) is threaded
-    # with the body's own width.
-    margin = 0.0 if passage else params.passage_margin_m
-    narrow = radius_m + margin
-    if gates and narrow < half:
-        inner = narrow + fade * (1.0 + 1e-6)
-        reach = radius_m + influence
-        if (
-            corridor
-            or passage
-            or straddled(
-                points, centre, rot, inner_m=inner, outer_m=outside, reach_m=reach, beyond_m=beyond
-            )
-        ):
-            # A passage the wide path would not enter but the narrow one clears (a corridor
-            # is one along its length): thread it.
-            lane, half = radius_m + 0.5 * margin, narrow
-            args = (points, centre, rot, radius, behind_back, behind, lane, half, fade, inner)
-            # The fade stays at lateral_fade_m here: widened ahead it would take in the very
-            # edges the narrow path threads (and a corridor's walls, which centring handles).
-            widening = (0.0,)
-            d_ahead, d_near, d_left, d_right, gates, force = scan(kernel, args, limits + widening)
-    near = d_near < math.inf
+    centre = complex(x, y)
+    rot = complex(math.cos(phi), -math.sin(phi))  # rel * rot = x_r + i y_r
+    d_ahead, d_near, d_left, d_right, gates, force, corridor = gated(
+        points,
+        centre,
+        rot,
+        radius_m=radius_m,
+        goal_distance_m=goal_distance_m,
+        params=params,
+        passage=passage,
+    )
+    # In a corridor the walls do not count as "near" (centring keeps off them).
+    near = d_near < math.inf and not corridor
+    floor_m = params.floor_m
     floor = min(1.0, (floor_m - d_near) / (floor_m - params.floor_full_m)) if near else 0.0
     dphi_centre = 0.0
     if corridor:
@@ -761,7 +831,7 @@ def avoidance_step(
             rot,
             radius_m=radius_m,
             window_m=params.corridor_fit_ahead_m,
-            lateral_m=radius_m + 2.0 * centre_m,
+            lateral_m=radius_m + 2.0 * params.centre_m,
             max_rms_m=params.corridor_fit_rms_m,
         )
         if fit is not None:
@@ -779,19 +849,15 @@ def avoidance_step(
             )
             aim = params.centre_gain_per_m * imbalance
         dphi_centre = min(max(aim, -params.centre_max_rad), params.centre_max_rad)
-        floor, near = 0.0, False
-        # Wall points ahead are "in the way" only because of the heading error that centring
-        # corrects; in a corridor only what is close ahead steers, its gate falling linearly
-        # to 0 at corridor_ahead_m (a cut there made A flick between 0 and 1 each tick).
-        ahead = params.corridor_ahead_m
-        gates = [(d, g * (ahead - d) / ahead) for d, g in gates if d < ahead]
     # The gates decide *whether* L1 acts (and A); the direction of the force is the paper's
     # eq. 11 over every point ahead within reach, so that a wall's normal comes from its
     # nearest point rather than from where the swept path meets it.
     if not ((gates or near) and force is not None):
         free = state.free_ticks + 1
         side = 0 if free >= params.side_release_ticks else state.side
-        out = AvoidanceOutput(False, 0.0, 0.0, 0.0, d_ahead, 0.0, side, 0.0, dphi_centre, corridor)
+        out = AvoidanceOutput(
+            False, 0.0, 0.0, 0.0, d_ahead, 0.0, side, 0.0, dphi_centre, corridor, points
+        )
         # Positional (the fields in order; keywords cost ~1.5 µs more per tick): no memory of
         # eq. 16, the side, the free ticks, the point memory, its ring size and slot, tracks.
         rest = AvoidanceState(
@@ -814,5 +880,5 @@ def avoidance_step(
     )
     threat = max([g for _, g in gates]) if gates else 0.0
     return new_state, AvoidanceOutput(
-        True, theta, dphi, floor, d_ahead, magnitude, side, threat, dphi_centre, corridor
+        True, theta, dphi, floor, d_ahead, magnitude, side, threat, dphi_centre, corridor, points
     )

@@ -284,6 +284,26 @@ def test_anti_oscillation_limits_bound_the_fall_of_a_and_the_rate_of_phi_ref() -
     assert all(abs(b - a) <= step + 1e-12 for a, b in itertools.pairwise(refs))
 
 
+@pytest.mark.parametrize(("goal_y", "turns_toward"), [(-1.0, True), (3.0, False)])
+def test_a_is_weighed_at_the_heading_the_tick_commands_too(
+    goal_y: float, turns_toward: bool
+) -> None:
+    # One echo 0.9 m out on sensor 15 (−22.5°): ~0.12 m beside the swept path, in the gate's
+    # fade, so A is small and the goal wins. A goal to the right turns the robot toward the
+    # echo (its gate, at the commanded heading, rises), a goal to the left away from it.
+    ranges = FREE.copy()
+    ranges[15] = 0.9
+    seen = [obs(ranges=ranges, goal=(5.0, goal_y))]
+    paper = run(PaperController(PLATFORM), seen)[0].arb
+    current_only = PaperParams(commanded_threat=0.0)
+    at_current = run(PaperController(PLATFORM, current_only), seen)[0].arb
+    assert 0.0 < at_current.A < 0.5
+    if turns_toward:
+        assert at_current.phi_ref < 0.0 and paper.A > at_current.A + 0.02
+    else:
+        assert at_current.phi_ref > 0.0 and paper.A < at_current.A - 0.02
+
+
 def _corridor_ranges(half_width_m: float = 0.35) -> np.ndarray:
     """The 16 readings of a robot at the middle of a straight corridor along its heading."""
     out = FREE.copy()

@@ -292,6 +292,51 @@ def test_the_fade_beside_the_path_widens_ahead_so_the_gate_is_gentle_in_the_head
     assert threat(0.04, lateral_fade_per_m=0.0) > 0.5 * (1.3 - d) / 0.8
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.one_of(st.none(), st.complex_numbers(max_magnitude=2.5, allow_nan=False)),
+        min_size=1,
+        max_size=16,
+    ),
+    st.floats(-math.pi, math.pi),
+    st.floats(-math.pi, math.pi),
+    st.one_of(st.none(), st.floats(0.0, 3.0)),
+    st.booleans(),
+)
+def test_threat_at_another_heading_is_the_steps_threat_there(
+    ring: list[complex | None],
+    heading: float,
+    other: float,
+    goal_distance: float | None,
+    passage: bool,
+) -> None:
+    def step(phi: float) -> l1_avoidance.AvoidanceOutput:
+        return l1_avoidance.avoidance_step(
+            l1_avoidance.AvoidanceState(),
+            ring=ring,
+            pose=(0.0, 0.0, phi),
+            radius_m=0.2,
+            goal_bearing_rad=0.0,
+            goal_distance_m=goal_distance,
+            dt_s=DT,
+            params=l1_avoidance.AvoidanceParams(),
+            passage=passage,
+        )[1]
+
+    here = step(heading)
+    for phi in (heading, other):
+        threat = l1_avoidance.threat_at(
+            here.points,
+            pose=(0.0, 0.0, phi),
+            radius_m=0.2,
+            goal_distance_m=goal_distance,
+            params=l1_avoidance.AvoidanceParams(),
+            passage=passage,
+        )
+        assert threat == step(phi).threat
+
+
 def test_straddled_needs_passage_edges_ahead_on_both_sides_within_reach() -> None:
     def straddled(points: list[complex], beyond_m: float = math.inf) -> bool:
         return l1_avoidance.straddled(

@@ -85,6 +85,18 @@ def test_an_l_corridor_is_followed_without_weaving(width_d: float) -> None:
 
 
 @pytest.mark.parametrize("seed", [0, 1])
+def test_a_gap_between_two_discs_is_passed_without_wobbling(seed: int) -> None:
+    from zenfleet.bench.families import gap
+
+    # With A weighed at the current heading only, the heading wobbled at the swept path's
+    # edge (the gate depends on the heading): 2.64 / 2.51 turn flips per metre on seeds 0 /
+    # 1; weighed at the commanded heading too, 0.74 / 0.42 (2026-12-18).
+    (m,) = agent_metrics(run_in_process(gap(seed), controller="paper"), shortest=_no_shortest)
+    assert m.success and m.contacts == 0, m
+    assert m.oscillation_per_m <= 1.2, m
+
+
+@pytest.mark.parametrize("seed", [0, 1])
 def test_a_narrow_gap_in_a_wall_is_found_and_driven_through(seed: int) -> None:
     from zenfleet.bench.families import wallgap
 
