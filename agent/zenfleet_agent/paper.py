@@ -349,9 +349,10 @@ class PaperController:
         tuning = (*memory, *heading, *speeds, *shaping, *limits)
         A, phi_ref, v_ref, v_safe = arbitrated(args, tuning)
         share = p.commanded_threat
-        if share > 0.0 and steering.engaged:
+        if share > 0.0 and steering.engaged and abs(steering.theta) < 0.5 * math.pi:
             # The threat at the heading this tick commands, averaged with the current one's
             # (a half-implicit step of the heading loop through A), and arbitrated again.
+            # (With the force abeam or behind, eq. 27's A ignores the threat: nothing to do.)
             ahead = threat_at(
                 oa.points,
                 pose=(x, y, phi_ref),
