@@ -5,8 +5,8 @@
 FAMILIES is a comma list of bench suites (``corridor,gap``, ``families``, ``paper``); every
 variant runs on seeds 0..SEEDS-1 of every case in one process, so rows are comparable. A KEY is
 a field of ``PaperParams`` or, prefixed ``av_``, of ``AvoidanceParams`` (``op_``: of
-``OpeningParams``, ``gw_``: of ``GiveWayParams``); ``old=`` (no keys) is
-the default controller. Printed per case and variant: success (within the goal tolerance at
+``OpeningParams``, ``gw_``: of ``GiveWayParams``; the VALUE ``none`` is None); ``old=`` (no
+keys) is the default controller. Printed per case and variant: success (within the goal tolerance at
 some tick, zero contacts, within the scenario's duration — as ``zenfleet bench``), robots with
 contact, the median turn-rate sign changes per metre (|ω| > 0.05 rad/s, as the bench), and the
 minimum / median over the robots of each robot's minimum clearance (the bench's
@@ -66,7 +66,9 @@ def main(argv: list[str]) -> int:
         overrides = {}
         for item in filter(None, kv.split(",")):
             key, value = item.split(":")
-            overrides[key] = int(value) if key.endswith("_ticks") else float(value)
+            overrides[key] = (
+                None if value == "none" else int(value) if key.endswith("_ticks") else float(value)
+            )
         register(name, overrides)
         variants.append(name)
     seeds = int(argv[1])

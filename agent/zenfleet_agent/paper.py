@@ -128,6 +128,7 @@ class PaperState(NamedTuple):
     best_t_s: float = 0.0
     opening: OpeningState = OpeningState()  # the opening watched or driven through
     give_way_side: int = 0  # the side of the goal a give-way aim lies on (0: none)
+    give_way_course: tuple[float, float] | None = None  # its (world heading, speed fraction)
 
 
 def arbitrated(args: tuple[Any, ...], tuning: tuple[Any, ...]) -> tuple[float, float, float, float]:
@@ -240,7 +241,7 @@ class PaperController:
             aim = via or goal
         cruise = p.cruise_fraction * pf.max_wheel_speed_mps
         # Giving way to non-yielding movers (a completion), unless an opening is being used.
-        side, clear_of = 0, []
+        side, clear_of, course = 0, [], None
         if (
             p.give_way is not None
             and obs.neighbours
@@ -259,8 +260,9 @@ class PaperController:
                 side=state.give_way_side,
                 plan=self._give_way_plan,
                 params=p.give_way,
+                kept=state.give_way_course,
             )
-            side, aim, cruise = way.side, way.aim or goal, way.speed_mps
+            side, aim, cruise, course = way.side, way.aim or goal, way.speed_mps, way.course
             if way.clear:
                 clear_of = movers
         same_aim = opening.phase == state.opening.phase and (side != 0) == (
@@ -391,8 +393,8 @@ class PaperController:
                 params=p.shield,
             )
         # The fields in order (motion, avoidance, goal, phi_ref, weight, target, arrived,
-        # blocked, best_distance_m, best_t_s, opening, give_way_side), positional: keywords
-        # cost ~1 µs more per tick.
+        # blocked, best_distance_m, best_t_s, opening, give_way_side, give_way_course),
+        # positional: keywords cost ~1 µs more per tick.
         new_state = PaperState(
             motion,
             avoidance,
@@ -406,6 +408,7 @@ class PaperController:
             best_t,
             opening,
             side,
+            course,
         )
         arb = Arbitration(
             A=A, B=B, dphi_oa=oa.dphi, dphi_dtg=dphi_dtg, phi_ref=phi_ref, v_ref=v_ref

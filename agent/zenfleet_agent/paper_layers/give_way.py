@@ -20,7 +20,10 @@ advance. Each tick, with such movers within ``range_m``:
    passes *behind* the mover it comes nearest (crosses its path after it) — a robot that
    passes ahead must outrun the mover, one that passes behind only has to wait for it;
 3. the side chosen (left or right of the goal) is latched while the straight course stays in
-   conflict, so the course does not jump between passing ahead and behind.
+   conflict, so the course does not jump between passing ahead and behind;
+4. the course held last tick (its world heading and speed) is kept while it stays clear and
+   costs at most ``keep_margin_rad`` more than the best candidate: as the movers move the
+   best candidate moves by a step now and then, and the robot weaved after it.
 
 The aim is a point ``aim_m`` along that heading (nearer when the goal is): L2 drives to it at
 the chosen speed and L1 takes its bearing as the goal's. While the course is clear the
@@ -74,6 +77,10 @@ class GiveWayParams:
     # broadcast can be wrong; passing behind a mover keeps conflict_m from it anyway).
     echo_margin_m: float = 0.15
     echo_keep_m: float = 0.15
+    # Hysteresis on the course: last tick's is kept unless a candidate is cheaper by more
+    # than this (one heading step; None: never kept). Movers seeds 0-9: 0.7 -> 0.4 median
+    # turn flips per m.
+    keep_margin_rad: float | None = math.radians(7.5)
 
 
 def give_way_movers(
@@ -145,13 +152,16 @@ def give_way_plan(params: GiveWayParams) -> tuple[Candidate, ...]:
 class GiveWay(NamedTuple):
     """One tick of giving way: ``side`` of the goal the aim lies on (+1 left, −1 right, 0 the
     straight course; pass it back next tick), ``aim`` the point to drive to instead of the
-    goal (None: the goal), ``speed_mps`` the speed to hold, and ``clear`` whether the course
-    taken keeps ``conflict_m`` from every mover over the horizon (False: no candidate does)."""
+    goal (None: the goal), ``speed_mps`` the speed to hold, ``clear`` whether the course
+    taken keeps ``conflict_m`` from every mover over the horizon (False: no candidate does),
+    and ``course`` the course given way on, (world heading rad, fraction of the cruise speed)
+    (None: the goal's; pass it back next tick too)."""
 
     side: int
     aim: tuple[float, float] | None
     speed_mps: float
     clear: bool
+    course: tuple[float, float] | None = None
 
 
 def give_way(
@@ -165,13 +175,17 @@ def give_way(
     side: int,
     plan: Sequence[Candidate],
     params: GiveWayParams,
+    kept: tuple[float, float] | None = None,
 ) -> GiveWay:
     """The course that gives way to ``movers`` (:func:`give_way_movers`) for a robot at
     ``(x_m, y_m)`` cruising at ``speed_mps`` toward ``goal``; see the module docstring.
-    ``plan``: :func:`give_way_plan` of ``params``. The chosen course is the clear candidate
-    of least cost (its base cost, less ``behind_bonus_rad`` if it passes behind, candidates on
-    the side other than a latched one after all others), ties to the lower ``order``; the
-    candidates are tried cheapest first and the search stops once none left can beat it."""
+    ``plan``: :func:`give_way_plan` of ``params``; ``side`` and ``kept`` last tick's ``side``
+    and ``course``. The chosen course is the clear candidate of least cost (its base cost,
+    less ``behind_bonus_rad`` if it passes behind, candidates on the side other than a latched
+    one after all others), ties to the lower ``order``; the candidates are tried cheapest
+    first and the search stops once none left can beat it. The ``kept`` course replaces it
+    when it is clear, within ``max_turn_rad`` of the goal's bearing, not on the other side
+    than the latched one, and costs (the same way) at most ``keep_margin_rad`` more."""
     straight = GiveWay(0, None, speed_mps, True)
     dx, dy = goal[0] - x_m, goal[1] - y_m
     distance = math.hypot(dx, dy)
@@ -207,10 +221,41 @@ def give_way(
     if best is None:
         return GiveWay(side, None, speed_mps, False)
     chosen = best[2]
-    heading = bearing + chosen.turn_rad
+    heading, fraction, chosen_side = bearing + chosen.turn_rad, chosen.fraction, chosen.side
+    if kept is not None and params.keep_margin_rad is not None:
+        held = _held(kept, bearing=bearing, relative=relative, speed_mps=speed_mps, params=params)
+        if held is not None and held[0] <= best[0] + params.keep_margin_rad and held[1] * side >= 0:
+            chosen_side = held[1]
+            heading, fraction = kept
     reach = min(params.aim_m, distance)
     aim = (x_m + reach * cos(heading), y_m + reach * sin(heading))
-    return GiveWay(chosen.side, aim, chosen.fraction * speed_mps, True)
+    return GiveWay(chosen_side, aim, fraction * speed_mps, True, (heading, fraction))
+
+
+def _held(
+    course: tuple[float, float],
+    *,
+    bearing: float,
+    relative: Sequence[tuple[float, float, float, float, float]],
+    speed_mps: float,
+    params: GiveWayParams,
+) -> tuple[float, int] | None:
+    """(cost, side) of holding ``course`` (world heading, speed fraction) with the goal at
+    ``bearing``, costed as a candidate of :func:`give_way_plan` is; None when it is not clear
+    or turns more than ``max_turn_rad`` from the bearing."""
+    heading, fraction = course
+    turn = math.remainder(heading - bearing, math.tau)
+    if abs(turn) > params.max_turn_rad + 1e-9:
+        return None
+    speed = fraction * speed_mps
+    gap, behind = _closest(
+        speed * math.cos(heading), speed * math.sin(heading), relative, params.horizon_s
+    )
+    if gap < params.conflict_m:
+        return None
+    cost = abs(turn) + params.slow_cost_rad * (1.0 - fraction)
+    side = 0 if turn == 0.0 or fraction == 0.0 else (1 if turn > 0.0 else -1)
+    return cost - (params.behind_bonus_rad if behind else 0.0), side
 
 
 def off_movers(

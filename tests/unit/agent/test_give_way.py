@@ -29,7 +29,12 @@ def mover(x: float, y: float, vx: float, vy: float, *, yields: bool = False) -> 
 
 
 def way_for(
-    movers: list[Neighbour], *, goal: tuple[float, float] = (5.0, 0.0), side: int = 0
+    movers: list[Neighbour],
+    *,
+    goal: tuple[float, float] = (5.0, 0.0),
+    side: int = 0,
+    kept: tuple[float, float] | None = None,
+    params: GiveWayParams = PARAMS,
 ) -> GiveWay:
     """The course for a robot at the origin cruising toward ``goal``."""
     return give_way(
@@ -40,8 +45,9 @@ def way_for(
         speed_mps=CRUISE_MPS,
         radius_m=RADIUS_M,
         side=side,
-        plan=PLAN,
-        params=PARAMS,
+        plan=give_way_plan(params),
+        params=params,
+        kept=kept,
     )
 
 
@@ -145,6 +151,83 @@ def test_only_the_echoes_on_a_movers_disc_and_not_near_the_robot_are_removed() -
     assert removed([m], 0.81) == [complex(0.8, 0.0), None, None, None, *off_disc]
 
 
+def test_the_course_held_is_kept_while_clear_and_nearly_as_cheap() -> None:
+    m = mover(1.6, -1.3, 0.0, 0.3)
+    best = way_for([m])
+    assert best.course is not None
+    heading, fraction = best.course
+    # One step more to the right, as good as clear: kept (a weave avoided) ...
+    nearby = (heading - PARAMS.step_rad, fraction)
+    kept = way_for([m], side=best.side, kept=nearby)
+    assert kept.course == nearby and kept.side == best.side
+    gap, _ = course_gap_m((0.0, 0.0), kept.aim or (0.0, 0.0), kept.speed_mps, m)
+    assert gap >= PARAMS.conflict_m - 1e-3
+    # ... unless keeping is off, or it costs more than the margin over the best ...
+    off = GiveWayParams(keep_margin_rad=None)
+    assert way_for([m], side=best.side, kept=nearby, params=off).course == best.course
+    wide = (heading - 4 * PARAMS.step_rad, fraction)
+    assert way_for([m], side=best.side, kept=wide).course == best.course
+    # ... or it meets the mover (the straight course does), or lies on the other side.
+    assert way_for([m], side=best.side, kept=(0.0, 1.0)).course == best.course
+    other = (math.radians(60.0), 1.0)
+    assert way_for([m], side=best.side, kept=other).course == best.course
+    # A straight course that is clear again ends it.
+    assert way_for([mover(2.0, -3.0, 0.0, -0.3)], side=-1, kept=nearby).course is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    movers=st.lists(
+        st.tuples(
+            st.floats(0.8, 3.0), st.floats(-3.0, 3.0), st.floats(-0.4, 0.4), st.floats(0.1, 0.4)
+        ),
+        min_size=1,
+        max_size=4,
+    ),
+    side=st.sampled_from([-1, 0, 1]),
+    offset=st.floats(-0.4, 0.4),
+    fraction=st.sampled_from(PARAMS.speed_fractions),
+)
+def test_a_kept_course_is_clear_and_costs_at_most_the_margin_more(
+    movers: list[tuple[float, float, float, float]], side: int, offset: float, fraction: float
+) -> None:
+    # Each mover comes toward the robot's line (most draws are in conflict), and the course
+    # held last tick lies near the one the search chooses now.
+    neighbours = [
+        Neighbour(f"m{k}", x, y, vx, math.copysign(vy, -y), 0.2, False)
+        for k, (x, y, vx, vy) in enumerate(movers)
+    ]
+    best = way_for(neighbours, side=side)
+    if best.course is None:
+        assert way_for(neighbours, side=side, kept=(offset, fraction)) == best
+        return
+    held = (best.course[0] + offset, fraction)
+    way = way_for(neighbours, side=side, kept=held)
+    if way.course != held:
+        assert way == best  # not kept: the search's own choice
+        return
+    assert way.clear and way.aim is not None
+    assert way.speed_mps == fraction * CRUISE_MPS
+    for n in neighbours:
+        gap, _ = course_gap_m((0.0, 0.0), way.aim, way.speed_mps, n)
+        assert gap >= PARAMS.conflict_m - 2e-3
+    relative = [(n.x_m, n.y_m, n.vx_mps, n.vy_mps, RADIUS_M + n.radius_m) for n in neighbours]
+
+    def cost(course: tuple[float, float]) -> float:
+        heading, share = course
+        speed = share * CRUISE_MPS
+        behind = _closest(
+            speed * math.cos(heading), speed * math.sin(heading), relative, PARAMS.horizon_s
+        )[1]
+        turn = abs(math.remainder(heading, math.tau))  # the goal lies along +x
+        slower = PARAMS.slow_cost_rad * (1.0 - share)
+        return turn + slower - (PARAMS.behind_bonus_rad if behind else 0.0)
+
+    assert PARAMS.keep_margin_rad is not None
+    assert cost(held) <= cost(best.course) + PARAMS.keep_margin_rad + 1e-9
+    assert way.side * side >= 0
+
+
 @settings(max_examples=200, deadline=None)
 @given(
     movers=st.lists(
@@ -243,11 +326,11 @@ def test_the_pruned_search_chooses_what_trying_every_candidate_does(
     way = way_for(neighbours, goal=goal, side=side)
     relative = [(n.x_m, n.y_m, n.vx_mps, n.vy_mps, RADIUS_M + n.radius_m) for n in neighbours]
     if _closest(CRUISE_MPS, 0.0, relative, PARAMS.horizon_s)[0] >= PARAMS.conflict_m:
-        assert way == (0, None, CRUISE_MPS, True)
+        assert way == (0, None, CRUISE_MPS, True, None)
         return
     expected = exhaustive(neighbours, goal=goal, side=side)
     if expected is None:
-        assert way == (side, None, CRUISE_MPS, False)
+        assert way == (side, None, CRUISE_MPS, False, None)
         return
     chosen_side, heading, speed = expected
     reach = min(PARAMS.aim_m, 5.0)
@@ -256,4 +339,5 @@ def test_the_pruned_search_chooses_what_trying_every_candidate_does(
         (reach * math.cos(heading), reach * math.sin(heading)),
         speed,
         True,
+        (heading, speed / CRUISE_MPS),
     )

@@ -120,3 +120,6 @@ def test_movers_crossing_the_way_are_given_way_not_run_beside(seed: int) -> None
     assert m.success and m.contacts == 0, m
     assert m.straight_ratio is not None and m.straight_ratio <= 1.25, m
     assert m.min_clearance_m >= 0.25, m
+    # The course given way on is held while it stays clear and nearly as cheap as the best:
+    # re-chosen every tick, seed 1's robot weaved (1.01 turn flips per m; held: 0.40).
+    assert m.oscillation_per_m <= 0.6, m
