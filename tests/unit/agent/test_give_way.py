@@ -71,6 +71,23 @@ def course_gap_m(
     return least, along
 
 
+#: Up to four movers, (x or along, y or across, vx or v along, speed across) each.
+MOVERS = st.lists(
+    st.tuples(st.floats(0.8, 3.0), st.floats(-3.0, 3.0), st.floats(-0.4, 0.4), st.floats(0.1, 0.4)),
+    min_size=1,
+    max_size=4,
+)
+
+
+def toward_the_line(movers: list[tuple[float, float, float, float]]) -> list[Neighbour]:
+    """Non-yielding movers at (x, y), each coming toward the robot's line (the x axis) at
+    its speed across, so that most draws are in conflict with the straight course."""
+    return [
+        Neighbour(f"m{k}", x, y, vx, math.copysign(vy, -y), 0.2, False)
+        for k, (x, y, vx, vy) in enumerate(movers)
+    ]
+
+
 def test_a_free_straight_course_is_kept() -> None:
     # Crossing well behind the robot (it is 3 m to the right and moving away).
     away = mover(2.0, -3.0, 0.0, -0.3)
@@ -177,13 +194,7 @@ def test_the_course_held_is_kept_while_clear_and_nearly_as_cheap() -> None:
 
 @settings(max_examples=300, deadline=None)
 @given(
-    movers=st.lists(
-        st.tuples(
-            st.floats(0.8, 3.0), st.floats(-3.0, 3.0), st.floats(-0.4, 0.4), st.floats(0.1, 0.4)
-        ),
-        min_size=1,
-        max_size=4,
-    ),
+    movers=MOVERS,
     side=st.sampled_from([-1, 0, 1]),
     offset=st.floats(-0.4, 0.4),
     fraction=st.sampled_from(PARAMS.speed_fractions),
@@ -193,10 +204,7 @@ def test_a_kept_course_is_clear_and_costs_at_most_the_margin_more(
 ) -> None:
     # Each mover comes toward the robot's line (most draws are in conflict), and the course
     # held last tick lies near the one the search chooses now.
-    neighbours = [
-        Neighbour(f"m{k}", x, y, vx, math.copysign(vy, -y), 0.2, False)
-        for k, (x, y, vx, vy) in enumerate(movers)
-    ]
+    neighbours = toward_the_line(movers)
     best = way_for(neighbours, side=side)
     if best.course is None:
         assert way_for(neighbours, side=side, kept=(offset, fraction)) == best
@@ -230,13 +238,7 @@ def test_a_kept_course_is_clear_and_costs_at_most_the_margin_more(
 
 @settings(max_examples=200, deadline=None)
 @given(
-    movers=st.lists(
-        st.tuples(
-            st.floats(0.8, 3.0), st.floats(-3.0, 3.0), st.floats(-0.4, 0.4), st.floats(0.1, 0.4)
-        ),
-        min_size=1,
-        max_size=4,
-    ),
+    movers=MOVERS,
     bearing=st.floats(-math.pi, math.pi),
     distance=st.floats(0.5, 8.0),
     side=st.sampled_from([-1, 0, 1]),
@@ -305,23 +307,14 @@ def exhaustive(
 
 @settings(max_examples=300, deadline=None)
 @given(
-    movers=st.lists(
-        st.tuples(
-            st.floats(0.8, 3.0), st.floats(-3.0, 3.0), st.floats(-0.4, 0.4), st.floats(0.1, 0.4)
-        ),
-        min_size=1,
-        max_size=4,
-    ),
+    movers=MOVERS,
     side=st.sampled_from([-1, 0, 1]),
 )
 def test_the_pruned_search_chooses_what_trying_every_candidate_does(
     movers: list[tuple[float, float, float, float]], side: int
 ) -> None:
     # Each mover comes toward the robot's line, so most draws are in conflict.
-    neighbours = [
-        Neighbour(f"m{k}", x, y, vx, math.copysign(vy, -y), 0.2, False)
-        for k, (x, y, vx, vy) in enumerate(movers)
-    ]
+    neighbours = toward_the_line(movers)
     goal = (5.0, 0.0)
     way = way_for(neighbours, goal=goal, side=side)
     relative = [(n.x_m, n.y_m, n.vx_mps, n.vy_mps, RADIUS_M + n.radius_m) for n in neighbours]
