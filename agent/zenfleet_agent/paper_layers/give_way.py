@@ -225,8 +225,9 @@ def give_way(
     if kept is not None and params.keep_margin_rad is not None:
         held = _held(kept, bearing=bearing, relative=relative, speed_mps=speed_mps, params=params)
         if held is not None and held[0] <= best[0] + params.keep_margin_rad and held[1] * side >= 0:
-            chosen_side = held[1]
-            heading, fraction = kept
+            chosen_side, fraction = held[1], kept[1]
+            # Waiting faces the goal, as the plan's waiting candidate does.
+            heading = kept[0] if fraction > 0.0 else bearing
     reach = min(params.aim_m, distance)
     aim = (x_m + reach * cos(heading), y_m + reach * sin(heading))
     return GiveWay(chosen_side, aim, fraction * speed_mps, True, (heading, fraction))
@@ -241,10 +242,11 @@ def _held(
     params: GiveWayParams,
 ) -> tuple[float, int] | None:
     """(cost, side) of holding ``course`` (world heading, speed fraction) with the goal at
-    ``bearing``, costed as a candidate of :func:`give_way_plan` is; None when it is not clear
-    or turns more than ``max_turn_rad`` from the bearing."""
+    ``bearing``, costed as a candidate of :func:`give_way_plan` is (waiting: as the plan's
+    waiting candidate); None when it is not clear or turns more than ``max_turn_rad`` from
+    the bearing."""
     heading, fraction = course
-    turn = math.remainder(heading - bearing, math.tau)
+    turn = math.remainder(heading - bearing, math.tau) if fraction > 0.0 else 0.0
     if abs(turn) > params.max_turn_rad + 1e-9:
         return None
     speed = fraction * speed_mps
@@ -254,7 +256,7 @@ def _held(
     if gap < params.conflict_m:
         return None
     cost = abs(turn) + params.slow_cost_rad * (1.0 - fraction)
-    side = 0 if turn == 0.0 or fraction == 0.0 else (1 if turn > 0.0 else -1)
+    side = 0 if turn == 0.0 else (1 if turn > 0.0 else -1)
     return cost - (params.behind_bonus_rad if behind else 0.0), side
 
 

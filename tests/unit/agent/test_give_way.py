@@ -211,6 +211,8 @@ def test_a_kept_course_is_clear_and_costs_at_most_the_margin_more(
         return
     held = (best.course[0] + offset, fraction)
     way = way_for(neighbours, side=side, kept=held)
+    if fraction == 0.0:
+        held = (0.0, 0.0)  # waiting faces the goal (along x), as the plan's candidate does
     if way.course != held:
         assert way == best  # not kept: the search's own choice
         return
