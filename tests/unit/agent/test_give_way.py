@@ -184,7 +184,8 @@ def test_the_course_held_is_kept_while_clear_and_nearly_as_cheap() -> None:
     assert way_for([m], side=best.side, kept=nearby, params=off).course == best.course
     wide = (heading - 4 * PARAMS.step_rad, fraction)
     assert way_for([m], side=best.side, kept=wide).course == best.course
-    # ... or it meets the mover (the straight course does), or lies on the other side.
+    # ... or it meets the mover (the straight course does), or it turns 60° left, across the
+    # goal from the latched right side and far dearer.
     assert way_for([m], side=best.side, kept=(0.0, 1.0)).course == best.course
     other = (math.radians(60.0), 1.0)
     assert way_for([m], side=best.side, kept=other).course == best.course

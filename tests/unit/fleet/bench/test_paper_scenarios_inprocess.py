@@ -26,7 +26,7 @@ def test_the_paper_scenario_succeeds_with_zero_contacts(name: str) -> None:
     for m in robots:
         assert m.success, m
         assert m.contacts == 0
-        # Issue 8's target; measured 0.138 / 0.305 (docs/benchmarks.md, 2026-12-18).
+        # Issue 8's target; measured 0.138 / 0.307 (docs/benchmarks.md, 2026-12-18).
         assert m.min_clearance_m >= 0.1
     # Nobody at all touched anything: the movers were dodged, not shoved.
     assert all(m.contacts == 0 for m in metrics)
