@@ -185,7 +185,8 @@ def give_way(
     one after all others), ties to the lower ``order``; the candidates are tried cheapest
     first and the search stops once none left can beat it. The ``kept`` course replaces it
     when it is clear, within ``max_turn_rad`` of the goal's bearing, not on the other side
-    than the latched one, and costs (the same way) at most ``keep_margin_rad`` more."""
+    than the latched one (unless the best is: nothing on the latched side was clear), and
+    costs (the same way) at most ``keep_margin_rad`` more."""
     straight = GiveWay(0, None, speed_mps, True)
     dx, dy = goal[0] - x_m, goal[1] - y_m
     distance = math.hypot(dx, dy)
@@ -224,7 +225,10 @@ def give_way(
     heading, fraction, chosen_side = bearing + chosen.turn_rad, chosen.fraction, chosen.side
     if kept is not None and params.keep_margin_rad is not None:
         held = _held(kept, bearing=bearing, relative=relative, speed_mps=speed_mps, params=params)
-        if held is not None and held[0] <= best[0] + params.keep_margin_rad and held[1] * side >= 0:
+        # Eligible as a candidate of the pass that chose the best is: on the latched side (or
+        # none) unless nothing there was clear.
+        eligible = held is not None and (held[1] * side >= 0 or chosen.side * side < 0)
+        if held is not None and eligible and held[0] <= best[0] + params.keep_margin_rad:
             chosen_side, fraction = held[1], kept[1]
             # Waiting faces the goal, as the plan's waiting candidate does.
             heading = kept[0] if fraction > 0.0 else bearing

@@ -236,7 +236,8 @@ def test_a_kept_course_is_clear_and_costs_at_most_the_margin_more(
 
     assert PARAMS.keep_margin_rad is not None
     assert cost(held) <= cost(best.course) + PARAMS.keep_margin_rad + 1e-9
-    assert way.side * side >= 0
+    # On the latched side, unless the search found nothing clear there either.
+    assert way.side * side >= 0 or best.side * side < 0
 
 
 @settings(max_examples=200, deadline=None)
