@@ -28,7 +28,7 @@ from typing import Any, NamedTuple
 
 from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped, wrap_angle
 from zenfleet_agent.paper_layers import compiled
-from zenfleet_agent.paper_layers.arbitration import arbitration_step
+from zenfleet_agent.paper_layers.arbitration import arbitration_step, threat_counts
 from zenfleet_agent.paper_layers.enables import active_layers
 from zenfleet_agent.paper_layers.give_way import (
     GiveWayParams,
@@ -351,10 +351,10 @@ class PaperController:
         tuning = (*memory, *heading, *speeds, *shaping, *limits)
         A, phi_ref, v_ref, v_safe = arbitrated(args, tuning)
         share = p.commanded_threat
-        if share > 0.0 and steering.engaged and abs(steering.theta) < 0.5 * math.pi:
+        if share > 0.0 and steering.engaged and threat_counts(steering.theta):
             # The threat at the heading this tick commands, averaged with the current one's
-            # (a half-implicit step of the heading loop through A), and arbitrated again.
-            # (With the force abeam or behind, eq. 27's A ignores the threat: nothing to do.)
+            # (a half-implicit step of the heading loop through A), and arbitrated again
+            # (with the force abeam or behind, eq. 27's A ignores the threat).
             ahead = threat_at(
                 oa.points,
                 pose=(x, y, phi_ref),

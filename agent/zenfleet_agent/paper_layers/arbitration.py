@@ -25,11 +25,17 @@ import math
 from zenfleet_agent.controller import wrap_angle
 
 
+def threat_counts(theta_rad: float) -> bool:
+    """Whether eq. 27's A weighs L1's threat at all: the force is not abeam or behind
+    (|θ| < π/2)."""
+    return abs(theta_rad) < math.pi / 2.0
+
+
 def obstacle_weight(theta_rad: float, *, threat: float = 1.0, floor: float = 0.0) -> float:
-    """Eq. 27: A in [0, 1]. 0 when the force is abeam or behind (|θ| >= π/2); otherwise
-    ``threat`` (L1's gate: how much the obstacle lies in the swept path, 1 dead ahead and
-    near), and at least the clearance-floor depth ``floor``."""
-    ahead = threat if abs(theta_rad) < math.pi / 2.0 else 0.0
+    """Eq. 27: A in [0, 1]. 0 when the force is abeam or behind (:func:`threat_counts`);
+    otherwise ``threat`` (L1's gate: how much the obstacle lies in the swept path, 1 dead
+    ahead and near), and at least the clearance-floor depth ``floor``."""
+    ahead = threat if threat_counts(theta_rad) else 0.0
     return min(1.0, max(0.0, ahead, floor))
 
 

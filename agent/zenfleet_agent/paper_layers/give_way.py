@@ -46,6 +46,7 @@ __all__ = [
     "Candidate",
     "GiveWay",
     "GiveWayParams",
+    "course_cost",
     "give_way",
     "give_way_movers",
     "give_way_plan",
@@ -132,6 +133,12 @@ class Candidate(NamedTuple):
     fraction: float
 
 
+def course_cost(turn_rad: float, fraction: float, params: GiveWayParams) -> float:
+    """A course's cost before the bonus for passing behind: its turn from the goal's bearing
+    plus ``slow_cost_rad`` × the fraction of the cruise speed it gives up."""
+    return abs(turn_rad) + params.slow_cost_rad * (1.0 - fraction)
+
+
 def give_way_plan(params: GiveWayParams) -> tuple[Candidate, ...]:
     """Every candidate course of :func:`give_way`, cheapest first (built once per controller).
 
@@ -140,12 +147,12 @@ def give_way_plan(params: GiveWayParams) -> tuple[Candidate, ...]:
     steps = int(params.max_turn_rad / params.step_rad + 1e-9)
     out: list[Candidate] = []
     for fraction in params.speed_fractions:
-        slower = params.slow_cost_rad * (1.0 - fraction)
         turns = (0,) if fraction == 0.0 else range(0 if fraction < 1.0 else 1, steps + 1)
         for k in turns:
             for s in (1, -1) if k else (0,):
                 turn = k * params.step_rad
-                out.append(Candidate(turn + slower, len(out), s, s * turn, fraction))
+                cost = course_cost(turn, fraction, params)
+                out.append(Candidate(cost, len(out), s, s * turn, fraction))
     return tuple(sorted(out))
 
 
@@ -246,9 +253,9 @@ def _held(
     params: GiveWayParams,
 ) -> tuple[float, int] | None:
     """(cost, side) of holding ``course`` (world heading, speed fraction) with the goal at
-    ``bearing``, costed as a candidate of :func:`give_way_plan` is (waiting: as the plan's
-    waiting candidate); None when it is not clear or turns more than ``max_turn_rad`` from
-    the bearing."""
+    ``bearing``, costed as a candidate of :func:`give_way_plan` is (:func:`course_cost`;
+    waiting: as the plan's waiting candidate); None when it is not clear or turns more than
+    ``max_turn_rad`` from the bearing."""
     heading, fraction = course
     turn = math.remainder(heading - bearing, math.tau) if fraction > 0.0 else 0.0
     if abs(turn) > params.max_turn_rad + 1e-9:
@@ -259,7 +266,7 @@ def _held(
     )
     if gap < params.conflict_m:
         return None
-    cost = abs(turn) + params.slow_cost_rad * (1.0 - fraction)
+    cost = course_cost(turn, fraction, params)
     side = 0 if turn == 0.0 else (1 if turn > 0.0 else -1)
     return cost - (params.behind_bonus_rad if behind else 0.0), side
 

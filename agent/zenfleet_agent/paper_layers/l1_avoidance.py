@@ -744,6 +744,11 @@ def threat_at(
         passage=passage,
     )[4]
     # A positive gate always comes with a force (its point pushes): L1 engages with it.
+    return largest_gate(gates)
+
+
+def largest_gate(gates: Sequence[tuple[float, float]]) -> float:
+    """``threat``: the largest of the (d, gate) ``gates``, 0 when there are none."""
     return max([g for _, g in gates]) if gates else 0.0
 
 
@@ -878,7 +883,7 @@ def avoidance_step(
     new_state = AvoidanceState(
         u_r, u_phi, e_r, e_phi, f_r, f_phi, side, 0, memory, len(ring), slot, tracks
     )
-    threat = max([g for _, g in gates]) if gates else 0.0
+    threat = largest_gate(gates)
     return new_state, AvoidanceOutput(
         True, theta, dphi, floor, d_ahead, magnitude, side, threat, dphi_centre, corridor, points
     )
