@@ -40,6 +40,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from zenfleet_agent.controller import wrap_angle
 from zenfleet_agent.neighbours import Neighbour, non_yielding_movers
 
 __all__ = [
@@ -257,7 +258,7 @@ def _held(
     waiting: as the plan's waiting candidate); None when it is not clear or turns more than
     ``max_turn_rad`` from the bearing."""
     heading, fraction = course
-    turn = math.remainder(heading - bearing, math.tau) if fraction > 0.0 else 0.0
+    turn = wrap_angle(heading - bearing) if fraction > 0.0 else 0.0
     if abs(turn) > params.max_turn_rad + 1e-9:
         return None
     speed = fraction * speed_mps

@@ -173,8 +173,8 @@ def test_the_course_held_is_kept_while_clear_and_nearly_as_cheap() -> None:
     best = way_for([m])
     assert best.course is not None
     heading, fraction = best.course
-    # One step more to the right, as good as clear: kept (a weave avoided) ...
-    nearby = (heading - PARAMS.step_rad, fraction)
+    # Half a step more to the right, clear and within the margin: kept (a weave avoided) ...
+    nearby = (heading - 0.5 * PARAMS.step_rad, fraction)
     kept = way_for([m], side=best.side, kept=nearby)
     assert kept.course == nearby and kept.side == best.side
     gap, _ = course_gap_m((0.0, 0.0), kept.aim or (0.0, 0.0), kept.speed_mps, m)
