@@ -271,6 +271,10 @@ class PaperController:
         goal_memory = state.goal if same_aim else GoalState()
         aim_distance = distance if aim is goal else math.hypot(aim[0] - x, aim[1] - y)
         goal_bearing = math.atan2(aim[1] - y, aim[0] - x)
+        # What L1 weighs, at this heading and (below) at the commanded one: the aim's
+        # distance (none without dtg), and whether an opening is being threaded.
+        l1_reach = aim_distance if layers.dtg else None
+        threading = opening.phase == 2
         oa = NO_AVOIDANCE
         avoidance = state.avoidance
         if layers.oa:
@@ -304,11 +308,11 @@ class PaperController:
                 pose=obs.pose,
                 radius_m=pf.radius_m,
                 goal_bearing_rad=goal_bearing if layers.dtg else None,
-                goal_distance_m=aim_distance if layers.dtg else None,
+                goal_distance_m=l1_reach,
                 dt_s=pf.dt_s,
                 params=p.avoidance,
                 predicted=foreseen,
-                passage=opening.phase == 2,
+                passage=threading,
             )
         dphi_dtg = 0.0
         if layers.dtg:
@@ -359,9 +363,9 @@ class PaperController:
                 oa.points,
                 pose=(x, y, phi_ref),
                 radius_m=pf.radius_m,
-                goal_distance_m=aim_distance if layers.dtg else None,
+                goal_distance_m=l1_reach,
                 params=p.avoidance,
-                passage=opening.phase == 2,
+                passage=threading,
             )
             threat = (1.0 - share) * steering.threat + share * ahead
             A, phi_ref, v_ref, v_safe = arbitrated((*args[:2], threat, *args[3:]), tuning)
