@@ -76,7 +76,9 @@ def test_spawn_streams_into_a_native_viewer_that_outlives_the_monitor(
         fleet.start_world("default")
         for agent_id in ("a1", "a2", "a3"):
             fleet.start_agent(agent_id)
-        ticks(60)
+        # 60 ticks are asserted in the recording below; the monitor, another process, may be
+        # a tick or two behind the probe when it is stopped (59 of 60 once, 2026-12-18).
+        ticks(65)
         assert _alive(pid), "the native viewer died while the fleet streamed into it"
         assert stop_child(monitor) == 0
         log = monitor.log_path.read_text(errors="replace")
