@@ -118,6 +118,8 @@ def _plan(args: argparse.Namespace) -> Plan:
         scenario = load_scenario(args.scenario)
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
+    for warning in scenario.warnings:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     slots = tuple(agent.id for agent in scenario.agents)
     count = args.agents if args.agents is not None else len(slots)
     if count > len(slots):

@@ -119,3 +119,16 @@ def test_up_refuses_a_non_tcp_listen_endpoint_before_starting_anything() -> None
     result = zenfleet("up", "--listen", "udp/127.0.0.1:7447")
     assert result.returncode == 2
     assert "udp/127.0.0.1:7447" in _one_line_error(result.stderr)
+
+
+def test_a_start_on_an_obstacle_is_a_one_line_warning_not_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "on-wall.toml"
+    wall = '[[obstacles]]\ntype = "segment"\nstart = [1.0, 0.0]\nend = [1.0, 2.0]\n'
+    path.write_text(GOOD + wall)
+    result = zenfleet("bench", "--scenario", str(path), "--seeds", "1", "--quiet")
+    assert result.returncode == 0, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert lines == [
+        f"zenfleet bench: warning: {path}: agents[0].start: agent 'a1' overlaps obstacles[0] "
+        "(segment)"
+    ]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 from collections.abc import Sequence
 
 import zenoh
@@ -81,6 +82,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             scenario = load_scenario(args.scenario)
         except ScenarioError as exc:
             raise UsageError(str(exc)) from None
+        for warning in scenario.warnings:
+            print(f"{PROG}: warning: {warning}", file=sys.stderr)
         logging.basicConfig(level=args.log_level, format=f"%(asctime)s {PROG}: %(message)s")
         # Process-wide, so here at the entry point: the tick's numpy temporaries stay in the
         # heap instead of being page-faulted in afresh every tick (zenfleet_world.allocator).

@@ -267,6 +267,9 @@ class Scenario:
     source: str = field(default="<string>")
     movers: tuple[MoverSpec, ...] = ()
     fields: tuple[FieldSpec, ...] = ()
+    #: What the loader accepted but a user should hear of (one line each, naming the file and
+    #: the key): an agent that starts overlapping an obstacle or a mover.
+    warnings: tuple[str, ...] = field(default=(), compare=False)
 
 
 # --------------------------------------------------------------------------------------------
@@ -909,7 +912,8 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
     agent_items = p.array(doc.get("agents", []), "agents", "an array of tables")
     agents = [_agent(p, ctx, item, f"agents[{i}]", first_key) for i, item in enumerate(agent_items)]
     keys = [f"agents[{i}]" for i in range(len(agents))]
-    _check_placement(p, world, obstacles, movers, agents, keys)
+    warnings: dict[str, None] = {}  # ordered, once each (groups re-check the earlier agents)
+    _check_placement(p, world, obstacles, movers, agents, keys, warnings)
 
     group_items = p.array(doc.get("groups", []), "groups", "an array of tables")
     placed = Placement(
@@ -923,7 +927,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         members = _group(p, ctx, item, key, first_key, placed)
         agents.extend(members)
         keys.extend([key] * len(members))
-        _check_placement(p, world, obstacles, movers, agents, keys)
+        _check_placement(p, world, obstacles, movers, agents, keys, warnings)
         placed.discs = [(a.start[0], a.start[1], a.body.radius_m) for a in agents]
 
     return Scenario(
@@ -938,6 +942,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         source=source,
         movers=movers,
         fields=fields,
+        warnings=tuple(warnings),
     )
 
 
@@ -948,10 +953,16 @@ def _check_placement(  # noqa: PLR0917 - internal helper
     movers: tuple[MoverSpec, ...],
     agents: list[AgentSpec],
     keys: list[str],
+    warnings: dict[str, None],
 ) -> None:
-    """Starts inside the arena, clear of obstacles, movers and each other; goals reachable.
+    """Starts and goals inside the arena and starts clear of each other (else ScenarioError);
+    a start overlapping an obstacle or a mover is added to ``warnings`` (one line each).
 
     ``keys[i]`` names where agent i came from (``agents[3]`` or ``groups[0]``), for messages.
+    A start on an obstacle is a warning, not an error: DESIGN.md's own schema example puts one
+    of its circle group's agents on its wall, and the physics lets a body that starts
+    overlapping leave (it only stops it going deeper, physics.py); two agents on one another
+    are an error.
     """
     w, h = world.size_m
     arena = f"{_fmt(w)} x {_fmt(h)} m arena"
@@ -969,11 +980,13 @@ def _check_placement(  # noqa: PLR0917 - internal helper
         for k, obstacle in enumerate(obstacles):
             if _overlaps((x, y), r, obstacle):
                 kind = obstacle.to_dict()["type"]
-                raise p.error(where, f"agent {agent.id!r} overlaps obstacles[{k}] ({kind})")
+                warning = p.error(where, f"agent {agent.id!r} overlaps obstacles[{k}] ({kind})")
+                warnings[str(warning)] = None
         for k, mover in enumerate(movers):
             mx, my = mover.path[0]
             if math.hypot(x - mx, y - my) < r + mover.radius_m:
-                raise p.error(where, f"agent {agent.id!r} overlaps movers[{k}] at its start")
+                warning = p.error(where, f"agent {agent.id!r} overlaps movers[{k}] at its start")
+                warnings[str(warning)] = None
         for j, other in enumerate(agents[:i]):
             ox, oy, _ = other.start
             if math.hypot(x - ox, y - oy) < r + other.body.radius_m:

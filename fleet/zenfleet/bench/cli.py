@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import statistics
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -151,6 +152,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         scenario = case.make(seed)
                     except ScenarioError as exc:
                         raise UsageError(str(exc)) from None
+                    if seed == 0 and controller == controllers[0]:
+                        for warning in scenario.warnings:
+                            print(f"{PROG}: warning: {warning}", file=sys.stderr)
                     started = time.perf_counter()
                     if args.distributed:
                         from zenfleet.bench.distributed import run_distributed

@@ -239,11 +239,6 @@ def test_obstacle_types_and_to_dict() -> None:
         ("start = [1.0, 1.0, 0.0]", "start = [0.1, 1.0, 0.0]", "is not inside the 10 x 6 m arena"),
         (
             "start = [1.0, 1.0, 0.0]",
-            "start = [5.6, 3.0, 0.0]",
-            "my.toml: agents[0].start: agent 'a1' overlaps obstacles[0] (circle)",
-        ),
-        (
-            "start = [1.0, 1.0, 0.0]",
             "start = [1.0, 1.0, 0.0]\ngoal = [10.5, 1.0]",
             "agents[0].goal: goal",
         ),
@@ -283,11 +278,6 @@ def test_obstacle_types_and_to_dict() -> None:
             'name = "t"',
             'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1, 5], [2, 5]]\nspeed = 1\nsped = 1',
             "my.toml: movers[0].sped: unknown key (expected one of radius, path, speed, loop)",
-        ),
-        (
-            'name = "t"',
-            'name = "t"\n[[movers]]\nradius = 0.3\npath = [[1, 1.2], [2, 5]]\nspeed = 1',
-            "my.toml: agents[0].start: agent 'a1' overlaps movers[0] at its start",
         ),
         # groups
         (
@@ -417,14 +407,133 @@ def test_duplicate_id_and_overlapping_starts() -> None:
     assert len(parse_scenario(BASE + touching, source="my.toml").agents) == 2
 
 
-def test_start_overlapping_segment_and_polygon() -> None:
+def warnings_of(text: str) -> tuple[str, ...]:
+    return parse_scenario(text, source="my.toml").warnings
+
+
+@pytest.mark.parametrize(
+    ("extra", "start", "expected"),
+    [
+        (
+            "",
+            "[5.6, 3.0, 0.0]",
+            "my.toml: agents[0].start: agent 'a1' overlaps obstacles[0] (circle)",
+        ),
+        (
+            '[[obstacles]]\ntype = "segment"\nstart = [1.1, 0.0]\nend = [1.1, 2.0]\n',
+            "[1.0, 1.0, 0.0]",
+            "my.toml: agents[0].start: agent 'a1' overlaps obstacles[1] (segment)",
+        ),
+        (
+            '[[obstacles]]\ntype = "polygon"\n'
+            "points = [[0.5, 0.5], [2.0, 0.5], [2.0, 2.0], [0.5, 2.0]]\n",
+            "[1.0, 1.0, 0.0]",
+            "my.toml: agents[0].start: agent 'a1' overlaps obstacles[1] (polygon)",
+        ),
+        (
+            "[[movers]]\nradius = 0.3\npath = [[1, 1.2], [2, 5]]\nspeed = 1\n",
+            "[1.0, 1.0, 0.0]",
+            "my.toml: agents[0].start: agent 'a1' overlaps movers[0] at its start",
+        ),
+    ],
+)
+def test_a_start_on_an_obstacle_or_a_mover_loads_with_a_warning(
+    extra: str, start: str, expected: str
+) -> None:
+    # DESIGN.md's own schema example puts an agent of its circle group on its wall; the
+    # physics lets a body that starts overlapping leave, so this is a warning, not an error.
+    text = BASE.replace("start = [1.0, 1.0, 0.0]", f"start = {start}", 1) + extra
+    assert warnings_of(text) == (expected,)
+
+
+def test_a_group_warns_once_per_agent_on_an_obstacle() -> None:
+    # Each group re-checks the agents placed before it: a warning is still given once.
     wall = '[[obstacles]]\ntype = "segment"\nstart = [1.1, 0.0]\nend = [1.1, 2.0]\n'
-    assert error_of(BASE + wall).endswith("agent 'a1' overlaps obstacles[1] (segment)")
-    box = (
-        '[[obstacles]]\ntype = "polygon"\n'
-        "points = [[0.5, 0.5], [2.0, 0.5], [2.0, 2.0], [0.5, 2.0]]\n"
+    group = '[[groups]]\npattern = "circle"\ncount = 4\ncenter = [5.0, 3.0]\nradius = 1.5\n'
+    other = '[[groups]]\npattern = "circle"\ncount = 4\ncenter = [8.0, 3.0]\nradius = 1.0\n'
+    assert warnings_of(BASE + wall + group + other + 'prefix = "h"\n') == (
+        "my.toml: agents[0].start: agent 'a1' overlaps obstacles[1] (segment)",
     )
-    assert error_of(BASE + box).endswith("agent 'a1' overlaps obstacles[1] (polygon)")
+
+
+#: The schema example of DESIGN.md §5, verbatim: every key of the schema.
+DESIGN_EXAMPLE = """
+name = "paper-stationary"
+description = "One agent crosses past four stationary obstacles (paper, Fig. 6)"
+seed = 0
+
+[world]
+size = [12.0, 8.0]        # arena width, height in m; the border is a wall
+dt = 0.05                 # control period, s
+duration = 60.0           # s
+
+[body]                    # defaults for every agent
+radius = 0.2              # m
+wheel_base = 0.3          # L in paper eq. 1, m
+max_wheel_speed = 0.5     # m/s
+
+[sensors]                 # ultrasonic ring, defaults for every agent
+count = 16                # evenly spaced around the body unless angles_deg is given
+range = 2.0               # m
+fov_deg = 20.0            # cone width of one sensor
+noise = 0.0               # std-dev of range noise, m
+dropout = 0.0             # probability a reading is lost (reads as max range)
+dead = []                 # indices of failed sensors (always read max range)
+
+[[obstacles]]
+type = "circle"
+center = [4.0, 4.2]
+radius = 0.5
+
+[[obstacles]]
+type = "segment"          # a thin wall
+start = [6.0, 0.0]
+end = [6.0, 3.0]
+
+[[obstacles]]
+type = "polygon"
+points = [[8.0, 5.0], [9.0, 5.0], [9.0, 6.0]]
+
+[[movers]]                # scripted moving obstacles
+radius = 0.3
+path = [[2.0, 7.0], [2.0, 1.0]]
+speed = 0.3               # m/s
+loop = "bounce"           # or "cycle"
+
+[[agents]]
+id = "a1"
+start = [1.0, 4.0, 0.0]   # x, y, heading (rad)
+goal = [11.0, 4.0]        # optional
+enable = { oa = true, dtg = true, drive = true }  # optional Layer 3 flags
+body = { radius = 0.25 }  # optional per-agent overrides ("platform independence")
+sensors = { dead = [3] }  # optional per-agent overrides
+
+[[groups]]                # optional generated agents
+pattern = "circle"        # N agents on a circle, each heading to the antipodal point
+count = 8
+center = [6.0, 4.0]
+radius = 3.0
+prefix = "c"
+
+[[fields]]                # optional environmental scalar field, sampled into sensors.fields
+name = "radiation"
+sources = [{ center = [6.0, 4.0], strength = 1.0, sigma = 1.5 }]
+"""
+
+
+def test_the_design_schema_example_loads_with_its_one_warning() -> None:
+    scenario = parse_scenario(DESIGN_EXAMPLE, source="design.toml")
+    assert [a.id for a in scenario.agents] == ["a1", *[f"c{i}" for i in range(1, 9)]]
+    assert [o.to_dict()["type"] for o in scenario.obstacles] == ["circle", "segment", "polygon"]
+    assert len(scenario.movers) == 1 and [f.name for f in scenario.fields] == ["radiation"]
+    # Its circle group's seventh agent, at (6, 1), stands on its wall from (6, 0) to (6, 3).
+    assert scenario.warnings == (
+        "design.toml: groups[0]: agent 'c7' overlaps obstacles[1] (segment)",
+    )
+
+
+def test_a_clear_scenario_has_no_warnings() -> None:
+    assert warnings_of(BASE) == ()
 
 
 def test_files_and_refs(tmp_path: Path) -> None:
