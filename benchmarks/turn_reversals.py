@@ -7,7 +7,9 @@ Runs case CASE (a substring of its label) of bench suite SUITE in-process on eac
 (default ``paper`` and ``apf``) and prints, per agent with a goal, the sign changes of
 ω = (v_R − v_L)/L counted as the bench counts them (|ω| > 0.05 rad/s), the path length, the
 tick of each change and the swing it reverses: the smaller of the two peaks |ω| of the runs of
-one sign either side of it.
+one sign either side of it; then the switches of the dominant behaviour (A > B or not, the
+bench's chatter), and how many of them have A within 0.1 of 0.5 over the seven ticks round
+them (the balance of eq. 26 while sliding past an obstacle).
 """
 
 from __future__ import annotations
@@ -38,6 +40,18 @@ def reversals(omega: FloatArray) -> list[tuple[int, float]]:
     return [(int(ticks[edges[i]]), min(peaks[i - 1], peaks[i])) for i in range(1, len(edges) - 1)]
 
 
+def dominance_switches(weight: FloatArray) -> tuple[list[int], int]:
+    """The ticks where A (``weight``, (T,)) crosses B = 1 − A, as the bench's chatter counts
+    them (A > B or not), and how many of those have A within 0.1 of 0.5 from three ticks
+    before to three after."""
+    dominant = weight > 1.0 - weight
+    ticks = (np.nonzero(dominant[1:] != dominant[:-1])[0] + 1).tolist()
+    balanced = sum(
+        1 for k in ticks if float(np.max(np.abs(weight[max(0, k - 3) : k + 4] - 0.5))) <= 0.1
+    )
+    return ticks, balanced
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("suite")
@@ -61,6 +75,9 @@ def main(argv: list[str]) -> int:
             print(f"  over {path_m:.2f} m ({len(found) / max(path_m, 1e-9):.2f} per m)")
             print("  ticks  " + ", ".join(str(t) for t, _ in found))
             print("  swings " + ", ".join(f"{s:.2f}" for _, s in found) + " rad/s")
+            switches, balanced = dominance_switches(trace.arb[:, 0])
+            print(f"  {len(switches)} dominance switches, {balanced} with A within 0.1 of 0.5")
+            print("  ticks  " + ", ".join(str(t) for t in switches))
     return 0
 
 
