@@ -45,6 +45,8 @@ from zenfleet_protocol.process import (
 from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
 
 PROG = "zenfleet up"
+#: The summary's ``outcome`` of a run that ended at its goals (see also :func:`_timed_out`).
+GOALS_REACHED = "every agent reached its goal"
 RERUN_MODES = ("save", "serve", "spawn", "off")
 MONITOR_NAME = "up"
 # The Rerun viewer installed next to this Python (the rerun-sdk wheel ships it).
@@ -94,6 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="the world waits for every agent each tick (reproducible runs; needs every slot)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no live table, plain lines")
+    parser.add_argument(
+        "--require-success",
+        action="store_true",
+        help="exit 1 unless every agent reached its goal without contact (by default a run "
+        "that ends at its goals or at --duration exits 0, DESIGN §6)",
+    )
     parser.add_argument(
         "--rerun",
         choices=RERUN_MODES,
@@ -352,7 +360,18 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         )
     if failure is not None:
         raise RuntimeFailure(failure)
-    return EXIT_OK if summary["success"] else EXIT_FAILURE
+    # DESIGN §6: up ends when every goal is reached or at --duration, prints a summary and
+    # exits 0; stopped early (a signal) it exits 1. --require-success makes a run whose
+    # summary is not a success (a goal missed, a contact) exit 1 too.
+    ended = outcome in {GOALS_REACHED, _timed_out(plan.duration_s)}
+    if not ended or (args.require_success and not summary["success"]):
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _timed_out(duration_s: float) -> str:
+    """The summary's ``outcome`` of a run that ended at its duration."""
+    return f"duration of {duration_s:g} s reached"
 
 
 def _follow(
@@ -397,9 +416,9 @@ def _follow(
                         last_status[p.agent_id] = p.status
                         console.print(f"t={progress.t_s:7.2f} s  {p.agent_id}: {p.status}")
             if progress.all_arrived:
-                return "every agent reached its goal"
+                return GOALS_REACHED
             if progress.t_s >= plan.duration_s:
-                return f"duration of {plan.duration_s:g} s reached"
+                return _timed_out(plan.duration_s)
             if time.monotonic() - last_world_s > WORLD_SILENCE_TIMEOUT_S:
                 raise RuntimeFailure(f"no world state for {WORLD_SILENCE_TIMEOUT_S:.0f} s")
     finally:

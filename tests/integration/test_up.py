@@ -36,10 +36,16 @@ def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
     assert (out / "logs" / "world.log").is_file()
 
 
-def test_up_ends_at_the_duration_and_says_so(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("extra", "code"), [((), 0), (("--require-success",), 1)])
+def test_up_ends_at_the_duration_and_says_so(
+    tmp_path: Path, extra: tuple[str, ...], code: int
+) -> None:
+    # DESIGN §6: up "ends when every goal is reached or at --duration, prints a summary,
+    # exit 0"; --require-success makes a run whose goals were not all reached exit 1.
     out = tmp_path / "run"
-    result = run_up(out, "--duration", "1", timeout_s=120)
-    assert result.returncode == 1, result.stdout + result.stderr
+    result = run_up(out, "--duration", "1", "--rerun", "off", *extra, timeout_s=120)
+    assert result.returncode == code, result.stdout + result.stderr
+    assert "duration of 1 s reached" in result.stdout
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "duration of 1 s reached"
     assert summary["success"] is False
