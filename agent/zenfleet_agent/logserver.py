@@ -3,9 +3,12 @@
 The queryable's callback only queues the query; a dedicated thread with its own read-only
 SQLite connection answers, so a large retrieval never delays the control loop and never
 touches the Zenoh callback threads. A query is answered with one or more
-:class:`~zenfleet_protocol.messages.LogChunk` replies of at most ``CHUNK_RECORDS`` records
-each (read them with ``ConsolidationMode.NONE``), then finalised. Only committed records
-are ever served. ``since`` defaults to 0, ``limit`` to ``DEFAULT_LIMIT`` (at most
+:class:`~zenfleet_protocol.messages.LogChunk` replies of at most ``CHUNK_BYTES`` of records
+each (read them with ``ConsolidationMode.NONE``), then finalised. Every reply goes on the one
+key queried, so Zenoh's default consolidation keeps only the last of them: the budget is large
+enough that a query up to the default limit is one reply, so a plain ``get`` loses nothing
+there, and a larger one still pages correctly on ``next``. Only committed records are ever
+served. ``since`` defaults to 0, ``limit`` to ``DEFAULT_LIMIT`` (at most
 ``MAX_LIMIT``); a bad parameter gets a ``reply_err`` carrying a ``CommandReply`` with
 ``ok: false``, ``verb: "log"`` and the reason.
 """
@@ -14,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 
 import zenoh
@@ -21,11 +25,11 @@ import zenoh
 from zenfleet_agent.memory import LogReader
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
-from zenfleet_protocol.messages import CommandReply, LogChunk
+from zenfleet_protocol.messages import CommandReply, LogChunk, LogRecord
 
 log = logging.getLogger("zenfleet.agent")
 
-CHUNK_RECORDS = 256
+CHUNK_BYTES = 1 << 20  # of encoded records per reply
 DEFAULT_LIMIT = 1000
 MAX_LIMIT = 100_000
 
@@ -56,6 +60,25 @@ def parse_params(parameters: str) -> tuple[int, int]:
         return value
 
     return number("since", 0, 0, 2**53), number("limit", DEFAULT_LIMIT, 1, MAX_LIMIT)
+
+
+def chunked(records: Sequence[LogRecord], budget_bytes: int) -> list[tuple[LogRecord, ...]]:
+    """``records`` cut into consecutive runs whose encoded sizes add up to at most
+    ``budget_bytes`` (a record larger than that alone); ``[()]`` when there are none, so that an
+    empty page is still answered."""
+    chunks: list[tuple[LogRecord, ...]] = []
+    current: list[LogRecord] = []
+    size = 0
+    for record in records:
+        n = len(record.encode())
+        if current and size + n > budget_bytes:
+            chunks.append(tuple(current))
+            current, size = [], 0
+        current.append(record)
+        size += n
+    if current or not chunks:
+        chunks.append(tuple(current))
+    return chunks
 
 
 class LogServer:
@@ -90,9 +113,7 @@ class LogServer:
             query.reply_err(error.encode())
             return
         page = self._reader.page(since, limit)
-        chunks = [
-            page.records[i : i + CHUNK_RECORDS] for i in range(0, len(page.records), CHUNK_RECORDS)
-        ] or [()]
+        chunks = chunked(page.records, CHUNK_BYTES)
         for i, records in enumerate(chunks):
             last = i == len(chunks) - 1
             chunk = LogChunk(

@@ -11,6 +11,7 @@ import pytest
 from agent_probe import States, ctl, fetch_log, get_replies, start_fleet
 from fleet_harness import Fleet
 from zenfleet_protocol import keys
+from zenfleet_protocol.messages import LogChunk
 
 pytestmark = pytest.mark.integration
 
@@ -74,3 +75,19 @@ def test_log_queries_page_and_bad_parameters_are_refused(fleet: Fleet, tmp_path:
         replies = get_replies(probe, f"{keys.agent_log('a1')}?{selector}")
         assert len(replies) == 1 and replies[0].err, selector
         assert replies[0].reply.error is not None and expected in replies[0].reply.error
+
+
+def test_a_plain_get_of_the_default_limit_loses_no_record(fleet: Fleet) -> None:
+    # Zenoh's default consolidation keeps one reply per key, and every chunk of a @log answer
+    # goes on the one key queried: up to the default limit the answer is one chunk.
+    probe = start_fleet(fleet, {"a1": ["--log-every", "1"]}, rate="60")
+    states = States(probe, "a1")
+    first = states.wait(lambda s: s.status == "driving", "driving").tick
+    states.wait(lambda s: s.tick > first + 150, "150 ticks")  # ~3 records a tick
+    replies = list(probe.session.get(keys.agent_log("a1"), timeout=20.0))
+    assert len(replies) == 1 and replies[0].ok is not None
+    chunk = LogChunk.decode(replies[0].ok.payload.to_bytes())
+    seqs = [r.seq for r in chunk.records]
+    assert len(seqs) > 300, "more than the 256-record chunks this replaced"
+    assert _contiguous(seqs) and seqs[0] == chunk.oldest
+    assert chunk.next == seqs[-1] + 1

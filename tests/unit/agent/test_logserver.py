@@ -1,8 +1,20 @@
 from __future__ import annotations
 
-import pytest
+import itertools
 
-from zenfleet_agent.logserver import DEFAULT_LIMIT, MAX_LIMIT, BadLogQuery, parse_params
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from zenfleet_agent.logserver import (
+    CHUNK_BYTES,
+    DEFAULT_LIMIT,
+    MAX_LIMIT,
+    BadLogQuery,
+    chunked,
+    parse_params,
+)
+from zenfleet_protocol.messages import LogRecord
 
 
 def test_parameters_and_defaults() -> None:
@@ -26,3 +38,55 @@ def test_bad_parameters(text: str, message: str) -> None:
     with pytest.raises(BadLogQuery) as info:
         parse_params(text)
     assert message in str(info.value)
+
+
+def record(seq: int, payload: str = "") -> LogRecord:
+    return LogRecord(seq=seq, tick=seq, t=0.05 * seq, kind="note", data={"text": payload})
+
+
+def test_chunks_keep_every_record_in_order_within_the_budget() -> None:
+    records = [record(i, "x" * (i % 7) * 10) for i in range(50)]
+    budget = 5 * len(records[0].encode())
+    chunks = chunked(records, budget)
+    assert len(chunks) > 1
+    assert [r for chunk in chunks for r in chunk] == records
+    assert all(sum(len(r.encode()) for r in chunk) <= budget for chunk in chunks)
+
+
+def test_an_empty_page_is_one_empty_chunk_and_a_large_record_goes_alone() -> None:
+    assert chunked([], 1000) == [()]
+    big = record(1, "y" * 5000)
+    assert chunked([record(0), big, record(2)], 1000) == [(record(0),), (big,), (record(2),)]
+
+
+def test_the_default_limit_of_typical_records_is_one_reply() -> None:
+    # A plain get (Zenoh's default consolidation keeps one reply per key) then loses nothing.
+    sensors = LogRecord(
+        seq=10**6,
+        tick=10**6,
+        t=5e4,
+        kind="sensors",
+        data={
+            "pose": [1.0, 2.0, 0.5],
+            "wheels": [0.4, 0.4],
+            "ranges": [1.9] * 16,
+            "contact": False,
+        },
+    )
+    assert len(chunked([sensors] * DEFAULT_LIMIT, CHUNK_BYTES)) == 1
+
+
+@given(
+    sizes=st.lists(st.integers(min_value=0, max_value=300), max_size=60),
+    budget=st.integers(min_value=1, max_value=2000),
+)
+def test_chunking_is_lossless_and_bounded(sizes: list[int], budget: int) -> None:
+    records = [record(i, "z" * n) for i, n in enumerate(sizes)]
+    chunks = chunked(records, budget)
+    assert [r for chunk in chunks for r in chunk] == records
+    for chunk in chunks:
+        total = sum(len(r.encode()) for r in chunk)
+        assert total <= budget or len(chunk) == 1
+    # Greedy: no chunk could have taken the next chunk's first record.
+    for a, b in itertools.pairwise(chunks):
+        assert sum(len(r.encode()) for r in a) + len(b[0].encode()) > budget
