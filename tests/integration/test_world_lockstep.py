@@ -115,10 +115,22 @@ def test_lockstep_fails_naming_the_slots_that_did_not_join(fleet: Fleet) -> None
     probe = fleet.open_probe()
     agents_alive = probe.watch_liveliness(keys.ALL_ALIVE_AGENTS)
     fleet.start_agent("a2")
-    wait_until(agents_alive, lambda s: len(s) > 0, timeout_s=30, what="a2's liveliness")
-    result = zenfleet("world", "--lockstep", "--join-timeout", "2", *fleet.bus, timeout_s=60)
+    # An outside client holding a1's token but never asking world/info?id=a1 (the handshake).
+    token = probe.session.liveliness().declare_token(keys.alive_agent("a1"))
+    seen: set[str] = set()
+
+    def both(samples: list[zenoh.Sample]) -> bool:
+        seen.update(str(s.key_expr) for s in samples)
+        return len(seen) == 2
+
+    try:
+        wait_until(agents_alive, both, timeout_s=30, what="a1's and a2's tokens")
+        result = zenfleet("world", "--lockstep", "--join-timeout", "2", *fleet.bus, timeout_s=60)
+    finally:
+        token.undeclare()
     assert result.returncode == 1
     last = result.stderr.strip().splitlines()[-1]
     assert last == (
-        "zenfleet world: error: lockstep: 2 of 3 agents did not join within 2 s: a1, a3"
+        "zenfleet world: error: lockstep: 2 of 3 agents did not join within 2 s: "
+        "a1 (alive, but never asked zenfleet/world/info?id=a1), a3"
     )

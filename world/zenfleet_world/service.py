@@ -344,9 +344,17 @@ class _World:
                 log.info("lockstep: all %d slots joined, starting at tick 0", len(slots))
                 return
             if self.clock() >= deadline:
+                # Name why: no liveliness token, or a token but no world/info?id= query (the
+                # handshake: the agent has its slot and its subscriptions before tick 0).
+                why = [
+                    f"{agent_id} (alive, but never asked {keys.WORLD_INFO}?id={agent_id})"
+                    if agent_id in self.live
+                    else agent_id
+                    for agent_id in missing
+                ]
                 raise RuntimeFailure(
                     f"lockstep: {len(missing)} of {len(slots)} agents did not join within "
-                    f"{self.options.join_timeout_s:g} s: {', '.join(missing)}"
+                    f"{self.options.join_timeout_s:g} s: {', '.join(why)}"
                 )
             self.alive_inbox.wait(0.05)
 
