@@ -4,14 +4,21 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from zenfleet_protocol.bus import add_bus_arguments
 from zenfleet_protocol.process import EXIT_OK, OneLineParser
 from zenfleet_world.scenario import builtin_scenarios
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    OneLineParser(prog="zenfleet scenarios", description="List the built-in scenarios.").parse_args(
-        argv
+    parser = OneLineParser(
+        prog="zenfleet scenarios",
+        description="List the built-in scenarios.",
+        epilog="Listing opens no Zenoh session: the bus flags are accepted and unused.",
     )
+    # DESIGN §6: every process takes the bus flags; listing opens no session, so they are
+    # accepted but have nothing to act on.
+    add_bus_arguments(parser)
+    parser.parse_args(argv)
     rows = builtin_scenarios()
     width = max((len(name) for name, _ in rows), default=0)
     for name, description in rows:

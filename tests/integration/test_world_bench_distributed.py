@@ -9,11 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zenoh
 
-from fleet_harness import zenfleet
+from fleet_harness import Fleet, zenfleet
 from zenfleet.bench.distributed import run_distributed
 from zenfleet.bench.families import FAMILIES
 from zenfleet.bench.runner import RunResult, run_in_process
+from zenfleet_protocol import keys
+from zenfleet_protocol.bus import BusOptions
 
 pytestmark = pytest.mark.integration
 
@@ -58,3 +61,18 @@ def test_bench_cli_distributed_json_equals_in_process_json(tmp_path: Path) -> No
         del run["mode"]
     assert a == b
     assert all(run["ticks"] > 50 for run in a["runs"])
+
+
+def test_distributed_run_joins_the_router_and_namespace_it_is_given(fleet: Fleet) -> None:
+    # DESIGN §6: every process takes the bus flags; bench --distributed hands them on.
+    fleet.start_router()
+    probe = fleet.open_probe()
+    worlds = probe.watch_liveliness(keys.ALIVE_WORLD)
+    scenario = FAMILIES["swap"](1)
+    bus = BusOptions(connect=(fleet.endpoint,), namespace=fleet.namespace)
+    distributed = run_distributed(
+        scenario, controller="paper", seed=1, max_ticks=100, workdir=fleet.tmp / "bench", bus=bus
+    )
+    assert_same(distributed, run_in_process(scenario, controller="paper", seed=1, max_ticks=100))
+    seen = [s.kind for s in worlds.drain()]
+    assert zenoh.SampleKind.PUT in seen, "its world never appeared on the given router/namespace"

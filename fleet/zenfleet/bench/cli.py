@@ -24,6 +24,7 @@ from zenfleet.bench.metrics import AgentMetrics, agent_metrics, run_record
 from zenfleet.bench.runner import run_in_process
 from zenfleet.bench.suites import Case, scenario_case, suite, suite_names
 from zenfleet_agent.controllers import controller_names
+from zenfleet_protocol.bus import BusOptions, add_bus_arguments
 from zenfleet_protocol.process import EXIT_OK, OneLineParser, UsageError, positive, run_cli
 from zenfleet_world.scenario import ScenarioError
 
@@ -45,7 +46,12 @@ SUMMARY_COLUMNS = (
 
 
 def build_parser() -> OneLineParser:
-    parser = OneLineParser(prog=PROG, description="Run bench suites in-process and measure.")
+    parser = OneLineParser(
+        prog=PROG,
+        description="Run bench suites in-process and measure.",
+        epilog="The Zenoh bus flags set the bus of --distributed's processes (with --connect, "
+        "that router instead of one of their own); the in-process bench opens no session.",
+    )
     parser.add_argument(
         "--suite",
         action="append",
@@ -79,6 +85,10 @@ def build_parser() -> OneLineParser:
         help="run each case over real processes (router, world --lockstep, one per agent); "
         "reproduces the in-process run bit for bit",
     )
+    # DESIGN §6: every process takes the bus flags. They set the bus of --distributed's
+    # processes (with --connect: that router instead of one of its own); the in-process bench
+    # opens no session.
+    add_bus_arguments(parser)
     return parser
 
 
@@ -137,6 +147,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if name not in known:
                 raise UsageError(f"unknown controller {name!r} (choose from {', '.join(known)})")
         cases = _cases(args)
+        bus = BusOptions.from_args(args)
         if args.plots is not None:
             try:
                 args.plots.mkdir(parents=True, exist_ok=True)
@@ -159,7 +170,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     if args.distributed:
                         from zenfleet.bench.distributed import run_distributed
 
-                        result = run_distributed(scenario, controller=controller, seed=seed)
+                        result = run_distributed(
+                            scenario, controller=controller, seed=seed, bus=bus
+                        )
                     else:
                         result = run_in_process(scenario, controller=controller, seed=seed)
                     metrics = agent_metrics(result)

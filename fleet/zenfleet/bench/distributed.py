@@ -106,13 +106,18 @@ def run_distributed(
     max_ticks: int | None = None,
     workdir: Path | None = None,
     timeout_s: float = 600.0,
+    bus: BusOptions | None = None,
 ) -> RunResult:
     """Run ``scenario`` over real processes in lockstep; see the module docstring.
 
     ``seed`` replaces ``scenario.seed``; ``max_ticks`` defaults to duration / dt; process logs
-    go to ``workdir/logs`` (a temporary folder by default). Raises RuntimeFailure if a process
-    dies or the run does not finish within ``timeout_s``.
+    go to ``workdir/logs`` (a temporary folder by default). ``bus`` (the bench's bus flags):
+    with ``connect`` endpoints the processes join that router instead of one started for the
+    run (on a free loopback port, or on ``listen``'s first endpoint); its namespace (else a
+    fresh one per run) and its Zenoh config file are every process's. Raises RuntimeFailure if
+    a process dies or the run does not finish within ``timeout_s``.
     """
+    bus = bus or BusOptions()
     if seed is not None:
         scenario = dataclasses.replace(scenario, seed=seed)
     dt = scenario.world.dt_s
@@ -124,21 +129,26 @@ def run_distributed(
         folder.mkdir(parents=True, exist_ok=True)
         scenario_file = folder / "scenario.toml"
         scenario_file.write_text(dump_scenario(scenario), encoding="utf-8")
-        port = _free_port()
-        endpoint = f"tcp/127.0.0.1:{port}"
-        namespace = f"bench-{uuid.uuid4().hex[:12]}"
-        bus = ["--connect", endpoint, "--namespace", namespace]
+        own_router = not bus.connect
+        endpoints = (
+            bus.connect if not own_router else bus.listen[:1] or (f"tcp/127.0.0.1:{_free_port()}",)
+        )
+        namespace = bus.namespace or f"bench-{uuid.uuid4().hex[:12]}"
+        config = ("--zenoh-config", str(bus.zenoh_config)) if bus.zenoh_config else ()
+        flags = [*(f for ep in endpoints for f in ("--connect", ep)), "--namespace", namespace]
+        flags += config
         group = ChildGroup(log_dir=folder / "logs")
         inbox: Inbox[tuple[str, bytes]] = Inbox(1_000_000)
         record = _Record()
         with group.running():
-            group.start("router", ["router", "--listen", endpoint])
-            wait_for_port(
-                f"tcp/127.0.0.1:{port}",
-                alive=lambda: group.first_exited() is None,
-                timeout_s=30.0,
+            if own_router:
+                group.start("router", ["router", "--listen", endpoints[0], *config])
+                wait_for_port(
+                    endpoints[0], alive=lambda: group.first_exited() is None, timeout_s=30.0
+                )
+            options = BusOptions(
+                connect=endpoints, namespace=namespace, zenoh_config=bus.zenoh_config
             )
-            options = BusOptions(connect=(endpoint,), namespace=namespace)
             with open_session(options) as session:
                 subs = [
                     session.declare_subscriber(
@@ -158,7 +168,7 @@ def run_distributed(
                             str(limit),
                             "--log-level",
                             "WARNING",
-                            *bus,
+                            *flags,
                         ],
                     )
                     for agent_id in ids:
@@ -173,7 +183,7 @@ def run_distributed(
                                 # Lockstep may legitimately wait on the slowest agent.
                                 "--sensor-timeout",
                                 "60",
-                                *bus,
+                                *flags,
                             ],
                         )
                     ticks = _collect(inbox, record, group, ids, with_goal, limit, timeout_s)

@@ -38,3 +38,13 @@ def test_unknown_verb(capsys: pytest.CaptureFixture[str]) -> None:
 def test_scenarios_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["scenarios"]) == 0
     assert "default" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("verb", sorted(cli.VERBS))
+def test_every_verb_takes_the_four_bus_flags(verb: str, capsys: pytest.CaptureFixture[str]) -> None:
+    # DESIGN §6: "Every process takes --connect EP (repeatable), --listen EP, --zenoh-config
+    # FILE.json5, --namespace NS".
+    assert cli.main([verb, "--help"]) == 0
+    out = capsys.readouterr().out
+    for flag in ("--connect", "--listen", "--zenoh-config", "--namespace"):
+        assert flag in out, (verb, flag)
