@@ -82,12 +82,15 @@ def test_a_plain_get_of_the_default_limit_loses_no_record(fleet: Fleet) -> None:
     # goes on the one key queried: up to the default limit the answer is one chunk.
     probe = start_fleet(fleet, {"a1": ["--log-every", "1"]}, rate="60")
     states = States(probe, "a1")
-    first = states.wait(lambda s: s.status == "driving", "driving").tick
-    states.wait(lambda s: s.tick > first + 150, "150 ticks")  # ~3 records a tick
+    tick = states.wait(lambda s: s.status == "driving", "driving").tick
+    # Up to 3 records a tick (fewer when a loaded agent skips to the newest packet): wait
+    # until more than the 256-record chunks this replaced are committed.
+    while len(committed := fetch_log(probe, "a1")) <= 300:
+        tick = states.wait(lambda s, after=tick: s.tick > after + 20, "20 more ticks").tick
     replies = list(probe.session.get(keys.agent_log("a1"), timeout=20.0))
     assert len(replies) == 1 and replies[0].ok is not None
     chunk = LogChunk.decode(replies[0].ok.payload.to_bytes())
     seqs = [r.seq for r in chunk.records]
-    assert len(seqs) > 300, "more than the 256-record chunks this replaced"
-    assert _contiguous(seqs) and seqs[0] == chunk.oldest
+    assert len(committed) <= len(seqs) <= 1000  # the default limit, in one reply
+    assert _contiguous(seqs) and seqs[0] == chunk.oldest == 0
     assert chunk.next == seqs[-1] + 1
