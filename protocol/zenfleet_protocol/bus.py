@@ -151,7 +151,14 @@ def make_config(options: BusOptions, *, mode: Mode = "client") -> zenoh.Config:
     if listen:
         config.insert_json5("listen/endpoints", json.dumps(listen))
     if options.namespace:
-        config.insert_json5("namespace", json.dumps(options.namespace))
+        try:
+            config.insert_json5("namespace", json.dumps(options.namespace))
+        except zenoh.ZError:
+            # Zenoh's own error is a multi-line JSON5 dump; the rule it enforces is this.
+            raise BusConfigError(
+                f"invalid namespace {options.namespace[:80]!r}: expected a key expression "
+                "without wildcards or empty chunks, e.g. fleet-1 or site/fleet-1"
+            ) from None
     return config
 
 

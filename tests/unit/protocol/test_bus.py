@@ -68,6 +68,18 @@ def test_bad_endpoints_are_config_errors(endpoint: str) -> None:
         make_config(_parse("--connect", endpoint))
 
 
+@pytest.mark.parametrize("namespace", ["a/*", "a//b", "/a", "a/", "a?b", "**"])
+def test_bad_namespaces_are_one_line_config_errors(namespace: str) -> None:
+    with pytest.raises(BusConfigError) as info:
+        make_config(_parse("--namespace", namespace))
+    assert str(info.value).startswith(f"invalid namespace {namespace!r}: expected a key")
+    assert "\n" not in str(info.value)
+
+
+def test_a_nested_namespace_is_fine() -> None:
+    assert _get(make_config(_parse("--namespace", "site/fleet-1")), "namespace") == "site/fleet-1"
+
+
 def test_a_missing_or_broken_config_file_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(BusConfigError, match="no such Zenoh config file"):
         make_config(_parse("--zenoh-config", str(tmp_path / "missing.json5")))
