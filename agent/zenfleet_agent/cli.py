@@ -6,12 +6,12 @@ import argparse
 import dataclasses
 import logging
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import zenoh
 
-from zenfleet_agent.commands import CommandError, Control
+from zenfleet_agent.commands import SETTINGS, CommandError, Control
 from zenfleet_agent.controllers import DEFAULT_CONTROLLER, controller_names, make_controller
 from zenfleet_agent.layer_registry import LayerLoadError, discover, resolve
 from zenfleet_agent.layers import LayerCommandError, UserLayer
@@ -34,6 +34,13 @@ PROG = "zenfleet agent"
 log = logging.getLogger("zenfleet.agent")
 
 
+def within_setting(name: str) -> Callable[[str], float]:
+    """The argparse type of a flag that starts what ``set NAME`` changes later: the same
+    range, so that a value given at start is one the resumed memory accepts too."""
+    setting = SETTINGS[name]
+    return positive(setting.kind, at_least=setting.lo, at_most=setting.hi)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog=PROG, description="Run one agent (robot) of the fleet.")
     parser.add_argument(
@@ -50,14 +57,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--sensor-timeout",
-        type=positive(),
+        type=within_setting("sensor_timeout"),
         default=0.5,
         metavar="S",
         help="stop the wheels when no sensor packet arrived for S seconds (default 0.5)",
     )
     parser.add_argument(
         "--goal-tolerance",
-        type=positive(),
+        type=within_setting("goal_tolerance"),
         default=DEFAULT_GOAL_TOLERANCE_M,
         metavar="M",
         help=f"distance at which the goal counts as reached (default {DEFAULT_GOAL_TOLERANCE_M})",
@@ -80,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--log-every",
-        type=positive(int),
+        type=within_setting("log_every"),
         default=10,
         metavar="N",
         help="record sensor, state and field samples every N packets (default 10)",

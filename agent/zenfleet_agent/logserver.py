@@ -52,7 +52,7 @@ def parse_params(parameters: str) -> tuple[int, int]:
         text = values.get(name)
         if text is None:
             return default
-        if not text.isdigit() or len(text) > 16:
+        if not (text.isascii() and text.isdigit()) or len(text) > 16:
             raise BadLogQuery(f"{name}={text[:40]!r}: expected a non-negative integer")
         value = int(text)
         if not lo <= value <= hi:

@@ -121,7 +121,7 @@ def wait_for_port(endpoint: str, *, alive: Callable[[], bool], timeout_s: float)
     """Wait until ``tcp/HOST:PORT`` accepts connections, while ``alive()`` holds."""
     proto, _, address = endpoint.partition("/")
     host, _, port = address.rpartition(":")
-    if proto != "tcp" or not port.isdigit():
+    if proto != "tcp" or not (port.isascii() and port.isdigit()):
         raise UsageError(f"{endpoint!r}: only tcp/HOST:PORT router endpoints can be waited on")
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

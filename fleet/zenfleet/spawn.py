@@ -39,6 +39,8 @@ from zenfleet_protocol.process import (
 )
 
 PROG = "zenfleet spawn"
+#: --count's bound: one supervisor starting more processes than this is a typo, not a fleet.
+MAX_COUNT = 1000
 ID_PLACEHOLDER = "{id}"
 POLL_S = 0.2
 DEFAULT_BACKOFF_S = 0.5
@@ -92,7 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
         allow_abbrev=False,  # an abbreviation must not swallow an agent option
     )
     parser.add_argument(
-        "--count", type=positive(int), required=True, metavar="N", help="number of agents"
+        "--count",
+        type=positive(int, at_most=MAX_COUNT),
+        required=True,
+        metavar="N",
+        help=f"number of agents (at most {MAX_COUNT})",
     )
     parser.add_argument("--prefix", default="a", metavar="P", help="id prefix (default a)")
     parser.add_argument(
@@ -227,8 +233,12 @@ class Supervisor:
         child = self.group.start(slot.agent_id, self.plan.agent_argv[slot.agent_id])
         slot.child, slot.started_s, slot.restart_at_s = child, self._clock(), None
 
-    def start_all(self) -> None:
+    def start_all(self, stop: StopFlag | None = None) -> None:
+        """Start every agent, unless ``stop`` is set meanwhile (a signal): then the rest are
+        not started (each start takes a fork and an interpreter)."""
         for slot in self.slots.values():
+            if stop is not None and stop.is_set():
+                return
             self._start(slot)
         started = ", ".join(
             f"{slot.agent_id} pid {slot.child.process.pid}"
@@ -277,7 +287,7 @@ class Supervisor:
     def run(self, stop: StopFlag) -> str:
         """Supervise until ``stop`` is set or every agent stopped on purpose; say why."""
         with self.group.running():
-            self.start_all()
+            self.start_all(stop)
             while not stop.wait(POLL_S):
                 self.poll()
                 if self.all_done:

@@ -42,6 +42,7 @@ from zenfleet_protocol.process import (
     run_cli,
     stop_on_signals,
 )
+from zenfleet_world.cli import MAX_RATE_HZ, MIN_RATE_HZ
 from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
 
 PROG = "zenfleet up"
@@ -77,7 +78,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", default=None, help="controller of every agent (agent default)"
     )
     parser.add_argument(
-        "--rate", type=positive(float), metavar="HZ", help="world tick rate (default 1/dt)"
+        "--rate",
+        type=positive(at_least=MIN_RATE_HZ, at_most=MAX_RATE_HZ),
+        metavar="HZ",
+        help="world tick rate (default 1/dt)",
     )
     parser.add_argument(
         "--listen",
@@ -142,11 +146,18 @@ def _plan(args: argparse.Namespace) -> Plan:
             f"(scenario {scenario.name!r} has {len(slots)} slots)"
         )
     proto, _, address = args.listen.partition("/")
-    if proto != "tcp" or not address.rpartition(":")[2].isdigit():
+    port = address.rpartition(":")[2]
+    if proto != "tcp" or not (port.isascii() and port.isdigit()):
         # Checked before anything starts: up waits for its router's TCP port.
         raise UsageError(f"--listen {args.listen!r}: up supports tcp/HOST:PORT endpoints")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = args.out or Path("out") / f"up-{scenario.name}-{stamp}"
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: not a directory")
+    try:  # before anything starts: the logs, the memory and the summary all go there
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: {exc.strerror or exc}") from None
     return Plan(
         scenario=scenario,
         agent_ids=slots[:count],

@@ -39,16 +39,34 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def positive(kind: type[float] | type[int] = float) -> Callable[[str], float]:
-    """An argparse ``type=`` accepting a finite number > 0 of ``kind``, with a one-line error."""
+#: The largest value :func:`positive` takes by default: every such flag is a count, a rate or a
+#: time in seconds, and waits longer than ``threading.TIMEOUT_MAX`` (~9.2e9 s) overflow.
+POSITIVE_MAX = 1e9
+
+
+def positive(
+    kind: type[float] | type[int] = float,
+    *,
+    at_least: float | None = None,
+    at_most: float = POSITIVE_MAX,
+) -> Callable[[str], float]:
+    """An argparse ``type=`` accepting a finite number > 0 of ``kind`` (and at least
+    ``at_least``, at most ``at_most``), with a one-line error."""
+
+    name = kind.__name__
+    article = "an" if name[0] in "aeiou" else "a"
 
     def parse(text: str) -> float:
         try:
             value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected {article} {name}, got {text!r}") from None
         if not (value > 0 and math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"expected a positive {kind.__name__}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected a positive {name}, got {text!r}")
+        low = 0.0 if at_least is None else at_least
+        if not low <= value <= at_most:
+            bounds = f"<= {at_most:g}" if at_least is None else f"in [{at_least:g}, {at_most:g}]"
+            raise argparse.ArgumentTypeError(f"expected {article} {name} {bounds}, got {text!r}")
         return value
 
     return parse

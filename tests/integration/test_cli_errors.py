@@ -132,3 +132,34 @@ def test_a_start_on_an_obstacle_is_a_one_line_warning_not_an_error(tmp_path: Pat
         f"zenfleet bench: warning: {path}: agents[0].start: agent 'a1' overlaps obstacles[0] "
         "(segment)"
     ]
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (("world", "--rate", "1e-10"), "--rate: expected a float in [0.001, 10000]"),
+        (("up", "--rate", "1e5"), "--rate: expected a float in [0.001, 10000]"),
+        (("agent", "--id", "a1", "--sensor-timeout", "20"), "expected a float in [0.05, 10]"),
+        (("agent", "--id", "a1", "--goal-tolerance", "1e6"), "expected a float in [0.01, 10]"),
+        (("spawn", "--count", "1000000"), "--count: expected an int <= 1000"),
+        (("operator", "fleet", "--ack-timeout", "1e300"), "expected a float <= 1e+09"),
+        (("agent", "--id", "a1", "--namespace", "a/*"), "invalid namespace 'a/*'"),
+        (("up", "--out", "/etc/passwd"), "--out /etc/passwd: not a directory"),
+        (("up", "--listen", "tcp/127.0.0.1:\u00b2"), "up supports tcp/HOST:PORT endpoints"),
+    ],
+    ids=[
+        "world-rate",
+        "up-rate",
+        "sensor-timeout",
+        "goal-tolerance",
+        "spawn-count",
+        "ack-timeout",
+        "namespace",
+        "up-out-file",
+        "up-port-digits",
+    ],
+)
+def test_out_of_range_flags_are_one_line_usage_errors(argv: tuple[str, ...], expected: str) -> None:
+    result = zenfleet(*argv, timeout_s=60)
+    assert result.returncode == 2, result.stderr
+    assert expected in _one_line_error(result.stderr)

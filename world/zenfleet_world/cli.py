@@ -24,6 +24,9 @@ from zenfleet_world.scenario import ScenarioError, load_scenario
 from zenfleet_world.service import WorldOptions, run_world
 
 PROG = "zenfleet world"
+#: --rate's bounds: a tick at least every 1000 s, at most 10 000 a second.
+MIN_RATE_HZ = 1e-3
+MAX_RATE_HZ = 1e4
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--rate",
-        type=positive(),
+        type=positive(at_least=MIN_RATE_HZ, at_most=MAX_RATE_HZ),
         metavar="HZ",
         help="ticks per wall-clock second (realtime default 1/dt; lockstep: an upper bound, "
         "default none)",

@@ -32,6 +32,9 @@ def test_parameters_and_defaults() -> None:
         (f"limit={MAX_LIMIT + 1}", "expected 1..100000"),
         ("until=3", "unknown parameter 'until'"),
         ("since=1e3", "expected a non-negative integer"),
+        # str.isdigit() holds for these, int() refuses them: they must not end the query.
+        ("since=\u00b2", "since='\u00b2': expected a non-negative integer"),
+        ("limit=\u0661", "limit='\u0661': expected a non-negative integer"),
     ],
 )
 def test_bad_parameters(text: str, message: str) -> None:

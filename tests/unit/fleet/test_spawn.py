@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from zenfleet import spawn
 from zenfleet.spawn import Backoff, agent_ids, build_parser, make_plan
-from zenfleet_protocol.process import UsageError
+from zenfleet_protocol.process import StopFlag, UsageError
 
 
 def _plan(*argv: str) -> spawn.SpawnPlan:
@@ -86,7 +86,9 @@ def test_bad_input_is_one_usage_error_before_anything_starts(
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("argv", [["--count", "0"], ["--count", "x"], ["--first", "-1"], []])
+@pytest.mark.parametrize(
+    "argv", [["--count", "0"], ["--count", "x"], ["--first", "-1"], [], ["--count", "1001"]]
+)
 def test_bad_numbers_exit_2_with_one_line(
     argv: list[str], capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -95,6 +97,16 @@ def test_bad_numbers_exit_2_with_one_line(
     assert info.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("zenfleet spawn: error:") and "\n" not in err
+
+
+def test_a_stop_while_starting_starts_no_more_agents(tmp_path: Path) -> None:
+    # A signal during a long start (each start forks an interpreter) ends the starting.
+    supervisor = spawn.Supervisor(_plan("--count", "5", "--out", str(tmp_path)), say=print)
+    stop = StopFlag()
+    stop.set("received SIGTERM")
+    supervisor.start_all(stop)
+    assert supervisor.group.children == []
+    assert all(slot.child is None for slot in supervisor.slots.values())
 
 
 @given(st.lists(st.text(max_size=12), max_size=6))
