@@ -22,7 +22,7 @@ import math
 import re
 import tomllib
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import date, datetime, time
 from importlib.resources.abc import Traversable
@@ -30,6 +30,15 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
+
+from zenfleet_protocol.limits import (
+    MAX_COORD,
+    MAX_ITEMS,
+    MAX_NAME_LEN,
+    MAX_RANGE,
+    MAX_TEXT_LEN,
+    MAX_WHEEL_SPEED,
+)
 
 __all__ = [
     "AgentSpec",
@@ -55,6 +64,12 @@ __all__ = [
 _ID_PATTERN: Final = re.compile(r"[A-Za-z0-9_-]{1,64}")
 _FIELD_NAME_PATTERN: Final = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
 _MAX_GROUP: Final = 10_000
+#: The smallest body or mover radius (m): the physics' substeps are fractions of it.
+MIN_RADIUS_M: Final = 0.01
+#: How many radii a body or a mover may move in one tick (two physics substeps each).
+MAX_TRAVEL_RADII: Final = 100
+#: The narrowest field source (m): a narrower Gaussian underflows to NaN near its centre.
+MIN_SIGMA_M: Final = 1e-3
 _PLACEMENT_TRIES: Final = 200
 _MAX_SENSORS: Final = 256
 _MAX_RAYS: Final = 32
@@ -356,6 +371,7 @@ class _Parser:
     def __init__(self, source: str) -> None:
         self.source = source
         self.seed = 0
+        self.dt_s = 0.05  # the world's, once parsed (a speed's reach per tick)
 
     def error(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(
@@ -402,6 +418,10 @@ class _Parser:
         number = float(value)
         if not math.isfinite(number):
             raise self.error(key, f"expected a finite number, got {value}")
+        # Coordinates, lengths, angles, speeds and times all go on the wire, whose decoders
+        # refuse magnitudes beyond MAX_COORD (the agents would never hear their world).
+        if abs(number) > MAX_COORD:
+            raise self.error(key, f"expected a number of magnitude <= {MAX_COORD:g}, got {value}")
         return number
 
     def integer(self, value: object, key: str, low: int, high: int | None = None) -> int:
@@ -434,6 +454,11 @@ class _Parser:
                 key, f"expected a number in {bracket}{_fmt(low)}, {_fmt(high)}], got {_fmt(number)}"
             )
         return number
+
+    def at_most(self, items: Sequence[Any], key: str, limit: int, *, what: str = "") -> None:
+        """At most ``limit`` items: the wire carries no more (world info, world state)."""
+        if len(items) > limit:
+            raise self.error(key, f"expected at most {limit} {what or key}, got {len(items)}")
 
     def array(self, value: object, key: str, what: str) -> list[Any]:
         if not isinstance(value, list):
@@ -470,11 +495,35 @@ class _Parser:
         return WorldSpec(size_m=(w, h), dt_s=dt, duration_s=duration, border=border)
 
     def body(self, table: Mapping[str, Any], key_of: Callable[[str], str]) -> BodySpec:
-        return BodySpec(
-            radius_m=self.positive(table["radius"], key_of("radius")),
-            wheel_base_m=self.positive(table["wheel_base"], key_of("wheel_base")),
-            max_wheel_speed_mps=self.positive(table["max_wheel_speed"], key_of("max_wheel_speed")),
+        radius = self.radius(table["radius"], key_of("radius"))
+        speed_key = key_of("max_wheel_speed")
+        speed = self.in_range(
+            table["max_wheel_speed"], speed_key, 0.0, MAX_WHEEL_SPEED, low_open=True
         )
+        self.travel(speed, radius, speed_key)
+        return BodySpec(
+            radius_m=radius,
+            wheel_base_m=self.positive(table["wheel_base"], key_of("wheel_base")),
+            max_wheel_speed_mps=speed,
+        )
+
+    def radius(self, value: object, key: str) -> float:
+        """A body's or a mover's radius: at least MIN_RADIUS_M (the physics' substeps are
+        fractions of it: 1e-300 m never finished a tick)."""
+        radius = self.positive(value, key)
+        if radius < MIN_RADIUS_M:
+            raise self.error(key, f"expected a radius >= {MIN_RADIUS_M:g} m, got {_fmt(radius)}")
+        return radius
+
+    def travel(self, speed_mps: float, radius_m: float, key: str) -> None:
+        """At most MAX_TRAVEL_RADII radii a tick (each is two substeps of the physics)."""
+        reach = speed_mps * self.dt_s
+        if reach > MAX_TRAVEL_RADII * radius_m:
+            raise self.error(
+                key,
+                f"{_fmt(speed_mps)} m/s for dt {_fmt(self.dt_s)} s moves {_fmt(reach)} m a tick, "
+                f"more than {MAX_TRAVEL_RADII} times the radius {_fmt(radius_m)} m",
+            )
 
     def sensors(self, table: Mapping[str, Any], key_of: Callable[[str], str]) -> SensorSpec:
         count: int | None = None
@@ -513,14 +562,16 @@ class _Parser:
             dead.append(index)
         return SensorSpec(
             angles_rad=angles,
-            range_m=self.positive(table.get("range", 2.0), key_of("range")),
+            range_m=self.in_range(
+                table.get("range", 2.0), key_of("range"), 0.0, MAX_RANGE, low_open=True
+            ),
             fov_rad=math.radians(
                 self.in_range(
                     table.get("fov_deg", 20.0), key_of("fov_deg"), 0.0, 360.0, low_open=True
                 )
             ),
             rays_per_cone=self.integer(table.get("rays", 3), key_of("rays"), 1, _MAX_RAYS),
-            noise_m=self.non_negative(table.get("noise", 0.0), key_of("noise")),
+            noise_m=self.in_range(table.get("noise", 0.0), key_of("noise"), 0.0, MAX_RANGE),
             dropout=self.in_range(table.get("dropout", 0.0), key_of("dropout"), 0.0, 1.0),
             dead=tuple(sorted(dead)),
         )
@@ -566,7 +617,7 @@ class _Parser:
     def mover(self, value: object, key: str, size: tuple[float, float]) -> MoverSpec:
         table = self.table(value, key)
         self.check_keys(table, key, _MOVER_KEYS, required=("radius", "path", "speed"))
-        radius = self.positive(table["radius"], f"{key}.radius")
+        radius = self.radius(table["radius"], f"{key}.radius")
         pkey = f"{key}.path"
         items = self.array(table["path"], pkey, "an array of [x, y] waypoints")
         if not 1 <= len(items) <= 1024:
@@ -582,6 +633,7 @@ class _Parser:
         speed = self.non_negative(table["speed"], f"{key}.speed")
         if speed > 1e3:
             raise self.error(f"{key}.speed", f"expected a number <= 1000, got {_fmt(speed)}")
+        self.travel(speed, radius, f"{key}.speed")
         loop = self.string(table.get("loop", "bounce"), f"{key}.loop")
         if loop not in MOVER_LOOPS:
             raise self.error(f"{key}.loop", f"expected bounce or cycle, got {loop!r}")
@@ -614,7 +666,7 @@ class _Parser:
                 FieldSource(
                     center=self.point(src["center"], f"{k}.center"),
                     strength=strength,
-                    sigma_m=self.positive(src["sigma"], f"{k}.sigma"),
+                    sigma_m=self.in_range(src["sigma"], f"{k}.sigma", MIN_SIGMA_M, MAX_COORD),
                 )
             )
         base = self.number(table.get("base", 0.0), f"{key}.base")
@@ -870,15 +922,24 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise p.error("", f"invalid TOML: {' '.join(str(exc).split())}") from None
+    except RecursionError:  # tomllib recurses per nesting level
+        raise p.error("", "invalid TOML: nested too deeply") from None
     p.check_keys(doc, "", _TOP_KEYS, required=("name",))
 
     name = p.string(doc["name"], "name")
     if not name.strip():
         raise p.error("name", "must not be empty")
+    if len(name) > MAX_NAME_LEN:
+        raise p.error("name", f"expected at most {MAX_NAME_LEN} characters, got {len(name)}")
     description = p.string(doc.get("description", ""), "description")
+    if len(description) > MAX_TEXT_LEN:
+        raise p.error(
+            "description", f"expected at most {MAX_TEXT_LEN} characters, got {len(description)}"
+        )
     seed = p.integer(doc.get("seed", 0), "seed", 0)
     p.seed = seed
     world = p.world(doc)
+    p.dt_s = world.dt_s
 
     body_table = p.table(doc.get("body", {}), "body")
     p.check_keys(body_table, "body", _BODY_KEYS)
@@ -891,8 +952,10 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
     ctx = _Context(body_raw=body_raw, sensor_table=sensor_table)
 
     obstacle_items = p.array(doc.get("obstacles", []), "obstacles", "an array of tables")
+    p.at_most(obstacle_items, "obstacles", MAX_ITEMS)
     obstacles = tuple(p.obstacle(item, f"obstacles[{i}]") for i, item in enumerate(obstacle_items))
     mover_items = p.array(doc.get("movers", []), "movers", "an array of tables")
+    p.at_most(mover_items, "movers", MAX_ITEMS)
     movers = tuple(
         p.mover(item, f"movers[{i}]", world.size_m) for i, item in enumerate(mover_items)
     )
@@ -910,6 +973,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
 
     first_key: dict[str, str] = {}
     agent_items = p.array(doc.get("agents", []), "agents", "an array of tables")
+    p.at_most(agent_items, "agents", MAX_ITEMS)
     agents = [_agent(p, ctx, item, f"agents[{i}]", first_key) for i, item in enumerate(agent_items)]
     keys = [f"agents[{i}]" for i in range(len(agents))]
     warnings: dict[str, None] = {}  # ordered, once each (groups re-check the earlier agents)
@@ -927,6 +991,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         members = _group(p, ctx, item, key, first_key, placed)
         agents.extend(members)
         keys.extend([key] * len(members))
+        p.at_most(agents, key, MAX_ITEMS, what="agents in all")
         _check_placement(p, world, obstacles, movers, agents, keys, warnings)
         placed.discs = [(a.start[0], a.start[1], a.body.radius_m) for a in agents]
 

@@ -367,7 +367,7 @@ def test_obstacle_types_and_to_dict() -> None:
             'name = "t"',
             'name = "t"\n[[fields]]\nname = "r"\n'
             "sources = [{ center = [1, 1], strength = 1, sigma = 0 }]",
-            "my.toml: fields[0].sources[0].sigma: expected a number > 0, got 0",
+            "my.toml: fields[0].sources[0].sigma: expected a number in [0.001, 1e+06], got 0",
         ),
         (
             'name = "t"',
@@ -392,6 +392,82 @@ def test_error_messages(old: str, new: str, expected: str) -> None:
     message = error_of(BASE.replace(old, new, 1))
     assert message.startswith("my.toml: ")
     assert expected in message
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        # What the wire refuses is refused at load (else every agent refuses its world).
+        (
+            "size = [10.0, 6.0]",
+            "size = [2e6, 6.0]",
+            "world.size[0]: expected a number of magnitude",
+        ),
+        ("start = [1.0, 1.0, 0.0]", "start = [1.0, 1.0, 1e300]", "agents[0].start[2]: expected"),
+        ('name = "t"', f'name = "{"n" * 257}"', "name: expected at most 256 characters, got 257"),
+        (
+            'name = "t"',
+            'name = "t"\n[body]\nmax_wheel_speed = 5000',
+            "body.max_wheel_speed: expected a number in (0, 1000], got 5000",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[sensors]\nrange = 20000',
+            "sensors.range: expected a number in (0, 10000], got 20000",
+        ),
+        ('name = "t"', 'name = "t"\n[sensors]\nnoise = 1e5', "sensors.noise: expected a number in"),
+        # What would stall the physics or make NaN.
+        (
+            'name = "t"',
+            'name = "t"\n[body]\nradius = 1e-300',
+            "body.radius: expected a radius >= 0.01",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[body]\nmax_wheel_speed = 999',
+            "body.max_wheel_speed: 999 m/s for dt 0.05 s moves 49.95 m a tick, more than 100 "
+            "times the radius 0.2 m",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[movers]]\nradius = 0.01\npath = [[5, 5], [6, 5]]\nspeed = 1000',
+            "movers[0].speed: 1000 m/s for dt 0.05 s moves 50 m a tick",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\n[[fields]]\nname = "r"\nsources = [{ center = [1, 1], strength = 1, '
+            "sigma = 1e-200 }]",
+            "fields[0].sources[0].sigma: expected a number in [0.001, 1e+06]",
+        ),
+        (
+            'name = "t"',
+            'name = "t"\nx = ' + "[" * 3000 + "]" * 3000,
+            "invalid TOML: nested too deeply",
+        ),
+    ],
+    ids=[
+        "arena",
+        "heading",
+        "name",
+        "wheel-speed",
+        "range",
+        "noise",
+        "radius",
+        "reach",
+        "mover-reach",
+        "sigma",
+        "nesting",
+    ],
+)
+def test_limits(old: str, new: str, expected: str) -> None:
+    message = error_of(BASE.replace(old, new, 1))
+    assert message.startswith("my.toml: ")
+    assert expected in message
+
+
+def test_more_obstacles_than_the_wire_carries_is_an_error() -> None:
+    many = '[[obstacles]]\ntype = "circle"\ncenter = [9.0, 5.0]\nradius = 0.01\n' * 4096
+    assert error_of(BASE + many) == "my.toml: obstacles: expected at most 4096 obstacles, got 4097"
 
 
 def test_duplicate_id_and_overlapping_starts() -> None:
