@@ -18,6 +18,11 @@ from zenfleet_world.geometry import Geometry, point_segment_distances, polygon_s
 FloatArray = np.ndarray
 
 
+#: The A* grid's cells along the arena's longer side at most (a 1e6 m arena at 5 cm would
+#: need petabytes): 50 m at the default 5 cm cells, larger arenas get coarser cells.
+MAX_CELLS_PER_AXIS = 1000
+
+
 def static_clearance(geometry: Geometry, xy: FloatArray) -> FloatArray:
     """Distance (m) from each point (P, 2) to the nearest static obstacle or wall (P,);
     negative inside a circle or polygon."""
@@ -45,8 +50,11 @@ def shortest_path_m(
 ) -> float | None:
     """Length (m) of the shortest 8-connected grid path from start to goal for a disc of
     ``radius_m``, or None when the goal is unreachable. Start and goal cells are always free
-    (the robot is there)."""
+    (the robot is there). The cells are ``cell_m`` wide, or wider in an arena more than
+    ``MAX_CELLS_PER_AXIS`` cells across (then the grid has that many along its longer side).
+    """
     w, h = geometry.size_m
+    cell_m = max(cell_m, max(w, h) / MAX_CELLS_PER_AXIS)
     nx, ny = max(1, int(w / cell_m)), max(1, int(h / cell_m))
     xs = (np.arange(nx) + 0.5) * cell_m
     ys = (np.arange(ny) + 0.5) * cell_m

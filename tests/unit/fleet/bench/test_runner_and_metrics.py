@@ -97,3 +97,10 @@ def test_every_family_generates_valid_seeded_scenes(family: str) -> None:
     assert [s.seed for s in scenes] == [0, 1, 2]
     assert all(any(a.goal is not None for a in s.agents) for s in scenes)
     assert FAMILIES[family](1) == scenes[1]  # deterministic
+
+
+def test_shortest_path_in_a_huge_arena_uses_coarser_cells() -> None:
+    # 1e6 m at 5 cm would be a 2e7 x 2e7 grid (the bench ran out of memory): 1 km cells.
+    huge = scene("huge", seed=0, size=(1e6, 1e6), duration_s=10.0, obstacles=[], agents=[])
+    d = shortest_path_m(build_geometry(huge), (1e3, 5e5), (9e5, 5e5), radius_m=0.2)
+    assert d == pytest.approx(9e5 - 1e3, abs=2e3)
