@@ -85,10 +85,14 @@ class Control:
         args = command.args
         match command.verb:
             case "goto":
+                tolerance = args.get("tolerance", self.goal_tolerance_m)
+                bounds = SETTINGS["goal_tolerance"]
+                if not bounds.lo <= tolerance <= bounds.hi:  # the range set accepts
+                    raise CommandError(
+                        f"goto: tolerance {tolerance:g} is outside [{bounds.lo:g}, {bounds.hi:g}] m"
+                    )
                 control = dataclasses.replace(
-                    self,
-                    goal=(args["x"], args["y"]),
-                    goal_tolerance_m=args.get("tolerance", self.goal_tolerance_m),
+                    self, goal=(args["x"], args["y"]), goal_tolerance_m=tolerance
                 )
                 # goto does not undo a stop: a stopped robot moves again only on `start`.
                 return control, {"goal": [args["x"], args["y"]], "running": control.running}

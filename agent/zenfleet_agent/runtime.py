@@ -257,12 +257,28 @@ class AgentRuntime:
             return self._stack.command("gripper", args["action"], {})
         if command.verb == "layer":
             return self._stack.command(args["name"], args["verb"], args.get("args", {}))
+        if command.verb == "goto":
+            self._check_goal(args["x"], args["y"])
         control, data = self.control.apply(command)
         self._enables_commanded |= command.verb in ("enable", "disable")
         self._set_control(control)
         if command.verb == "goto":
             self._goal = control.goal
         return data
+
+    def _check_goal(self, x_m: float, y_m: float) -> None:
+        """CommandError unless the goal lies in the arena as the scenario loader requires of
+        its goals (the body's radius clear of the border); unchecked before world info."""
+        info, slot = self._info, self._slot
+        if info is None or slot is None:
+            return
+        w, h = info.size
+        r = slot.platform.radius_m
+        if not (r <= x_m <= w - r and r <= y_m <= h - r):
+            raise CommandError(
+                f"goto: goal ({x_m:g}, {y_m:g}) is not inside the {w:g} x {h:g} m arena "
+                f"(radius {r:g} m)"
+            )
 
     def configure_layer(self, name: str, args: dict[str, Any]) -> None:
         """Send ``configure`` with the ``--layer SPEC=JSON`` arguments; CommandError or

@@ -188,3 +188,22 @@ def test_lockstep_names_the_neighbours_whose_last_state_is_late(mode: str) -> No
     assert runtime.missing_neighbours(1) == frozenset()
     runtime.on_neighbour_state(_neighbour_state("m1", 1, 1.0))
     assert runtime.missing_neighbours(2) == ({"m2"} if lockstep else frozenset())
+
+
+@pytest.mark.parametrize(
+    ("args", "error"),
+    [
+        (b'{"x": 1e6, "y": 1e6}', "goto: goal (1e+06, 1e+06) is not inside the 6 x 2 m arena"),
+        (b'{"x": -5, "y": 1}', "goto: goal (-5, 1) is not inside the 6 x 2 m arena"),
+        (b'{"x": 5.9, "y": 1}', "(radius 0.2 m)"),  # the body must fit
+        (b'{"x": 3, "y": 1, "tolerance": 1e6}', "goto: tolerance 1e+06 is outside [0.01, 10] m"),
+    ],
+)
+def test_goto_outside_the_arena_or_beyond_the_tolerance_range_is_refused(
+    args: bytes, error: str
+) -> None:
+    runtime = _runtime()
+    runtime.on_world_info(_info())
+    reply = runtime.on_command("goto", args)
+    assert not reply.ok and reply.error is not None and error in reply.error
+    assert runtime.on_command("goto", b'{"x": 3, "y": 1, "tolerance": 0.5}').ok
