@@ -1021,7 +1021,8 @@ def _check_placement(  # noqa: PLR0917 - internal helper
     warnings: dict[str, None],
 ) -> None:
     """Starts and goals inside the arena and starts clear of each other (else ScenarioError);
-    a start overlapping an obstacle or a mover is added to ``warnings`` (one line each).
+    a start overlapping an obstacle or a mover, and a goal the body cannot stand on for an
+    obstacle, are added to ``warnings`` (one line each).
 
     ``keys[i]`` names where agent i came from (``agents[3]`` or ``groups[0]``), for messages.
     A start on an obstacle is a warning, not an error: DESIGN.md's own schema example puts one
@@ -1065,6 +1066,16 @@ def _check_placement(  # noqa: PLR0917 - internal helper
                     f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} (radius {_fmt(r)} m) is "
                     f"not inside the {arena}",
                 )
+            goal_key = f"{key}.goal" if key.startswith("agents") else key
+            for k, obstacle in enumerate(obstacles):
+                if _overlaps((gx, gy), r, obstacle):
+                    kind = obstacle.to_dict()["type"]
+                    warning = p.error(
+                        goal_key,
+                        f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} overlaps "
+                        f"obstacles[{k}] ({kind}): it cannot be reached",
+                    )
+                    warnings[str(warning)] = None
 
 
 # --------------------------------------------------------------------------------------------

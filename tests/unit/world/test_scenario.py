@@ -597,14 +597,25 @@ sources = [{ center = [6.0, 4.0], strength = 1.0, sigma = 1.5 }]
 """
 
 
-def test_the_design_schema_example_loads_with_its_one_warning() -> None:
+def test_the_design_schema_example_loads_with_its_two_warnings() -> None:
     scenario = parse_scenario(DESIGN_EXAMPLE, source="design.toml")
     assert [a.id for a in scenario.agents] == ["a1", *[f"c{i}" for i in range(1, 9)]]
     assert [o.to_dict()["type"] for o in scenario.obstacles] == ["circle", "segment", "polygon"]
     assert len(scenario.movers) == 1 and [f.name for f in scenario.fields] == ["radiation"]
-    # Its circle group's seventh agent, at (6, 1), stands on its wall from (6, 0) to (6, 3).
+    # Its circle group's seventh agent, at (6, 1), stands on its wall from (6, 0) to (6, 3),
+    # which is where the third one, at (6, 7), is sent.
     assert scenario.warnings == (
+        "design.toml: groups[0]: goal (6, 1) of agent 'c3' overlaps obstacles[1] (segment): "
+        "it cannot be reached",
         "design.toml: groups[0]: agent 'c7' overlaps obstacles[1] (segment)",
+    )
+
+
+def test_a_goal_on_an_obstacle_loads_with_a_warning() -> None:
+    text = BASE.replace("start = [1.0, 1.0, 0.0]", "start = [1.0, 1.0, 0.0]\ngoal = [5.2, 3.0]")
+    assert warnings_of(text) == (
+        "my.toml: agents[0].goal: goal (5.2, 3) of agent 'a1' overlaps obstacles[0] (circle): "
+        "it cannot be reached",
     )
 
 
