@@ -41,8 +41,11 @@ SETTINGS: Final[dict[str, Setting]] = {
     "speed_scale": Setting(
         "speed_scale", float, 0.0, 1.0, "", "factor on both wheel references (same arc, slower)"
     ),
+    # Up to 10 minutes: a lockstep run may wait that long on its slowest agent (bench
+    # --distributed starts its agents with 60 s), and a resumed agent must accept what its
+    # --sensor-timeout took (the flag has this range too).
     "sensor_timeout": Setting(
-        "sensor_timeout_s", float, 0.05, 10.0, "s", "silence after which the wheels stop"
+        "sensor_timeout_s", float, 0.05, 600.0, "s", "silence after which the wheels stop"
     ),
     "log_every": Setting(
         "log_every", int, 1, 1_000_000, "packets", "decimation of sensor/state/field records"

@@ -139,7 +139,7 @@ def test_a_start_on_an_obstacle_is_a_one_line_warning_not_an_error(tmp_path: Pat
     [
         (("world", "--rate", "1e-10"), "--rate: expected a float in [0.001, 10000]"),
         (("up", "--rate", "1e5"), "--rate: expected a float in [0.001, 10000]"),
-        (("agent", "--id", "a1", "--sensor-timeout", "20"), "expected a float in [0.05, 10]"),
+        (("agent", "--id", "a1", "--sensor-timeout", "700"), "expected a float in [0.05, 600]"),
         (("agent", "--id", "a1", "--goal-tolerance", "1e6"), "expected a float in [0.01, 10]"),
         (("spawn", "--count", "1000000"), "--count: expected an int <= 1000"),
         (("operator", "fleet", "--ack-timeout", "1e300"), "expected a float <= 1e+09"),
