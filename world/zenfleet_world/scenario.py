@@ -31,14 +31,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from zenfleet_protocol.limits import (
-    MAX_COORD,
-    MAX_ITEMS,
-    MAX_NAME_LEN,
-    MAX_RANGE,
-    MAX_TEXT_LEN,
-    MAX_WHEEL_SPEED,
-)
+from zenfleet_protocol import limits
 
 __all__ = [
     "AgentSpec",
@@ -419,9 +412,11 @@ class _Parser:
         if not math.isfinite(number):
             raise self.error(key, f"expected a finite number, got {value}")
         # Coordinates, lengths, angles, speeds and times all go on the wire, whose decoders
-        # refuse magnitudes beyond MAX_COORD (the agents would never hear their world).
-        if abs(number) > MAX_COORD:
-            raise self.error(key, f"expected a number of magnitude <= {MAX_COORD:g}, got {value}")
+        # refuse magnitudes beyond limits.MAX_COORD (the agents would never hear their world).
+        if abs(number) > limits.MAX_COORD:
+            raise self.error(
+                key, f"expected a number of magnitude <= {limits.MAX_COORD:g}, got {value}"
+            )
         return number
 
     def integer(self, value: object, key: str, low: int, high: int | None = None) -> int:
@@ -498,7 +493,7 @@ class _Parser:
         radius = self.radius(table["radius"], key_of("radius"))
         speed_key = key_of("max_wheel_speed")
         speed = self.in_range(
-            table["max_wheel_speed"], speed_key, 0.0, MAX_WHEEL_SPEED, low_open=True
+            table["max_wheel_speed"], speed_key, 0.0, limits.MAX_WHEEL_SPEED, low_open=True
         )
         self.travel(speed, radius, speed_key)
         return BodySpec(
@@ -563,7 +558,7 @@ class _Parser:
         return SensorSpec(
             angles_rad=angles,
             range_m=self.in_range(
-                table.get("range", 2.0), key_of("range"), 0.0, MAX_RANGE, low_open=True
+                table.get("range", 2.0), key_of("range"), 0.0, limits.MAX_RANGE, low_open=True
             ),
             fov_rad=math.radians(
                 self.in_range(
@@ -571,7 +566,7 @@ class _Parser:
                 )
             ),
             rays_per_cone=self.integer(table.get("rays", 3), key_of("rays"), 1, _MAX_RAYS),
-            noise_m=self.in_range(table.get("noise", 0.0), key_of("noise"), 0.0, MAX_RANGE),
+            noise_m=self.in_range(table.get("noise", 0.0), key_of("noise"), 0.0, limits.MAX_RANGE),
             dropout=self.in_range(table.get("dropout", 0.0), key_of("dropout"), 0.0, 1.0),
             dead=tuple(sorted(dead)),
         )
@@ -666,7 +661,9 @@ class _Parser:
                 FieldSource(
                     center=self.point(src["center"], f"{k}.center"),
                     strength=strength,
-                    sigma_m=self.in_range(src["sigma"], f"{k}.sigma", MIN_SIGMA_M, MAX_COORD),
+                    sigma_m=self.in_range(
+                        src["sigma"], f"{k}.sigma", MIN_SIGMA_M, limits.MAX_COORD
+                    ),
                 )
             )
         base = self.number(table.get("base", 0.0), f"{key}.base")
@@ -929,12 +926,13 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
     name = p.string(doc["name"], "name")
     if not name.strip():
         raise p.error("name", "must not be empty")
-    if len(name) > MAX_NAME_LEN:
-        raise p.error("name", f"expected at most {MAX_NAME_LEN} characters, got {len(name)}")
+    if len(name) > limits.MAX_NAME_LEN:
+        raise p.error("name", f"expected at most {limits.MAX_NAME_LEN} characters, got {len(name)}")
     description = p.string(doc.get("description", ""), "description")
-    if len(description) > MAX_TEXT_LEN:
+    if len(description) > limits.MAX_TEXT_LEN:
         raise p.error(
-            "description", f"expected at most {MAX_TEXT_LEN} characters, got {len(description)}"
+            "description",
+            f"expected at most {limits.MAX_TEXT_LEN} characters, got {len(description)}",
         )
     seed = p.integer(doc.get("seed", 0), "seed", 0)
     p.seed = seed
@@ -952,10 +950,10 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
     ctx = _Context(body_raw=body_raw, sensor_table=sensor_table)
 
     obstacle_items = p.array(doc.get("obstacles", []), "obstacles", "an array of tables")
-    p.at_most(obstacle_items, "obstacles", MAX_ITEMS)
+    p.at_most(obstacle_items, "obstacles", limits.MAX_ITEMS)
     obstacles = tuple(p.obstacle(item, f"obstacles[{i}]") for i, item in enumerate(obstacle_items))
     mover_items = p.array(doc.get("movers", []), "movers", "an array of tables")
-    p.at_most(mover_items, "movers", MAX_ITEMS)
+    p.at_most(mover_items, "movers", limits.MAX_ITEMS)
     movers = tuple(
         p.mover(item, f"movers[{i}]", world.size_m) for i, item in enumerate(mover_items)
     )
@@ -973,7 +971,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
 
     first_key: dict[str, str] = {}
     agent_items = p.array(doc.get("agents", []), "agents", "an array of tables")
-    p.at_most(agent_items, "agents", MAX_ITEMS)
+    p.at_most(agent_items, "agents", limits.MAX_ITEMS)
     agents = [_agent(p, ctx, item, f"agents[{i}]", first_key) for i, item in enumerate(agent_items)]
     keys = [f"agents[{i}]" for i in range(len(agents))]
     warnings: dict[str, None] = {}  # ordered, once each (groups re-check the earlier agents)
@@ -991,7 +989,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         members = _group(p, ctx, item, key, first_key, placed)
         agents.extend(members)
         keys.extend([key] * len(members))
-        p.at_most(agents, key, MAX_ITEMS, what="agents in all")
+        p.at_most(agents, key, limits.MAX_ITEMS, what="agents in all")
         _check_placement(p, world, obstacles, movers, agents, keys, warnings)
         placed.discs = [(a.start[0], a.start[1], a.body.radius_m) for a in agents]
 
