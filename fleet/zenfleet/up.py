@@ -41,6 +41,7 @@ from zenfleet_protocol.process import (
     positive,
     run_cli,
     stop_on_signals,
+    warn,
 )
 from zenfleet_world.cli import MAX_RATE_HZ, MIN_RATE_HZ
 from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
@@ -131,7 +132,7 @@ def _plan(args: argparse.Namespace) -> Plan:
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
     for warning in scenario.warnings:
-        print(f"{PROG}: warning: {warning}", file=sys.stderr)
+        warn(PROG, warning)
     slots = tuple(agent.id for agent in scenario.agents)
     count = args.agents if args.agents is not None else len(slots)
     if count > len(slots):

@@ -77,6 +77,11 @@ def fail(prog: str, message: str, *, stream: TextIO | None = None) -> None:
     print(f"{prog}: error: {message}", file=stream or sys.stderr, flush=True)
 
 
+def warn(prog: str, message: str, *, stream: TextIO | None = None) -> None:
+    """Print a one-line warning of ``prog`` (something accepted that the user should hear of)."""
+    print(f"{prog}: warning: {message}", file=stream or sys.stderr, flush=True)
+
+
 def run_cli(prog: str, body: Callable[[], int]) -> int:
     """Run ``body`` and map zenfleet's error types to one line and an exit code."""
     try:

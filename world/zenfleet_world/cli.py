@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import sys
 from collections.abc import Sequence
 
 import zenoh
@@ -17,6 +16,7 @@ from zenfleet_protocol.process import (
     UsageError,
     positive,
     run_cli,
+    warn,
 )
 from zenfleet_world.allocator import tune_malloc
 from zenfleet_world.engine import WorldEngine
@@ -86,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ScenarioError as exc:
             raise UsageError(str(exc)) from None
         for warning in scenario.warnings:
-            print(f"{PROG}: warning: {warning}", file=sys.stderr)
+            warn(PROG, warning)
         logging.basicConfig(level=args.log_level, format=f"%(asctime)s {PROG}: %(message)s")
         # Process-wide, so here at the entry point: the tick's numpy temporaries stay in the
         # heap instead of being page-faulted in afresh every tick (zenfleet_world.allocator).

@@ -276,7 +276,7 @@ class Scenario:
     movers: tuple[MoverSpec, ...] = ()
     fields: tuple[FieldSpec, ...] = ()
     #: What the loader accepted but a user should hear of (one line each, naming the file and
-    #: the key): an agent that starts overlapping an obstacle or a mover.
+    #: the key): an agent that starts overlapping an obstacle or a mover, a goal on an obstacle.
     warnings: tuple[str, ...] = field(default=(), compare=False)
 
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import statistics
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,7 +24,14 @@ from zenfleet.bench.runner import run_in_process
 from zenfleet.bench.suites import Case, scenario_case, suite, suite_names
 from zenfleet_agent.controllers import controller_names
 from zenfleet_protocol.bus import BusOptions, add_bus_arguments
-from zenfleet_protocol.process import EXIT_OK, OneLineParser, UsageError, positive, run_cli
+from zenfleet_protocol.process import (
+    EXIT_OK,
+    OneLineParser,
+    UsageError,
+    positive,
+    run_cli,
+    warn,
+)
 from zenfleet_world.scenario import ScenarioError
 
 PROG = "zenfleet bench"
@@ -165,7 +171,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         raise UsageError(str(exc)) from None
                     if seed == 0 and controller == controllers[0]:
                         for warning in scenario.warnings:
-                            print(f"{PROG}: warning: {warning}", file=sys.stderr)
+                            warn(PROG, warning)
                     started = time.perf_counter()
                     if args.distributed:
                         from zenfleet.bench.distributed import run_distributed
