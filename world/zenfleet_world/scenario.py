@@ -57,7 +57,8 @@ __all__ = [
 _ID_PATTERN: Final = re.compile(r"[A-Za-z0-9_-]{1,64}")
 _FIELD_NAME_PATTERN: Final = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
 _MAX_GROUP: Final = 10_000
-#: The smallest body or mover radius (m): the physics' substeps are fractions of it.
+#: The smallest body or mover radius and wheel base (m): the physics' substeps are fractions
+#: of the radius, and the turn rate is the wheel speeds' difference over the wheel base.
 MIN_RADIUS_M: Final = 0.01
 #: How many radii a body or a mover may move in one tick (two physics substeps each).
 MAX_TRAVEL_RADII: Final = 100
@@ -498,7 +499,9 @@ class _Parser:
         self.travel(speed, radius, speed_key)
         return BodySpec(
             radius_m=radius,
-            wheel_base_m=self.positive(table["wheel_base"], key_of("wheel_base")),
+            wheel_base_m=self.in_range(
+                table["wheel_base"], key_of("wheel_base"), MIN_RADIUS_M, limits.MAX_COORD
+            ),
             max_wheel_speed_mps=speed,
         )
 
