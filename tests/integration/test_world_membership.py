@@ -1,7 +1,8 @@
 """Membership, the realtime watchdog, world commands and bad wheel input, over real processes.
 
 - a dead agent's body stays where it stopped and is taken over when the agent rejoins;
-- an id without a slot is placed at a free spot and published in world/info;
+- an id without a slot is placed at a free spot and published in world/info; one placed by a
+  world/info?id= query alone is withdrawn after the join grace;
 - a silent (SIGSTOPped, still alive) agent's body is stopped by the watchdog;
 - ``zenfleet/world/@ctl/pause|resume|reset|status`` answer with a CommandReply;
 - garbage wheel commands are rejected and counted while the world keeps ticking.
@@ -132,6 +133,20 @@ def test_joiner_without_a_slot_is_placed_at_a_free_spot(fleet: Fleet) -> None:
         center = obstacle.to_dict()["center"]
         assert math.dist((x, y), center) >= r + obstacle.to_dict()["radius"]
     assert "zz9" in world_ctl(probe, "status").data["live"]
+
+
+def test_a_query_that_never_joins_leaves_no_body(fleet: Fleet) -> None:
+    # Any client's world/info?id=X places X (the join handshake); without X's token within
+    # --join-grace the body is withdrawn: queries alone must not fill the arena.
+    probe, states, _ = start(fleet, "--join-grace", "1")
+    fleet.start_agent("zz8")  # a real joiner: token and query, kept
+    replies = list(probe.session.get(f"{keys.WORLD_INFO}?id=ghost", timeout=10.0))
+    assert len(replies) == 1 and replies[0].ok is not None
+    assert "ghost" in WorldInfo.decode(replies[0].ok.payload.to_bytes()).agents
+    states.until(lambda s: "ghost" in s.agents and "zz8" in s.agents, "both bodies")
+    states.until(lambda s: "ghost" not in s.agents, "the ghost's body to go", timeout_s=30)
+    assert set(world_info(probe).agents) == {"a1", "a2", "a3", "zz8"}
+    assert "zz8" in states.next_ticks(3)[-1].agents
 
 
 def test_watchdog_stops_a_silent_agent(fleet: Fleet) -> None:

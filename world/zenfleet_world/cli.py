@@ -68,6 +68,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="lockstep: fail if some slot has not joined after S seconds (default 60)",
     )
     parser.add_argument(
+        "--join-grace",
+        type=positive(),
+        default=10.0,
+        metavar="S",
+        help="withdraw the body of a joiner placed by its world/info?id= query when its "
+        "liveliness token has not come within S seconds (default 10)",
+    )
+    parser.add_argument(
         "--ticks", type=positive(int), metavar="N", help="stop after N ticks (default: never)"
     )
     parser.add_argument(
@@ -100,6 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             command_timeout_s=args.command_timeout,
             step_timeout_s=args.step_timeout,
             join_timeout_s=args.join_timeout,
+            join_grace_s=args.join_grace,
             max_ticks=int(args.ticks) if args.ticks else None,
         )
 

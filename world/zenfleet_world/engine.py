@@ -171,6 +171,21 @@ class WorldEngine:
         self._near = None
         return spec
 
+    def withdraw(self, agent_id: str) -> None:
+        """Remove the body of a dynamic joiner (one :meth:`admit` placed); the scenario's
+        slots are never removed (ValueError), nor is an unknown id."""
+        i = self._index.get(agent_id)
+        if i is None or i < len(self.scenario.agents):
+            raise ValueError(f"{agent_id!r} is not a dynamic joiner's body")
+        del self._specs[i]
+        self._rebuild()
+        keep = np.arange(len(self._pose)) != i
+        self._pose = self._pose[keep]
+        self._wheels = self._wheels[keep]
+        self._contact = self._contact[keep]
+        self._readings = None
+        self._near = None
+
     def _rebuild(self) -> None:
         specs = self._specs
         self._ids: tuple[str, ...] = tuple(a.id for a in specs)

@@ -64,8 +64,10 @@ class WorldOptions:
     ``rate_hz``: realtime tick rate (lockstep: an upper bound, ``None`` = as fast as the agents
     answer); ``command_timeout_s``: realtime watchdog; ``step_timeout_s``: lockstep wait for the
     wheels of one tick; ``join_timeout_s``: lockstep wait for every slot before tick 0;
-    ``max_ticks``: stop (exit 0) after integrating this many ticks and publishing the state of
-    tick ``max_ticks``; ``None`` = run until stopped.
+    ``join_grace_s``: how long a joiner placed by its ``world/info?id=`` query has to show its
+    liveliness token before its body is withdrawn; ``max_ticks``: stop (exit 0) after
+    integrating this many ticks and publishing the state of tick ``max_ticks``; ``None`` = run
+    until stopped.
     """
 
     mode: str = "realtime"
@@ -73,6 +75,7 @@ class WorldOptions:
     command_timeout_s: float = 0.5
     step_timeout_s: float = 5.0
     join_timeout_s: float = 60.0
+    join_grace_s: float = 10.0
     max_ticks: int | None = None
 
 
@@ -109,6 +112,10 @@ class _World:
         # Agents that asked world/info?id=<ID>: they hold the info, so a sensor packet sent
         # now is not dropped for want of it. Lockstep starts with, and waits for, these only.
         self.ready: set[str] = set()
+        # Joiners placed by a world/info?id= query whose token is not seen yet, and when:
+        # one still not live after join_grace_s is withdrawn (any client's query would else
+        # leave a body behind for good: 300 queries filled an arena, 2026-12-23).
+        self.placed_by_query: dict[str, float] = {}
         self.commands: dict[str, _Command] = {}
         self.paused = False
         self.last_contacts: list[tuple[str, str]] = []
@@ -208,8 +215,11 @@ class _World:
             if wanted:
                 try:
                     agent_id = keys.validate_agent_id(wanted)
+                    joiner = agent_id not in self.engine and agent_id not in self.live
                     if self._admit(agent_id):
                         self.ready.add(agent_id)
+                        if joiner:
+                            self.placed_by_query[agent_id] = self.clock()
                 except keys.InvalidIdError as exc:
                     self._reject_other("world/info query", wanted[:80], exc)
             query.reply(keys.WORLD_INFO, self.info_payload)
@@ -259,8 +269,28 @@ class _World:
             "rejected": self.gate.total + sum(self.other_rejections.values()),
         }
 
+    def withdraw_unjoined(self) -> None:
+        """Withdraw the bodies placed by a query whose agent's token never came."""
+        now = self.clock()
+        for agent_id, placed_s in list(self.placed_by_query.items()):
+            if agent_id in self.live:
+                del self.placed_by_query[agent_id]
+            elif now - placed_s > self.options.join_grace_s:
+                del self.placed_by_query[agent_id]
+                self.ready.discard(agent_id)
+                self.gate.forget(agent_id)
+                self.engine.withdraw(agent_id)
+                self._refresh_info()
+                log.info(
+                    "agent %s asked for world info but never joined within %g s: its body is "
+                    "withdrawn",
+                    agent_id,
+                    self.options.join_grace_s,
+                )
+
     def poll(self) -> None:
         self.apply_membership()
+        self.withdraw_unjoined()
         self.apply_wheels(self.clock())
         self.answer_info()
         self.answer_ctl()

@@ -158,6 +158,24 @@ def test_a_world_without_bodies_ticks_and_takes_a_joiner(movers: bool) -> None:
     assert list(readings) == ["late"] and len(readings["late"].ranges) == spec.sensors.count
 
 
+def test_a_withdrawn_joiner_leaves_no_trace_and_slots_cannot_be_withdrawn() -> None:
+    engine = WorldEngine(load_scenario("default"))
+    engine.step(dict.fromkeys(engine.agent_ids, (0.3, 0.2)))
+    before = engine.poses()
+    engine.admit("ghost")
+    engine.admit("late")
+    engine.withdraw("ghost")
+    assert engine.agent_ids == (*before, "late")
+    assert {k: engine.poses()[k] for k in before} == before
+    readings = engine.sense()
+    assert list(readings) == [*before, "late"]
+    engine.step({"late": (0.2, 0.2)})  # the arrays still line up with the bodies
+    with pytest.raises(ValueError, match="not a dynamic joiner"):
+        engine.withdraw(next(iter(before)))
+    with pytest.raises(ValueError, match="not a dynamic joiner"):
+        engine.withdraw("ghost")
+
+
 @pytest.mark.parametrize("name", ["showcase", "circle8"])
 def test_small_scene_tables_do_not_change_a_run(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """The engine's small-scene path (proximity tables shared by the sensors and the step)
