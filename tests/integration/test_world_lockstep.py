@@ -18,8 +18,8 @@ from zenfleet_protocol.messages import (
     WorldState,
 )
 from zenfleet_world.engine import WorldEngine
+from zenfleet_world.info import sensor_packet, world_info
 from zenfleet_world.scenario import load_scenario
-from zenfleet_world.service import world_info
 
 pytestmark = pytest.mark.integration
 
@@ -61,15 +61,7 @@ def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
         heard = []
         wheels = {}
         for agent_id, reading in readings.items():
-            packet = SensorPacket(
-                tick=engine.tick,
-                t=engine.t_s,
-                pose=reading.pose,
-                wheels=reading.wheels,
-                ranges=reading.ranges,
-                contact=reading.contact,
-                fields=reading.fields,
-            )
+            packet = sensor_packet(reading, tick=engine.tick, t_s=engine.t_s)
             out = runtimes[agent_id].on_sensors(SensorPacket.decode(packet.encode()), packet.t)
             assert out.wheels is not None
             wheels[agent_id] = WheelCommand.decode(out.wheels.encode()).wheels

@@ -1,12 +1,33 @@
-"""The ``zenfleet/world/info`` message of a scenario (pure: the world service and the
-in-process bench build it the same way)."""
+"""The ``zenfleet/world/info`` message of a scenario, and an agent's sensor packet of a tick
+(pure: the world service and the in-process bench build them the same way)."""
 
 from __future__ import annotations
 
-from zenfleet_protocol.messages import BodyInfo, Enables, SensorLayout, SlotInfo, WorldInfo
+from zenfleet_protocol.messages import (
+    BodyInfo,
+    Enables,
+    SensorLayout,
+    SensorPacket,
+    SlotInfo,
+    WorldInfo,
+)
+from zenfleet_world.engine import BodyReading
 from zenfleet_world.scenario import AgentSpec, Scenario
 
-__all__ = ["world_info"]
+__all__ = ["sensor_packet", "world_info"]
+
+
+def sensor_packet(reading: BodyReading, *, tick: int, t_s: float) -> SensorPacket:
+    """``zenfleet/agent/<id>/sensors`` of tick ``tick`` (at ``t_s``) from a body's reading."""
+    return SensorPacket(
+        tick=tick,
+        t=t_s,
+        pose=reading.pose,
+        wheels=reading.wheels,
+        ranges=reading.ranges,
+        contact=reading.contact,
+        fields=reading.fields,
+    )
 
 
 def _slot(agent: AgentSpec) -> SlotInfo:

@@ -39,13 +39,12 @@ from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import (
     CommandReply,
-    SensorPacket,
     WorldState,
 )
 from zenfleet_protocol.process import RuntimeFailure, StopFlag
 from zenfleet_world.admission import Accepted, WheelGate
 from zenfleet_world.engine import NoFreeSpotError, WorldEngine
-from zenfleet_world.info import world_info
+from zenfleet_world.info import sensor_packet, world_info
 
 __all__ = ["CTL_VERBS", "WorldOptions", "run_world", "world_info"]
 
@@ -308,16 +307,7 @@ class _World:
                     keys.agent_sensors(agent_id), congestion_control=zenoh.CongestionControl.DROP
                 )
                 self.sensor_pubs[agent_id] = pub
-            packet = SensorPacket(
-                tick=engine.tick,
-                t=engine.t_s,
-                pose=reading.pose,
-                wheels=reading.wheels,
-                ranges=reading.ranges,
-                contact=reading.contact,
-                fields=reading.fields,
-            )
-            pub.put(packet.encode())
+            pub.put(sensor_packet(reading, tick=engine.tick, t_s=engine.t_s).encode())
         self.state_pub.put(
             WorldState(
                 tick=engine.tick,

@@ -3,8 +3,9 @@
 Per tick k, exactly the code path of a distributed lockstep run (DESIGN §2):
 
 1. ``engine.sense()``;
-2. each agent's ``SensorPacket(tick, t, pose, wheels, ranges, contact, fields)``, built as
-   world/zenfleet_world/service.py builds it, goes through ``encode()`` / ``decode()``;
+2. each agent's ``SensorPacket(tick, t, pose, wheels, ranges, contact, fields)``, built by
+   ``zenfleet_world.info.sensor_packet`` as the world service builds it, goes through
+   ``encode()`` / ``decode()``;
 3. ``AgentRuntime.on_sensors(packet, now_s=t)`` — one runtime per agent, set up from
    ``world_info(scenario, mode="lockstep")`` round-tripped through its codec;
 4. the answer's ``WheelCommand`` goes through ``encode()`` / ``decode()``;
@@ -29,7 +30,7 @@ from zenfleet_agent.controllers import make_controller, uses_neighbours
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
 from zenfleet_protocol.messages import AgentState, SensorPacket, WheelCommand, WorldInfo
 from zenfleet_world.engine import WorldEngine
-from zenfleet_world.info import world_info
+from zenfleet_world.info import sensor_packet, world_info
 from zenfleet_world.scenario import Scenario
 
 FloatArray = npt.NDArray[np.float64]
@@ -153,15 +154,7 @@ def run_in_process(
         commands: dict[str, tuple[float, float]] = {}
         for agent_id in ids:
             reading = readings[agent_id]
-            packet = SensorPacket(
-                tick=engine.tick,
-                t=engine.t_s,
-                pose=reading.pose,
-                wheels=reading.wheels,
-                ranges=reading.ranges,
-                contact=reading.contact,
-                fields=reading.fields,
-            )
+            packet = sensor_packet(reading, tick=engine.tick, t_s=engine.t_s)
             packet = SensorPacket.decode(packet.encode())
             out = runtimes[agent_id].on_sensors(packet, packet.t)
             command = out.wheels or WheelCommand(tick=packet.tick, wheels=(0.0, 0.0))

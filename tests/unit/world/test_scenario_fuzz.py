@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from zenfleet_protocol.messages import SensorPacket, WorldInfo, WorldState
 from zenfleet_world.engine import WorldEngine
-from zenfleet_world.info import world_info
+from zenfleet_world.info import sensor_packet, world_info
 from zenfleet_world.scenario import ScenarioError, parse_scenario
 
 #: A scenario with one of everything; the test overrides some of its values.
@@ -151,15 +151,7 @@ def test_any_values_load_or_give_one_line_and_what_loads_runs(overrides: dict[in
     WorldInfo.decode(world_info(scenario, mode="realtime").encode())
     engine = WorldEngine(scenario)
     for reading in engine.sense().values():
-        packet = SensorPacket(
-            tick=engine.tick,
-            t=engine.t_s,
-            pose=reading.pose,
-            wheels=reading.wheels,
-            ranges=reading.ranges,
-            contact=reading.contact,
-            fields=reading.fields,
-        )
+        packet = sensor_packet(reading, tick=engine.tick, t_s=engine.t_s)
         SensorPacket.decode(packet.encode())
     engine.step({a.id: (0.5, 0.4) for a in scenario.agents})
     state = WorldState(
