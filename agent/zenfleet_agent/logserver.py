@@ -6,8 +6,10 @@ touches the Zenoh callback threads. A query is answered with one or more
 :class:`~zenfleet_protocol.messages.LogChunk` replies of at most ``CHUNK_BYTES`` of records
 each (read them with ``ConsolidationMode.NONE``), then finalised. Every reply goes on the one
 key queried, so Zenoh's default consolidation keeps only the last of them: the budget is large
-enough that a query up to the default limit is one reply, so a plain ``get`` loses nothing
-there, and a larger one still pages correctly on ``next``. Only committed records are ever
+enough that a query up to the default limit of records up to ~4 KiB each (a 16-sensor
+``sensors`` record is ~280 bytes) is one reply, so a plain ``get`` loses nothing there, and a
+larger one still pages correctly on ``next``. A reply holds at most ``CHUNK_RECORDS`` records,
+what the chunk's decoder takes. Only committed records are ever
 served. ``since`` defaults to 0, ``limit`` to ``DEFAULT_LIMIT`` (at most
 ``MAX_LIMIT``); a bad parameter gets a ``reply_err`` carrying a ``CommandReply`` with
 ``ok: false``, ``verb: "log"`` and the reason.
@@ -23,13 +25,15 @@ from pathlib import Path
 import zenoh
 
 from zenfleet_agent.memory import LogReader
-from zenfleet_protocol import keys
+from zenfleet_protocol import keys, limits
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import CommandReply, LogChunk, LogRecord
 
 log = logging.getLogger("zenfleet.agent")
 
-CHUNK_BYTES = 1 << 20  # of encoded records per reply
+CHUNK_BYTES = 4 << 20  # of encoded records per reply (the decoders take 16 MiB)
+#: Records per reply at most: what LogChunk's decoder takes (the wire's item limit).
+CHUNK_RECORDS = limits.MAX_ITEMS
 DEFAULT_LIMIT = 1000
 MAX_LIMIT = 100_000
 
@@ -62,16 +66,18 @@ def parse_params(parameters: str) -> tuple[int, int]:
     return number("since", 0, 0, 2**53), number("limit", DEFAULT_LIMIT, 1, MAX_LIMIT)
 
 
-def chunked(records: Sequence[LogRecord], budget_bytes: int) -> list[tuple[LogRecord, ...]]:
-    """``records`` cut into consecutive runs whose encoded sizes add up to at most
-    ``budget_bytes`` (a record larger than that alone); ``[()]`` when there are none, so that an
-    empty page is still answered."""
+def chunked(
+    records: Sequence[LogRecord], budget_bytes: int, max_records: int = CHUNK_RECORDS
+) -> list[tuple[LogRecord, ...]]:
+    """``records`` cut into consecutive runs of at most ``max_records`` whose encoded sizes add
+    up to at most ``budget_bytes`` (a record larger than that alone); ``[()]`` when there are
+    none, so that an empty page is still answered."""
     chunks: list[tuple[LogRecord, ...]] = []
     current: list[LogRecord] = []
     size = 0
     for record in records:
         n = len(record.encode())
-        if current and size + n > budget_bytes:
+        if current and (size + n > budget_bytes or len(current) == max_records):
             chunks.append(tuple(current))
             current, size = [], 0
         current.append(record)

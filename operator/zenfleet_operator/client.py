@@ -500,6 +500,7 @@ class FleetClient:
             selector += f";limit={limit}"
         chunks: list[LogChunk] = []
         errors: list[str] = []
+        rejected_before = self.rejected["log"]
         replies = self.session.get(
             selector, consolidation=zenoh.ConsolidationMode.NONE, timeout=timeout_s
         )
@@ -513,8 +514,10 @@ class FleetClient:
             except ProtocolError as exc:
                 self.rejected["log"] += 1
                 errors.append(f"unreadable log chunk: {exc}")
-        if not chunks:
-            reason = errors[0] if errors else NO_REPLY
+        if not chunks or self.rejected["log"] > rejected_before:
+            # A chunk that could not be read leaves a hole where the page would not show one
+            # (it may be the first): the whole answer is refused, the caller asks again.
+            reason = errors[-1] if errors else NO_REPLY
             raise ClientError(f"{agent_id}: @log since {since}: {reason}")
         return page_from_chunks(agent_id, since, chunks)
 

@@ -14,7 +14,7 @@ from zenfleet_agent.logserver import (
     chunked,
     parse_params,
 )
-from zenfleet_protocol.messages import LogRecord
+from zenfleet_protocol.messages import LogChunk, LogRecord
 
 
 def test_parameters_and_defaults() -> None:
@@ -79,17 +79,30 @@ def test_the_default_limit_of_typical_records_is_one_reply() -> None:
     assert len(chunked([sensors] * DEFAULT_LIMIT, CHUNK_BYTES)) == 1
 
 
+def test_many_small_records_make_chunks_the_decoder_takes() -> None:
+    # 10 000 records of ~40 bytes fit one 4 MiB budget, but LogChunk's decoder takes at most
+    # 4096 records (the wire's item limit): every chunk must be readable.
+    records = [LogRecord(seq=i, tick=i, t=0.0, kind="k") for i in range(10_000)]
+    chunks = chunked(records, CHUNK_BYTES)
+    assert [len(c) for c in chunks] == [4096, 4096, 1808]
+    for c in chunks:
+        chunk = LogChunk(id="a1", records=c, next=c[-1].seq + 1, more=True, oldest=0)
+        assert LogChunk.decode(chunk.encode()) == chunk
+
+
 @given(
     sizes=st.lists(st.integers(min_value=0, max_value=300), max_size=60),
     budget=st.integers(min_value=1, max_value=2000),
+    most=st.integers(min_value=1, max_value=10),
 )
-def test_chunking_is_lossless_and_bounded(sizes: list[int], budget: int) -> None:
+def test_chunking_is_lossless_and_bounded(sizes: list[int], budget: int, most: int) -> None:
     records = [record(i, "z" * n) for i, n in enumerate(sizes)]
-    chunks = chunked(records, budget)
+    chunks = chunked(records, budget, most)
     assert [r for chunk in chunks for r in chunk] == records
     for chunk in chunks:
         total = sum(len(r.encode()) for r in chunk)
-        assert total <= budget or len(chunk) == 1
+        assert (total <= budget or len(chunk) == 1) and len(chunk) <= most
     # Greedy: no chunk could have taken the next chunk's first record.
     for a, b in itertools.pairwise(chunks):
-        assert sum(len(r.encode()) for r in a) + len(b[0].encode()) > budget
+        fuller = sum(len(r.encode()) for r in a) + len(b[0].encode()) > budget
+        assert fuller or len(a) == most
