@@ -64,15 +64,43 @@ def test_bench_cli_distributed_json_equals_in_process_json(tmp_path: Path) -> No
 
 
 def test_distributed_run_joins_the_router_and_namespace_it_is_given(fleet: Fleet) -> None:
-    # DESIGN §6: every process takes the bus flags; bench --distributed hands them on.
+    # DESIGN §6: every process takes the bus flags; bench --distributed hands them on, each
+    # run in a fresh namespace of its own under the one given (nothing else mixes into it).
     fleet.start_router()
     probe = fleet.open_probe()
-    worlds = probe.watch_liveliness(keys.ALIVE_WORLD)
+    worlds = probe.watch_liveliness(f"*/{keys.ALIVE_WORLD}")
     scenario = FAMILIES["swap"](1)
     bus = BusOptions(connect=(fleet.endpoint,), namespace=fleet.namespace)
     distributed = run_distributed(
         scenario, controller="paper", seed=1, max_ticks=100, workdir=fleet.tmp / "bench", bus=bus
     )
     assert_same(distributed, run_in_process(scenario, controller="paper", seed=1, max_ticks=100))
-    seen = [s.kind for s in worlds.drain()]
-    assert zenoh.SampleKind.PUT in seen, "its world never appeared on the given router/namespace"
+    seen = [(str(s.key_expr), s.kind) for s in worlds.drain()]
+    assert any(kind == zenoh.SampleKind.PUT and key.startswith("bench-") for key, kind in seen), (
+        f"its world never appeared on the given router, under the given namespace: {seen}"
+    )
+
+
+@pytest.mark.parametrize(
+    ("flags", "code", "expected"),
+    [
+        (("--namespace", "a/*"), 2, "invalid namespace 'a/*'"),
+        (("--connect", "tcp/127.0.0.1:1"), 1, "cannot reach a Zenoh router at tcp/127.0.0.1:1"),
+    ],
+)
+def test_distributed_bus_errors_are_one_line(
+    flags: tuple[str, ...], code: int, expected: str
+) -> None:
+    result = zenfleet("bench", "--scenario", "default", "--distributed", *flags, timeout_s=120)
+    assert result.returncode == code, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and expected in lines[0] and "Traceback" not in result.stderr
+
+
+def test_distributed_with_a_config_file_gives_it_to_its_own_router(tmp_path: Path) -> None:
+    # As for `zenfleet up`: a client's or a router's config must not reach the other side.
+    config = tmp_path / "router.json5"
+    config.write_text("{ mode: 'router', scouting: { multicast: { enabled: false } } }")
+    common = ("bench", "--scenario", "paper-moving", "--quiet", "--seeds", "1")
+    result = zenfleet(*common, "--distributed", "--zenoh-config", str(config), timeout_s=300)
+    assert result.returncode == 0, result.stderr

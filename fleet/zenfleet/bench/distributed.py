@@ -36,10 +36,10 @@ from zenfleet.bench.runner import TERMINAL, AgentTrace, RunResult
 from zenfleet.children import ChildGroup, wait_for_port
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M
 from zenfleet_protocol import keys
-from zenfleet_protocol.bus import BusOptions, open_session
+from zenfleet_protocol.bus import BusConfigError, BusError, BusOptions, make_config, open_session
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import AgentState, ProtocolError, WheelCommand, WorldState
-from zenfleet_protocol.process import RuntimeFailure
+from zenfleet_protocol.process import RuntimeFailure, UsageError
 from zenfleet_world.scenario import Scenario
 from zenfleet_world.scenario_toml import dump_scenario
 
@@ -112,10 +112,13 @@ def run_distributed(
 
     ``seed`` replaces ``scenario.seed``; ``max_ticks`` defaults to duration / dt; process logs
     go to ``workdir/logs`` (a temporary folder by default). ``bus`` (the bench's bus flags):
-    with ``connect`` endpoints the processes join that router instead of one started for the
-    run (on a free loopback port, or on ``listen``'s first endpoint); its namespace (else a
-    fresh one per run) and its Zenoh config file are every process's. Raises RuntimeFailure if
-    a process dies or the run does not finish within ``timeout_s``.
+    with ``connect`` endpoints the processes join that router, with its Zenoh config file,
+    instead of one started for the run (on a free loopback port, or on ``listen``'s first
+    endpoint; the config file is then the router's, as for ``zenfleet up``). Every run has a
+    fresh namespace of its own, under ``bus``'s namespace if it has one, so that nothing else
+    on a shared router mixes into it. Raises UsageError for bad bus settings and RuntimeFailure
+    if the bus cannot be reached, a process dies or the run does not finish within
+    ``timeout_s``.
     """
     bus = bus or BusOptions()
     if seed is not None:
@@ -133,10 +136,21 @@ def run_distributed(
         endpoints = (
             bus.connect if not own_router else bus.listen[:1] or (f"tcp/127.0.0.1:{_free_port()}",)
         )
-        namespace = bus.namespace or f"bench-{uuid.uuid4().hex[:12]}"
+        run_space = f"bench-{uuid.uuid4().hex[:12]}"
+        namespace = f"{bus.namespace}/{run_space}" if bus.namespace else run_space
         config = ("--zenoh-config", str(bus.zenoh_config)) if bus.zenoh_config else ()
+        client_config = () if own_router else config
+        options = BusOptions(
+            connect=endpoints,
+            namespace=namespace,
+            zenoh_config=None if own_router else bus.zenoh_config,
+        )
+        try:  # bad settings fail here, in one line (naming them as given), before any start
+            make_config(dataclasses.replace(options, namespace=bus.namespace))
+        except BusConfigError as exc:
+            raise UsageError(str(exc)) from None
         flags = [*(f for ep in endpoints for f in ("--connect", ep)), "--namespace", namespace]
-        flags += config
+        flags += client_config
         group = ChildGroup(log_dir=folder / "logs")
         inbox: Inbox[tuple[str, bytes]] = Inbox(1_000_000)
         record = _Record()
@@ -146,50 +160,50 @@ def run_distributed(
                 wait_for_port(
                     endpoints[0], alive=lambda: group.first_exited() is None, timeout_s=30.0
                 )
-            options = BusOptions(
-                connect=endpoints, namespace=namespace, zenoh_config=bus.zenoh_config
-            )
-            with open_session(options) as session:
-                subs = [
-                    session.declare_subscriber(
-                        key, lambda s: inbox.put((str(s.key_expr), s.payload.to_bytes()))
-                    )
-                    for key in (keys.WORLD_STATE, keys.ALL_AGENT_WHEELS, keys.ALL_AGENT_STATES)
-                ]
-                try:
-                    group.start(
-                        "world",
-                        [
-                            "world",
-                            "--scenario",
-                            str(scenario_file),
-                            "--lockstep",
-                            "--ticks",
-                            str(limit),
-                            "--log-level",
-                            "WARNING",
-                            *flags,
-                        ],
-                    )
-                    for agent_id in ids:
+            try:
+                with open_session(options) as session:
+                    subs = [
+                        session.declare_subscriber(
+                            key, lambda s: inbox.put((str(s.key_expr), s.payload.to_bytes()))
+                        )
+                        for key in (keys.WORLD_STATE, keys.ALL_AGENT_WHEELS, keys.ALL_AGENT_STATES)
+                    ]
+                    try:
                         group.start(
-                            f"agent-{agent_id}",
+                            "world",
                             [
-                                "agent",
-                                "--id",
-                                agent_id,
-                                "--controller",
-                                controller,
-                                # Lockstep may legitimately wait on the slowest agent.
-                                "--sensor-timeout",
-                                "60",
+                                "world",
+                                "--scenario",
+                                str(scenario_file),
+                                "--lockstep",
+                                "--ticks",
+                                str(limit),
+                                "--log-level",
+                                "WARNING",
                                 *flags,
                             ],
                         )
-                    ticks = _collect(inbox, record, group, ids, with_goal, limit, timeout_s)
-                finally:
-                    for sub in subs:
-                        sub.undeclare()
+                        for agent_id in ids:
+                            group.start(
+                                f"agent-{agent_id}",
+                                [
+                                    "agent",
+                                    "--id",
+                                    agent_id,
+                                    "--controller",
+                                    controller,
+                                    # Lockstep may legitimately wait on the slowest agent.
+                                    "--sensor-timeout",
+                                    "60",
+                                    *flags,
+                                ],
+                            )
+                        ticks = _collect(inbox, record, group, ids, with_goal, limit, timeout_s)
+                    finally:
+                        for sub in subs:
+                            sub.undeclare()
+            except BusError as exc:  # the router cannot be reached: one line
+                raise RuntimeFailure(str(exc)) from None
     return _result(scenario, controller, record, ticks)
 
 
