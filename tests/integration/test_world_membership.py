@@ -149,6 +149,46 @@ def test_a_query_that_never_joins_leaves_no_body(fleet: Fleet) -> None:
     assert "zz8" in states.next_ticks(3)[-1].agents
 
 
+def _world_of(fleet: Fleet, size_m: float, grace_s: float) -> tuple[Probe, States]:
+    """Router, probe and a world of an empty size x size arena with that join grace."""
+    scenario = fleet.tmp / "empty.toml"
+    scenario.write_text(f'name = "empty"\n[world]\nsize = [{size_m}, {size_m}]\n')
+    fleet.start_router()
+    probe = fleet.open_probe()
+    world_alive = probe.watch_liveliness(keys.ALIVE_WORLD)
+    states = States(probe.watch(keys.WORLD_STATE))
+    fleet.start_world(str(scenario), "--rate", "40", "--join-grace", str(grace_s))
+    wait_until(world_alive, lambda s: len(s) > 0, timeout_s=30, what="the world")
+    return probe, states
+
+
+def test_a_query_flood_places_at_most_64(fleet: Fleet) -> None:
+    probe, states = _world_of(fleet, 20.0, grace_s=600.0)  # room for all 100, none withdrawn
+    for i in range(100):
+        replies = list(probe.session.get(f"{keys.WORLD_INFO}?id=g{i}", timeout=10.0))
+        assert len(replies) == 1 and replies[0].ok is not None  # every query is answered
+    states.until(lambda s: len(s.agents) >= 64, "64 ghosts")
+    assert {len(s.agents) for s in states.next_ticks(5)} == {64}  # no more are placed
+    assert max(len(s.agents) for s in states.seen) == 64
+
+
+def test_a_joiner_refused_for_room_is_placed_once_the_ghosts_go(fleet: Fleet) -> None:
+    probe, states = _world_of(fleet, 2.0, grace_s=1.0)  # a few bodies fill it
+    for i in range(30):
+        list(probe.session.get(f"{keys.WORLD_INFO}?id=g{i}", timeout=10.0))
+    states.until(lambda s: len(s.agents) > 0, "the ghosts")
+    token = probe.session.liveliness().declare_token(keys.alive_agent("late"))
+    try:
+        done = states.until(
+            lambda s: "late" in s.agents and not any(a.startswith("g") for a in s.agents),
+            "the refused joiner placed and every ghost gone",
+            timeout_s=30,
+        )
+        assert set(done.agents) == {"late"}
+    finally:
+        token.undeclare()
+
+
 def test_watchdog_stops_a_silent_agent(fleet: Fleet) -> None:
     probe, states, _ = start(fleet, "--command-timeout", "0.3")
     start_pose = load_scenario("default").agents[0].start

@@ -54,6 +54,9 @@ log = logging.getLogger("zenfleet.world")
 CTL_VERBS = ("pause", "resume", "reset", "status")
 #: ``id`` of the world's command replies.
 WORLD_ID = "world"
+#: Joiners placed by their query alone (no token yet) at most at once: a flood of queries
+#: for fresh ids is answered without placing more.
+MAX_PLACED_BY_QUERY = 64
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,6 +118,8 @@ class _World:
         # one still not live after join_grace_s is withdrawn (any client's query would else
         # leave a body behind for good: 300 queries filled an arena, 2026-12-23).
         self.placed_by_query: dict[str, float] = {}
+        # Agents whose token is up but that found no free spot (placed once one frees).
+        self.unplaced: set[str] = set()
         self.commands: dict[str, _Command] = {}
         self.paused = False
         self.last_contacts: list[tuple[str, str]] = []
@@ -179,9 +184,15 @@ class _World:
                 self._reject_other("liveliness token", key[:120], exc)
                 continue
             if kind == zenoh.SampleKind.PUT:
+                self.placed_by_query.pop(agent_id, None)  # its token came: a join
+                self.unplaced.discard(agent_id)
                 if agent_id not in self.live and self._admit(agent_id):
                     log.info("agent %s joined", agent_id)
                     self.live.add(agent_id)
+                elif agent_id not in self.live:
+                    self.unplaced.add(agent_id)  # no free spot now: tried again as one frees
+            elif agent_id in self.unplaced:
+                self.unplaced.discard(agent_id)  # it left before a spot freed: no body
             elif agent_id in self.live:
                 log.info("agent %s left; its body stays as an obstacle", agent_id)
                 self.live.discard(agent_id)
@@ -215,7 +226,10 @@ class _World:
                 try:
                     agent_id = keys.validate_agent_id(wanted)
                     joiner = agent_id not in self.engine and agent_id not in self.live
-                    if self._admit(agent_id):
+                    if joiner and len(self.placed_by_query) >= MAX_PLACED_BY_QUERY:
+                        # A flood of queries for fresh ids: answered, but not placed.
+                        self._reject_other("world/info query", agent_id, "too many pending joins")
+                    elif self._admit(agent_id):
                         self.ready.add(agent_id)
                         if joiner:
                             self.placed_by_query[agent_id] = self.clock()
@@ -269,8 +283,10 @@ class _World:
         }
 
     def withdraw_unjoined(self) -> None:
-        """Withdraw the bodies placed by a query whose agent's token never came."""
+        """Withdraw the bodies placed by a query whose agent's token never came (and place the
+        live agents that found no free spot, if that made room)."""
         now = self.clock()
+        withdrawn = False
         for agent_id, placed_s in list(self.placed_by_query.items()):
             if agent_id in self.live:
                 del self.placed_by_query[agent_id]
@@ -286,6 +302,13 @@ class _World:
                     agent_id,
                     self.options.join_grace_s,
                 )
+                withdrawn = True
+        if withdrawn:  # room again for the live agents that found none
+            for agent_id in sorted(self.unplaced):
+                if self._admit(agent_id):
+                    log.info("agent %s joined", agent_id)
+                    self.unplaced.discard(agent_id)
+                    self.live.add(agent_id)
 
     def poll(self) -> None:
         self.apply_membership()
