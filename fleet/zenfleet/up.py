@@ -44,6 +44,7 @@ from zenfleet_protocol.process import (
     warn,
 )
 from zenfleet_world.cli import MAX_RATE_HZ, MIN_RATE_HZ
+from zenfleet_world.info import wire_checked
 from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
 
 PROG = "zenfleet up"
@@ -128,7 +129,7 @@ class Plan:
 
 def _plan(args: argparse.Namespace) -> Plan:
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = wire_checked(load_scenario(args.scenario))
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
     for warning in scenario.warnings:

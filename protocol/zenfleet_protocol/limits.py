@@ -10,9 +10,18 @@ from zenfleet_protocol._validate import (
     MAX_COORD,
     MAX_ITEMS,
     MAX_NAME_LEN,
+    MAX_PAYLOAD_BYTES,
     MAX_RANGE,
     MAX_TEXT_LEN,
     MAX_WHEEL_SPEED,
 )
 
-__all__ = ["MAX_COORD", "MAX_ITEMS", "MAX_NAME_LEN", "MAX_RANGE", "MAX_TEXT_LEN", "MAX_WHEEL_SPEED"]
+__all__ = [
+    "MAX_COORD",
+    "MAX_ITEMS",
+    "MAX_NAME_LEN",
+    "MAX_PAYLOAD_BYTES",
+    "MAX_RANGE",
+    "MAX_TEXT_LEN",
+    "MAX_WHEEL_SPEED",
+]

@@ -20,6 +20,7 @@ from zenfleet_protocol.process import (
 )
 from zenfleet_world.allocator import tune_malloc
 from zenfleet_world.engine import WorldEngine
+from zenfleet_world.info import wire_checked
 from zenfleet_world.scenario import ScenarioError, load_scenario
 from zenfleet_world.service import WorldOptions, run_world
 
@@ -90,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body() -> int:
         try:
-            scenario = load_scenario(args.scenario)
+            scenario = wire_checked(load_scenario(args.scenario))
         except ScenarioError as exc:
             raise UsageError(str(exc)) from None
         for warning in scenario.warnings:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from zenfleet_protocol import limits
 from zenfleet_protocol.messages import (
     BodyInfo,
     Enables,
@@ -12,9 +13,22 @@ from zenfleet_protocol.messages import (
     WorldInfo,
 )
 from zenfleet_world.engine import BodyReading
-from zenfleet_world.scenario import AgentSpec, Scenario
+from zenfleet_world.scenario import AgentSpec, Scenario, ScenarioError
 
-__all__ = ["sensor_packet", "world_info"]
+__all__ = ["sensor_packet", "wire_checked", "world_info"]
+
+
+def wire_checked(scenario: Scenario) -> Scenario:
+    """``scenario`` if its world info fits one message on the wire (ScenarioError otherwise,
+    naming the file): thousands of many-pointed polygons or long mover paths can exceed what
+    every decoder takes, though each value is within its own limit."""
+    size = len(world_info(scenario, mode="realtime").encode())
+    if size > limits.MAX_PAYLOAD_BYTES:
+        raise ScenarioError(
+            f"{scenario.source}: its world info is {size} bytes, more than the "
+            f"{limits.MAX_PAYLOAD_BYTES} a message may carry (fewer or simpler obstacles)"
+        )
+    return scenario
 
 
 def sensor_packet(reading: BodyReading, *, tick: int, t_s: float) -> SensorPacket:

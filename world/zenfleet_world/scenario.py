@@ -601,6 +601,7 @@ class _Parser:
         items = self.array(table["points"], pkey, "an array of [x, y] points")
         if len(items) < 3:
             raise self.error(pkey, f"expected at least 3 points, got {len(items)}")
+        self.at_most(items, pkey, limits.MAX_ITEMS, what="points")
         points = tuple(self.point(item, f"{pkey}[{i}]") for i, item in enumerate(items))
         if abs(_shoelace_area(points)) <= 1e-12:
             raise self.error(pkey, "polygon has zero area")

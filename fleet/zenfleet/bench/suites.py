@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from zenfleet.bench.families import FAMILIES
+from zenfleet_world.info import wire_checked
 from zenfleet_world.scenario import Scenario, load_scenario
 
 PAPER_SCENARIOS = ("paper-stationary", "paper-moving")
@@ -30,7 +31,7 @@ class Case:
 
 def scenario_case(ref: str) -> Case:
     """A case from a built-in scenario name or a scenario file (ScenarioError if bad)."""
-    base = load_scenario(ref)
+    base = wire_checked(load_scenario(ref))
     return Case(base.name, lambda seed: dataclasses.replace(base, seed=seed))
 
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from zenfleet_protocol import limits
+from zenfleet_world.info import wire_checked
 from zenfleet_world.scenario import (
     AgentSpec,
     CircleObstacle,
@@ -735,3 +737,25 @@ def test_every_builtin_loads() -> None:
     for name, description in rows:
         assert description, name
         assert load_scenario(name).name == name
+
+
+def test_a_polygon_of_more_points_than_the_wire_carries_is_an_error() -> None:
+    points = ", ".join(
+        f"[{5 + math.cos(a / 700):.6f}, {3 + math.sin(a / 700):.6f}]" for a in range(4097)
+    )
+    polygon = f'[[obstacles]]\ntype = "polygon"\npoints = [{points}]\n'
+    assert error_of(BASE + polygon) == (
+        "my.toml: obstacles[1].points: expected at most 4096 points, got 4097"
+    )
+
+
+def test_a_scenario_whose_world_info_outgrows_a_message_is_an_error(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    scenario = load_scenario("default")
+    assert wire_checked(scenario) is scenario
+    monkeypatch.setattr(limits, "MAX_PAYLOAD_BYTES", 1000)  # the default's info is ~1.5 KB
+    with pytest.raises(
+        ScenarioError, match=r"default.toml: its world info is \d+ bytes, more than the 1000"
+    ):
+        wire_checked(scenario)
