@@ -18,9 +18,11 @@ from zenfleet_world.geometry import Geometry, point_segment_distances, polygon_s
 FloatArray = np.ndarray
 
 
-#: The A* grid's cells along the arena's longer side at most (a 1e6 m arena at 5 cm would
-#: need petabytes): 50 m at the default 5 cm cells, larger arenas get coarser cells.
-MAX_CELLS_PER_AXIS = 1000
+#: The A* grid's cells at most (a 1e6 m arena at 5 cm would need petabytes): 50 x 50 m at the
+#: default 5 cm cells, larger arenas get coarser (still square) cells.
+MAX_CELLS = 1_000_000
+#: Grid points whose clearance is computed at once (its arrays are points x obstacles).
+_CLEARANCE_BLOCK = 1 << 14
 
 
 def static_clearance(geometry: Geometry, xy: FloatArray) -> FloatArray:
@@ -50,16 +52,22 @@ def shortest_path_m(
 ) -> float | None:
     """Length (m) of the shortest 8-connected grid path from start to goal for a disc of
     ``radius_m``, or None when the goal is unreachable. Start and goal cells are always free
-    (the robot is there). The cells are ``cell_m`` wide, or wider in an arena more than
-    ``MAX_CELLS_PER_AXIS`` cells across (then the grid has that many along its longer side).
+    (the robot is there). The cells are ``cell_m`` wide, or wider in an arena that would need
+    more than ``MAX_CELLS`` of them (but never wider than the arena's narrower side).
     """
     w, h = geometry.size_m
-    cell_m = max(cell_m, max(w, h) / MAX_CELLS_PER_AXIS)
+    cell_m = min(max(cell_m, math.sqrt(w * h / MAX_CELLS)), w, h)
     nx, ny = max(1, int(w / cell_m)), max(1, int(h / cell_m))
     xs = (np.arange(nx) + 0.5) * cell_m
     ys = (np.arange(ny) + 0.5) * cell_m
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    clear = static_clearance(geometry, np.stack([gx.ravel(), gy.ravel()], axis=1)).reshape(nx, ny)
+    points = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    clear = np.concatenate(
+        [
+            static_clearance(geometry, points[i : i + _CLEARANCE_BLOCK])
+            for i in range(0, len(points), _CLEARANCE_BLOCK)
+        ]
+    ).reshape(nx, ny)
     free = clear >= radius_m
 
     def cell(p: tuple[float, float]) -> tuple[int, int]:

@@ -104,3 +104,11 @@ def test_shortest_path_in_a_huge_arena_uses_coarser_cells() -> None:
     huge = scene("huge", seed=0, size=(1e6, 1e6), duration_s=10.0, obstacles=[], agents=[])
     d = shortest_path_m(build_geometry(huge), (1e3, 5e5), (9e5, 5e5), radius_m=0.2)
     assert d == pytest.approx(9e5 - 1e3, abs=2e3)
+
+
+def test_shortest_path_in_a_long_narrow_arena_keeps_cells_inside_it() -> None:
+    # Square cells sized by the area, never wider than the narrow side (1 m here): sized by
+    # the long side they would have been 10 m, their centres outside the arena.
+    narrow = scene("narrow", seed=0, size=(1e4, 1.0), duration_s=10.0, obstacles=[], agents=[])
+    d = shortest_path_m(build_geometry(narrow), (1.0, 0.5), (9e3, 0.5), radius_m=0.2)
+    assert d == pytest.approx(9e3 - 1.0, abs=2.0)
