@@ -1075,7 +1075,7 @@ def _check_placement(  # noqa: PLR0917 - internal helper
                     warning = p.error(
                         goal_key,
                         f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} overlaps "
-                        f"obstacles[{k}] ({kind}): it cannot be reached",
+                        f"obstacles[{k}] ({kind}): the body cannot stand there",
                     )
                     warnings[str(warning)] = None
 

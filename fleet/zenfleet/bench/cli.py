@@ -161,6 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise UsageError(f"--plots {args.plots}: {exc.strerror or exc}") from None
         runs: list[dict[str, Any]] = []
         summary: list[dict[str, Any]] = []
+        warned: set[str] = set()
         for case in cases:
             for controller in controllers:
                 collected: list[AgentMetrics] = []
@@ -169,8 +170,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         scenario = case.make(seed)
                     except ScenarioError as exc:
                         raise UsageError(str(exc)) from None
-                    if seed == 0 and controller == controllers[0]:
-                        for warning in scenario.warnings:
+                    for warning in scenario.warnings:  # each once: seeds can differ
+                        if warning not in warned:
+                            warned.add(warning)
                             warn(PROG, warning)
                     started = time.perf_counter()
                     if args.distributed:

@@ -608,7 +608,7 @@ def test_the_design_schema_example_loads_with_its_two_warnings() -> None:
     # which is where the third one, at (6, 7), is sent.
     assert scenario.warnings == (
         "design.toml: groups[0]: goal (6, 1) of agent 'c3' overlaps obstacles[1] (segment): "
-        "it cannot be reached",
+        "the body cannot stand there",
         "design.toml: groups[0]: agent 'c7' overlaps obstacles[1] (segment)",
     )
 
@@ -617,7 +617,7 @@ def test_a_goal_on_an_obstacle_loads_with_a_warning() -> None:
     text = BASE.replace("start = [1.0, 1.0, 0.0]", "start = [1.0, 1.0, 0.0]\ngoal = [5.2, 3.0]")
     assert warnings_of(text) == (
         "my.toml: agents[0].goal: goal (5.2, 3) of agent 'a1' overlaps obstacles[0] (circle): "
-        "it cannot be reached",
+        "the body cannot stand there",
     )
 
 
