@@ -263,7 +263,13 @@ class AgentRuntime:
         self._enables_commanded |= command.verb in ("enable", "disable")
         self._set_control(control)
         if command.verb == "goto":
+            changed = control.goal != self._goal
             self._goal = control.goal
+            if changed and self._status == "arrived":
+                # That was the old goal's: until the next step decides, the robot is on its
+                # way (a state published now said `arrived` with the new goal, and
+                # `goto --wait` took it for an arrival 0.9 m away).
+                self._set_status("driving")
         return data
 
     def _check_goal(self, x_m: float, y_m: float) -> None:

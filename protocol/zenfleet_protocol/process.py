@@ -95,6 +95,14 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
     except KeyboardInterrupt:
         fail(prog, "interrupted")
         return EXIT_FAILURE
+    except BrokenPipeError:
+        # Whoever read the output went away (`| head`): not this program's failure. Stdout
+        # goes to /dev/null so that the interpreter's last flush does not raise again.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is no file (captured): nothing will flush
+            pass
+        return EXIT_OK
 
 
 class StopFlag:

@@ -207,3 +207,15 @@ def test_goto_outside_the_arena_or_beyond_the_tolerance_range_is_refused(
     reply = runtime.on_command("goto", args)
     assert not reply.ok and reply.error is not None and error in reply.error
     assert runtime.on_command("goto", b'{"x": 3, "y": 1, "tolerance": 0.5}').ok
+
+
+def test_a_new_goal_ends_the_old_arrival_at_once() -> None:
+    runtime = _runtime()
+    runtime.on_world_info(_info(goal=(1.0, 1.0)))  # the start: arrived at the first packet
+    runtime.on_sensors(_packet(0), now_s=0.0)
+    assert runtime.status == "arrived"
+    assert runtime.on_command("goto", b'{"x": 3, "y": 1}').ok
+    # The state published with the new goal does not say `arrived` (goto --wait read it so).
+    assert runtime.status == "driving"
+    assert runtime.on_command("goto", b'{"x": 3, "y": 1}').ok  # the same goal: no change
+    assert runtime.status == "driving"

@@ -1,4 +1,5 @@
-"""StopFlag and stop_on_signals: a signal always wakes the waiting loop, never deadlocks it."""
+"""StopFlag and stop_on_signals: a signal always wakes the waiting loop, never deadlocks it;
+run_cli: a closed output pipe ends a program quietly."""
 
 from __future__ import annotations
 
@@ -7,11 +8,13 @@ import random
 import resource
 import select
 import signal
+import subprocess
+import sys
 import threading
 
 import pytest
 
-from zenfleet_protocol.process import StopFlag, stop_on_signals
+from zenfleet_protocol.process import EXIT_OK, StopFlag, run_cli, stop_on_signals
 
 
 def test_wait_times_out_unset_and_returns_at_once_when_set() -> None:
@@ -109,3 +112,31 @@ def test_previous_handlers_come_back() -> None:
     with stop_on_signals(StopFlag()):
         assert signal.getsignal(signal.SIGINT) is not before
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_reader_gone_away_is_no_traceback_and_no_failure() -> None:
+    # `zenfleet operator logs a1 | head -5`: head exits, the next write raises BrokenPipeError.
+    def body() -> int:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    assert run_cli("zenfleet test", body) == EXIT_OK
+
+
+def test_a_closed_pipe_ends_a_real_cli_quietly() -> None:
+    code = (
+        "import sys\n"
+        "from zenfleet_protocol.process import run_cli\n"
+        "def body():\n"
+        "    for i in range(100000):\n"
+        "        print('line', i)\n"
+        "    return 0\n"
+        "sys.exit(run_cli('zenfleet test', body))\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    assert child.stdout is not None
+    child.stdout.readline()
+    child.stdout.close()  # as `head -1` does
+    _, err = child.communicate(timeout=60)
+    assert child.returncode == 0 and b"Traceback" not in err and err == b""
