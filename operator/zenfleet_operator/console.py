@@ -25,8 +25,11 @@ from zenfleet_operator.completion import CONSOLE_VERBS, WORLD_VERBS, complete
 from zenfleet_operator.grammar import AGENT_VERBS, AgentRequest, GrammarError, parse_agent_command
 from zenfleet_operator.render import FLEET_COLUMNS, ack_line, event_line, fleet_row, log_line
 from zenfleet_protocol.messages import LogRecord
+from zenfleet_protocol.process import StopFlag
 
 POLL_S: Final = 0.2
+#: How often the console looks whether a signal asked it to stop (s).
+STOP_POLL_S: Final = 0.1
 LOG_LINES_SHOWN: Final = 50
 #: Fixed widths of the fleet table's columns (cells), so a growing value is never cut.
 COLUMN_WIDTHS: Final = (14, 16, 22, 14, 16, 12, 10)
@@ -100,9 +103,11 @@ class OperatorConsole(App[None]):
         *,
         ack_timeout_s: float = 2.0,
         poll_s: float = POLL_S,
+        stop: StopFlag | None = None,
     ) -> None:
         super().__init__()
         self.client = client
+        self.stop = stop  # set by SIGTERM / SIGINT (stop_on_signals): the console then quits
         self.ack_timeout_s = ack_timeout_s
         self.poll_s = poll_s
         self.verbs = console_verbs()
@@ -120,11 +125,17 @@ class OperatorConsole(App[None]):
             yield CommandLine(self)
         yield Footer()
 
+    def _quit_when_stopped(self) -> None:
+        if self.stop is not None and self.stop.is_set():
+            self.exit()
+
     def on_mount(self) -> None:
         table = self.query_one("#fleet", DataTable)
         for column, width in zip(FLEET_COLUMNS, COLUMN_WIDTHS, strict=True):
             table.add_column(column, key=column, width=width)
         self.set_interval(self.poll_s, self.refresh_fleet)
+        if self.stop is not None:
+            self.set_interval(STOP_POLL_S, self._quit_when_stopped)
         self.query_one(CommandLine).focus()
         self.say(f"connected as operator {self.client.name}; type help for the verbs")
 

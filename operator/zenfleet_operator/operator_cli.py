@@ -327,10 +327,10 @@ def _collect_ids(client: FleetClient, targets: list[Target], *, timeout_s: float
     return ids
 
 
-def _console(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
+def _console(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
     from zenfleet_operator.console import OperatorConsole
 
-    OperatorConsole(client, ack_timeout_s=args.ack_timeout).run()
+    OperatorConsole(client, ack_timeout_s=args.ack_timeout, stop=stop).run()
     return EXIT_OK
 
 

@@ -17,6 +17,7 @@ from zenfleet_operator.console import CommandLine, OperatorConsole
 from zenfleet_operator.grammar import AGENT_VERBS
 from zenfleet_protocol import keys
 from zenfleet_protocol.messages import STATUSES
+from zenfleet_protocol.process import StopFlag
 
 pytestmark = pytest.mark.integration
 
@@ -206,3 +207,20 @@ def test_random_command_lines_never_crash_the_console(fleet: Fleet) -> None:
         # failed with NoMatches from the timer's tick) does nothing.
         app.refresh_fleet()
     assert app.return_code in (None, 0)
+
+
+def test_a_stop_signal_quits_the_console(fleet: Fleet) -> None:
+    # SIGTERM / SIGINT set the operator's StopFlag (stop_on_signals); the console ignored it,
+    # so a console left in a lost session had to be SIGKILLed, its token up until then.
+    start_fleet(fleet, ("a1",))
+    with client_of(fleet) as client:
+        stop = StopFlag()
+        app = OperatorConsole(client, ack_timeout_s=0.5, stop=stop)
+
+        async def drive() -> None:
+            async with app.run_test(size=(120, 40)) as pilot:
+                await _until(pilot, lambda: app.is_running, "the console", 30)
+                stop.set("received SIGTERM")
+                await _until(pilot, lambda: not app.is_running, "the console to quit", 10)
+
+        asyncio.run(drive())
