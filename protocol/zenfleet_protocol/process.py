@@ -7,6 +7,7 @@ printed as a single line ``zenfleet <verb>: error: <reason>`` on stderr, never a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import select
@@ -98,10 +99,8 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
     except BrokenPipeError:
         # Whoever read the output went away (`| head`): not this program's failure. Stdout
         # goes to /dev/null so that the interpreter's last flush does not raise again.
-        try:
+        with contextlib.suppress(OSError, ValueError):  # no file (captured): nothing to flush
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        except (OSError, ValueError):  # stdout is no file (captured): nothing will flush
-            pass
         return EXIT_OK
 
 
