@@ -176,6 +176,14 @@ class _World:
         self._refresh_info()
         return True
 
+    def _join(self, agent_id: str) -> bool:
+        """``agent_id``'s token is up: give it its body and count it live (False: no room)."""
+        if not self._admit(agent_id):
+            return False
+        log.info("agent %s joined", agent_id)
+        self.live.add(agent_id)
+        return True
+
     def apply_membership(self) -> None:
         for key, kind in self.alive_inbox.drain():
             try:
@@ -186,10 +194,7 @@ class _World:
             if kind == zenoh.SampleKind.PUT:
                 self.placed_by_query.pop(agent_id, None)  # its token came: a join
                 self.unplaced.discard(agent_id)
-                if agent_id not in self.live and self._admit(agent_id):
-                    log.info("agent %s joined", agent_id)
-                    self.live.add(agent_id)
-                elif agent_id not in self.live:
+                if agent_id not in self.live and not self._join(agent_id):
                     self.unplaced.add(agent_id)  # no free spot now: tried again as one frees
             elif agent_id in self.unplaced:
                 self.unplaced.discard(agent_id)  # it left before a spot freed: no body
@@ -227,8 +232,13 @@ class _World:
                     agent_id = keys.validate_agent_id(wanted)
                     joiner = agent_id not in self.engine and agent_id not in self.live
                     if joiner and len(self.placed_by_query) >= MAX_PLACED_BY_QUERY:
-                        # A flood of queries for fresh ids: answered, but not placed.
-                        self._reject_other("world/info query", agent_id, "too many pending joins")
+                        # A flood of queries for fresh ids: answered, but not placed (logged
+                        # once for the flood, counted per query).
+                        self._reject_other(
+                            "world/info query",
+                            "fresh ids beyond the pending joins",
+                            f"{MAX_PLACED_BY_QUERY} joins pending: {agent_id} not placed",
+                        )
                     elif self._admit(agent_id):
                         self.ready.add(agent_id)
                         if joiner:
@@ -285,30 +295,26 @@ class _World:
     def withdraw_unjoined(self) -> None:
         """Withdraw the bodies placed by a query whose agent's token never came (and place the
         live agents that found no free spot, if that made room)."""
+        # A token's PUT ends the entry (apply_membership), so every entry here is not live.
+        grace = self.options.join_grace_s
         now = self.clock()
-        withdrawn = False
-        for agent_id, placed_s in list(self.placed_by_query.items()):
-            if agent_id in self.live:
-                del self.placed_by_query[agent_id]
-            elif now - placed_s > self.options.join_grace_s:
-                del self.placed_by_query[agent_id]
-                self.ready.discard(agent_id)
-                self.gate.forget(agent_id)
-                self.engine.withdraw(agent_id)
-                self._refresh_info()
-                log.info(
-                    "agent %s asked for world info but never joined within %g s: its body is "
-                    "withdrawn",
-                    agent_id,
-                    self.options.join_grace_s,
-                )
-                withdrawn = True
-        if withdrawn:  # room again for the live agents that found none
-            for agent_id in sorted(self.unplaced):
-                if self._admit(agent_id):
-                    log.info("agent %s joined", agent_id)
-                    self.unplaced.discard(agent_id)
-                    self.live.add(agent_id)
+        expired = [a for a, placed_s in self.placed_by_query.items() if now - placed_s > grace]
+        if not expired:
+            return
+        for agent_id in expired:
+            del self.placed_by_query[agent_id]
+            self.ready.discard(agent_id)
+            self.gate.forget(agent_id)
+            self.engine.withdraw(agent_id)
+            log.info(
+                "agent %s asked for world info but never joined within %g s: its body is withdrawn",
+                agent_id,
+                grace,
+            )
+        # Room again for the live agents that found none; the info once for all of it (the
+        # joins refresh it themselves).
+        self.unplaced -= {a for a in sorted(self.unplaced) if self._join(a)}
+        self._refresh_info()
 
     def poll(self) -> None:
         self.apply_membership()
