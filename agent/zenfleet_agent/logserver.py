@@ -9,10 +9,9 @@ key queried, so Zenoh's default consolidation keeps only the last of them: the b
 enough that a query up to the default limit of records up to ~4 KiB each (a 16-sensor
 ``sensors`` record is ~280 bytes) is one reply, so a plain ``get`` loses nothing there, and a
 larger one still pages correctly on ``next``. A reply holds at most ``CHUNK_RECORDS`` records,
-what the chunk's decoder takes. Only committed records are ever
-served. ``since`` defaults to 0, ``limit`` to ``DEFAULT_LIMIT`` (at most
-``MAX_LIMIT``); a bad parameter gets a ``reply_err`` carrying a ``CommandReply`` with
-``ok: false``, ``verb: "log"`` and the reason.
+what the chunk's decoder takes. Only committed records are ever served. ``since`` defaults
+to 0, ``limit`` to ``DEFAULT_LIMIT`` (at most ``MAX_LIMIT``); a bad parameter gets a
+``reply_err`` carrying a ``CommandReply`` with ``ok: false``, ``verb: "log"`` and the reason.
 """
 
 from __future__ import annotations
@@ -76,7 +75,7 @@ def chunked(
     current: list[LogRecord] = []
     size = 0
     for record in records:
-        n = len(record.encode())
+        n = record.packed_size()
         if current and (size + n > budget_bytes or len(current) == max_records):
             chunks.append(tuple(current))
             current, size = [], 0

@@ -451,6 +451,10 @@ class _Record(_Message):
             "data": self.data,
         }
 
+    def packed_size(self) -> int:
+        """Bytes this record takes inside a message carrying it (a LogChunk's ``records``)."""
+        return len(_v.pack(self._to_wire(), self._KIND))
+
     @classmethod
     def _from_wire(cls, r: Reader) -> Self:
         return cls(

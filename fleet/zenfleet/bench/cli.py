@@ -91,10 +91,7 @@ def build_parser() -> OneLineParser:
         help="run each case over real processes (router, world --lockstep, one per agent); "
         "reproduces the in-process run bit for bit",
     )
-    # DESIGN §6: every process takes the bus flags. They set the bus of --distributed's
-    # processes (with --connect: that router instead of one of its own); the in-process bench
-    # opens no session.
-    add_bus_arguments(parser)
+    add_bus_arguments(parser)  # DESIGN §6: every process takes them (the epilog says how)
     return parser
 
 

@@ -49,11 +49,11 @@ def record(seq: int, payload: str = "") -> LogRecord:
 
 def test_chunks_keep_every_record_in_order_within_the_budget() -> None:
     records = [record(i, "x" * (i % 7) * 10) for i in range(50)]
-    budget = 5 * len(records[0].encode())
+    budget = 5 * records[0].packed_size()
     chunks = chunked(records, budget)
     assert len(chunks) > 1
     assert [r for chunk in chunks for r in chunk] == records
-    assert all(sum(len(r.encode()) for r in chunk) <= budget for chunk in chunks)
+    assert all(sum(r.packed_size() for r in chunk) <= budget for chunk in chunks)
 
 
 def test_an_empty_page_is_one_empty_chunk_and_a_large_record_goes_alone() -> None:
@@ -100,9 +100,9 @@ def test_chunking_is_lossless_and_bounded(sizes: list[int], budget: int, most: i
     chunks = chunked(records, budget, most)
     assert [r for chunk in chunks for r in chunk] == records
     for chunk in chunks:
-        total = sum(len(r.encode()) for r in chunk)
+        total = sum(r.packed_size() for r in chunk)
         assert (total <= budget or len(chunk) == 1) and len(chunk) <= most
     # Greedy: no chunk could have taken the next chunk's first record.
     for a, b in itertools.pairwise(chunks):
-        fuller = sum(len(r.encode()) for r in a) + len(b[0].encode()) > budget
+        fuller = sum(r.packed_size() for r in a) + b[0].packed_size() > budget
         assert fuller or len(a) == most
