@@ -176,10 +176,7 @@ def _report(result: CommandResult, args: argparse.Namespace, extra: dict[str, An
 
 
 def _agent_verb(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
-    try:
-        request = parse_agent_command(args.verb, args.words)
-    except GrammarError as exc:
-        raise UsageError(str(exc)) from None
+    request = args.request
     result = client.command(
         request.target, request.command.verb, request.command.args, timeout_s=args.ack_timeout
     )
@@ -253,7 +250,7 @@ def _world(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> in
 
 
 def _logs(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
-    agent_id = _agent_id(args.agent)
+    agent_id = args.agent
     since = args.since
     while True:
         for page in client.iter_log(agent_id, since=since, timeout_s=max(args.ack_timeout, 5.0)):
@@ -277,12 +274,7 @@ def _agent_id(text: str) -> str:
 
 
 def _collect(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
-    if args.chunk > MAX_CHUNK:
-        raise UsageError(f"--chunk {args.chunk:g}: an agent answers at most {MAX_CHUNK} per query")
-    try:
-        targets = [parse_target(t) for t in args.targets]
-    except TargetError as exc:
-        raise UsageError(str(exc)) from None
+    targets: list[Target] = args.targets
     try:
         store = LogStore(args.out)  # a bad --out is bad input, found before any query
     except StoreError as exc:
@@ -334,6 +326,27 @@ def _console(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> i
     return EXIT_OK
 
 
+def _check(args: argparse.Namespace) -> None:
+    """Parse what a verb's words mean into ``args`` (UsageError naming what is wrong), so that
+    bad input is found before the router is reached: exit 2 with or without a router."""
+    if args.verb == "goto" or args.verb in ONE_SHOT_AGENT_VERBS:
+        try:
+            args.request = parse_agent_command(args.verb, args.words)
+        except GrammarError as exc:
+            raise UsageError(str(exc)) from None
+    elif args.verb == "logs":
+        args.agent = _agent_id(args.agent)
+    elif args.verb == "collect":
+        if args.chunk > MAX_CHUNK:
+            raise UsageError(
+                f"--chunk {args.chunk:g}: an agent answers at most {MAX_CHUNK} per query"
+            )
+        try:
+            args.targets = [parse_target(t) for t in args.targets]
+        except TargetError as exc:
+            raise UsageError(str(exc)) from None
+
+
 Verb = Callable[[FleetClient, argparse.Namespace, StopFlag], int]
 _VERBS: Final[dict[str, Verb]] = {
     "fleet": _fleet,
@@ -358,6 +371,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             name = validate_agent_id(args.name) if args.name is not None else None
             options = BusOptions.from_args(args)
+            _check(args)
             with stop_on_signals(StopFlag()) as stop:
                 if args.verb is None and not (sys.stdin.isatty() and sys.stdout.isatty()):
                     raise UsageError(

@@ -163,3 +163,23 @@ def test_out_of_range_flags_are_one_line_usage_errors(argv: tuple[str, ...], exp
     result = zenfleet(*argv, timeout_s=60)
     assert result.returncode == 2, result.stderr
     assert expected in _one_line_error(result.stderr)
+
+
+@pytest.mark.parametrize(
+    ("words", "expected"),
+    [
+        (("goto", "a1", "x", "1"), "bad number 'x' for X"),
+        (("enable", "a1", "flying"), "enable.layer: expected one of drive, dtg, oa"),
+        (("logs", "a/b"), "invalid agent id 'a/b'"),
+        (("collect", "--chunk", "200000"), "--chunk 200000: an agent answers at most"),
+        (("collect", "a/b"), "invalid target"),
+    ],
+    ids=["goto-number", "enable-layer", "logs-id", "collect-chunk", "collect-target"],
+)
+def test_operator_input_errors_come_before_the_router(
+    words: tuple[str, ...], expected: str
+) -> None:
+    # No router listens there: bad input is still bad input (exit 2), found before connecting.
+    result = zenfleet("operator", *words, "--connect", f"tcp/127.0.0.1:{free_port()}")
+    assert result.returncode == 2, result.stderr
+    assert expected in _one_line_error(result.stderr)
