@@ -254,10 +254,10 @@ class FleetClient:
             self._fold_liveliness()
             alive_updates = list(self._alive_updates)
             self._alive_updates.clear()
-        for update in alive_updates:
-            self.view.on_alive(update.agent_id, update.alive)
-            updates.append(update)
         now = self._clock()
+        for update in alive_updates:
+            self.view.on_alive(update.agent_id, update.alive, now)
+            updates.append(update)
         for payload in self._states.drain():
             try:
                 state = AgentState.decode(payload)
@@ -357,8 +357,9 @@ class FleetClient:
         """The live agents, each with its latest state if one arrives within ``timeout_s``."""
         deadline = self._clock() + timeout_s
         ids = self.alive_ids(timeout_s=timeout_s)
+        seen = self._clock()
         for agent_id in ids:
-            self.view.on_alive(agent_id, True)
+            self.view.on_alive(agent_id, True, seen)
         while self._clock() < deadline:
             self.poll()
             if all(self.view.agents[a].state is not None for a in ids):

@@ -8,23 +8,39 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Final
 
 from zenfleet_protocol.messages import AgentState
+
+#: An agent publishes its state at least every 0.1 s (its heartbeat, even without a world):
+#: one alive but unheard for ten periods is stuck (a frozen or wedged loop keeps its
+#: liveliness token until its session's lease runs out, or for good).
+SILENT_AFTER_S: Final = 1.0
 
 
 @dataclass(frozen=True, slots=True)
 class AgentView:
     """One agent as the operator sees it: ``alive`` (its liveliness token exists), its newest
-    ``state`` (None until one arrived) and when that was heard (``heard_s``, operator clock)."""
+    ``state`` (None until one arrived), when that was heard (``heard_s``) and when the agent
+    was first seen (``seen_s``; both operator clock)."""
 
     id: str
     alive: bool
     state: AgentState | None = None
     heard_s: float | None = None
+    seen_s: float | None = None
 
     def since_heard_s(self, now_s: float) -> float | None:
         return None if self.heard_s is None else max(0.0, now_s - self.heard_s)
+
+    def silent_s(self, now_s: float) -> float | None:
+        """How long an alive agent has not been heard (counted from when its token came, if
+        that is later), once that exceeds :data:`SILENT_AFTER_S`; else None."""
+        times = [t for t in (self.heard_s, self.seen_s) if t is not None]
+        last = max(times, default=None)
+        if not self.alive or last is None or now_s - last <= SILENT_AFTER_S:
+            return None
+        return now_s - last
 
     @property
     def status(self) -> str:
@@ -48,6 +64,7 @@ class AgentView:
             "t": s.t if s else None,
             "wheels_ref": list(s.wheels_ref) if s else None,
             "last_heard_s": round(since, 3) if since is not None else None,
+            "silent": self.silent_s(now_s) is not None,
         }
 
 
@@ -63,19 +80,21 @@ class FleetView:
 
     agents: dict[str, AgentView] = field(default_factory=dict)
 
-    def on_alive(self, agent_id: str, alive: bool) -> None:
+    def on_alive(self, agent_id: str, alive: bool, now_s: float) -> None:
         old = self.agents.get(agent_id)
         if old is None:
-            self.agents[agent_id] = AgentView(agent_id, alive)
+            self.agents[agent_id] = AgentView(agent_id, alive, seen_s=now_s)
         else:
-            self.agents[agent_id] = AgentView(agent_id, alive, old.state, old.heard_s)
+            seen = now_s if alive and not old.alive else old.seen_s  # a restart: seen anew
+            self.agents[agent_id] = AgentView(agent_id, alive, old.state, old.heard_s, seen)
 
     def on_state(self, state: AgentState, now_s: float) -> None:
         old = self.agents.get(state.id)
         # A state is a heartbeat: its sender counts as alive until its token is seen going
         # (a late state after the token went must not revive it; a restart re-declares it).
         alive = True if old is None else old.alive
-        self.agents[state.id] = AgentView(state.id, alive, state, now_s)
+        seen = now_s if old is None else old.seen_s
+        self.agents[state.id] = AgentView(state.id, alive, state, now_s, seen)
 
     def live_ids(self) -> tuple[str, ...]:
         return tuple(sorted(a.id for a in self.agents.values() if a.alive))

@@ -41,9 +41,16 @@ def fleet_row(view: AgentView, now_s: float) -> tuple[str, ...]:
         enables = " ".join(name if on else f"-{name}" for name, on in e.to_dict().items())
         controller = s.controller
     heard = f"{since:.1f} s" if since is not None else "-"
+    silent = view.silent_s(now_s)
+    if not view.alive:
+        status = f"{view.status} (gone)"
+    elif silent is not None:
+        status = f"{view.status} (silent {silent:.0f} s)"
+    else:
+        status = view.status
     return (
         view.id,
-        view.status if view.alive else f"{view.status} (gone)",
+        status,
         pose,
         goal,
         enables,

@@ -15,7 +15,7 @@ from collections.abc import Callable
 import pytest
 
 from fleet_harness import REPO, Fleet
-from operator_harness import client_of, operator, start_fleet
+from operator_harness import client_of, operator, start_agent, start_fleet, wait_alive
 from zenfleet_operator.client import NO_REPLY, FleetClient
 from zenfleet_protocol import keys
 from zenfleet_protocol.messages import AgentState
@@ -288,3 +288,23 @@ def test_logs_prints_and_tails_records(fleet: Fleet) -> None:
         finally:
             if tail.poll() is None:
                 tail.kill()
+
+
+def test_an_alive_agent_that_stops_publishing_is_shown_silent(fleet: Fleet) -> None:
+    start_fleet(fleet, ())
+    agent = start_agent(fleet, "a1")
+    wait_alive(fleet, ("a1",))
+    healthy = _json(operator(fleet, "fleet", "--json"))
+    assert isinstance(healthy, list) and [a["silent"] for a in healthy] == [False]
+    agent.process.send_signal(signal.SIGSTOP)  # a wedged loop: its token stays, its state stops
+    try:
+        frozen = _json(operator(fleet, "fleet", "--json"))
+        assert isinstance(frozen, list) and [(a["id"], a["silent"]) for a in frozen] == [
+            ("a1", True)
+        ]
+        human = operator(fleet, "fleet")
+        assert human.returncode == 0 and "(silent" in human.stdout, human.stdout
+    finally:
+        agent.process.send_signal(signal.SIGCONT)
+    again = _json(operator(fleet, "fleet", "--json"))
+    assert isinstance(again, list) and [a["silent"] for a in again] == [False]

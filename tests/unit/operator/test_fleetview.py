@@ -1,6 +1,7 @@
 from __future__ import annotations
 
-from zenfleet_operator.fleetview import FleetView, distance_to_goal_m
+from zenfleet_operator.fleetview import SILENT_AFTER_S, FleetView, distance_to_goal_m
+from zenfleet_operator.render import fleet_row
 from zenfleet_protocol.messages import AgentState, Arbitration, Enables
 
 
@@ -21,19 +22,19 @@ def state(agent_id: str, status: str = "driving") -> AgentState:
 
 def test_liveliness_and_states_fold_into_views() -> None:
     view = FleetView()
-    view.on_alive("a2", True)
+    view.on_alive("a2", True, 9.0)
     assert view.agents["a2"].status == "joining"
     view.on_state(state("a1"), now_s=10.0)
     assert view.live_ids() == ("a1", "a2")
     a1 = view.agents["a1"]
     assert a1.since_heard_s(12.5) == 2.5
     assert distance_to_goal_m(a1.state) == 5.0  # type: ignore[arg-type]
-    view.on_alive("a1", False)
+    view.on_alive("a1", False, 12.0)
     assert view.live_ids() == ("a2",)
     assert view.agents["a1"].state is not None  # kept, shown as gone
     view.on_state(state("a1"), now_s=11.0)  # a late state does not revive it
     assert view.live_ids() == ("a2",)
-    view.on_alive("a1", True)
+    view.on_alive("a1", True, 13.0)
     assert view.live_ids() == ("a1", "a2")
 
 
@@ -48,3 +49,23 @@ def test_json_object_of_fleet_contract() -> None:
     assert obj["enables"] == {"drive": True, "dtg": True, "oa": False}
     assert obj["controller"] == "paper"
     assert obj["last_heard_s"] == 0.25
+    assert obj["silent"] is False
+
+
+def test_an_alive_agent_unheard_for_ten_heartbeats_is_silent() -> None:
+    view = FleetView()
+    view.on_state(state("a1"), now_s=1.0)
+    view.on_alive("a2", True, 1.0)  # a token, never a state
+    for agent_id in ("a1", "a2"):
+        agent = view.agents[agent_id]
+        assert agent.silent_s(1.0 + SILENT_AFTER_S) is None
+        assert agent.silent_s(4.0) == 3.0
+        assert agent.to_json(4.0)["silent"] is True
+    assert fleet_row(view.agents["a1"], 4.0)[1] == "driving (silent 3 s)"
+    view.on_state(state("a1"), now_s=4.0)  # heard again
+    assert view.agents["a1"].silent_s(4.5) is None
+    view.on_alive("a1", False, 5.0)  # gone is gone, not silent
+    assert view.agents["a1"].silent_s(9.0) is None
+    assert fleet_row(view.agents["a1"], 9.0)[1] == "driving (gone)"
+    view.on_alive("a1", True, 9.0)  # a restart: silent counts from its new token
+    assert view.agents["a1"].silent_s(9.5) is None
