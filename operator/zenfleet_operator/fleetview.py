@@ -104,3 +104,29 @@ class FleetView:
 
     def all(self) -> list[AgentView]:
         return [self.agents[a] for a in sorted(self.agents)]
+
+
+@dataclass(slots=True)
+class SilenceWatch:
+    """Which live agents of ``view`` went silent (:meth:`AgentView.silent_s`), or were heard
+    again, since the last :meth:`changes`; an agent whose token went is dropped unreported."""
+
+    view: FleetView
+    _silent: set[str] = field(default_factory=set)
+
+    def changes(self, now_s: float) -> list[tuple[str, float | None]]:
+        """``(id, seconds silent)`` for each agent gone silent, ``(id, None)`` for each heard
+        again, in id order."""
+        out: list[tuple[str, float | None]] = []
+        for agent in self.view.all():
+            silent = agent.silent_s(now_s)
+            was = agent.id in self._silent
+            if not agent.alive:
+                self._silent.discard(agent.id)
+            elif silent is not None and not was:
+                self._silent.add(agent.id)
+                out.append((agent.id, silent))
+            elif silent is None and was:
+                self._silent.discard(agent.id)
+                out.append((agent.id, None))
+        return out

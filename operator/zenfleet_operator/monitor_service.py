@@ -21,6 +21,7 @@ from typing import Any
 
 import zenoh
 
+from zenfleet_operator.fleetview import FleetView, SilenceWatch
 from zenfleet_operator.monitor import Recorder
 from zenfleet_operator.monitor_model import MapModel, SeriesAssembler, event_line, static_scene
 from zenfleet_protocol import keys
@@ -177,18 +178,22 @@ class _Follower:
         self.info_wanted_since: float | None = clock()
         self.last_tick, self.last_t = 0, 0.0
         self.goals_logged = -1
+        self.fleet = FleetView()
+        self.silence = SilenceWatch(self.fleet)
 
     def note(self, text: str, level: str = "INFO") -> None:
-        """A line in ``events/monitor`` (and the process log)."""
+        """A line in ``events/monitor`` (and the process log: a WARN one at warning level, so
+        it shows at the default ``--log-level``)."""
         self.recorder.log_event(self.last_tick, self.last_t, "monitor", text, level)
-        log.info("%s", text)
+        log.log(logging.WARNING if level == "WARN" else logging.INFO, "%s", text)
 
     def turn(self, now: float) -> None:
         """Everything that arrived since the last turn, in dependency order."""
         self.world_liveliness(now)
         self.world_info()
-        self.membership()
+        self.membership(now)
         self.agent_states(now)
+        self.silences(now)
         self.agent_events()
         self.sensor_packets()
         self.world_states()
@@ -234,7 +239,7 @@ class _Follower:
                 f"world {info.name!r}: {len(info.agents)} slots, {info.mode}, dt={info.dt:g} s"
             )
 
-    def membership(self) -> None:
+    def membership(self, now: float) -> None:
         for key, kind in self.feeds.agents_alive.drain():
             try:
                 agent_id = keys.parse_alive_agent(key)
@@ -242,7 +247,17 @@ class _Follower:
                 self.rejected.report("liveliness token", key, exc)
                 continue
             joined = kind == zenoh.SampleKind.PUT
+            self.fleet.on_alive(agent_id, joined, now)
             self.note(f"{agent_id} {'joined' if joined else 'left'}", "INFO" if joined else "WARN")
+
+    def silences(self, now: float) -> None:
+        """A note when a live agent stops being heard (a frozen or wedged process keeps its
+        liveliness token) and when it is heard again."""
+        for agent_id, silent_s in self.silence.changes(now):
+            if silent_s is None:
+                self.note(f"{agent_id} heard again")
+            else:
+                self.note(f"{agent_id} silent: alive, but no state for {silent_s:.1f} s", "WARN")
 
     def agent_states(self, now: float) -> None:
         for _arrived, key, payload in self.feeds.states.drain():
@@ -256,6 +271,7 @@ class _Follower:
                 continue
             self.model.on_agent_state(state)
             self.series.push(state, now)
+            self.fleet.on_state(state, now)
 
     def agent_events(self) -> None:
         for _arrived, key, payload in self.feeds.events.drain():

@@ -8,6 +8,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import signal
 import subprocess
 import sys
 import uuid
@@ -187,6 +188,32 @@ def test_monitor_follows_a_world_restart(fleet: Fleet) -> None:
     assert any(b < a for a, b in itertools.pairwise(in_order))  # ticks started over
     assert 0 in in_order  # the new world from its first tick
     assert_scene_is_static(rec)
+
+
+def test_monitor_notes_an_agent_that_goes_silent_and_is_heard_again(fleet: Fleet) -> None:
+    fleet.start_router()
+    probe = fleet.open_probe()
+    ticks = world_ticks(probe)
+    rrd = fleet.tmp / "silent.rrd"
+    fleet.start_world("default")
+    agents = {agent_id: fleet.start_agent(agent_id) for agent_id in sorted(IDS)}
+    # INFO: "heard again" is an INFO note (the WARN "silent" one shows at the default level).
+    monitor = start_monitor(fleet, "monitor", "--save", str(rrd), "--log-level", "INFO")
+    wait_line(monitor, READY)
+    ticks(20)
+    frozen = sorted(IDS)[0]
+    agents[frozen].process.send_signal(signal.SIGSTOP)  # its token stays, its states stop
+    try:
+        wait_line(monitor, f"{frozen} silent: alive, but no state for")
+    finally:
+        agents[frozen].process.send_signal(signal.SIGCONT)
+    wait_line(monitor, f"{frozen} heard again")
+    assert stop_child(monitor) == 0
+    notes = read_rrd(rrd).flat("/events/monitor", "TextLog:text")
+    changes = [n for n in notes if n.startswith(f"{frozen} ") and ("silent" in n or "heard" in n)]
+    assert len(changes) == 2, changes  # each change noted once
+    assert changes[0].startswith(f"{frozen} silent: alive, but no state for ")
+    assert changes[1] == f"{frozen} heard again"
 
 
 def test_monitor_survives_garbage_on_every_key_it_reads(fleet: Fleet) -> None:

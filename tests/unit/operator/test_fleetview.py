@@ -1,6 +1,11 @@
 from __future__ import annotations
 
-from zenfleet_operator.fleetview import SILENT_AFTER_S, FleetView, distance_to_goal_m
+from zenfleet_operator.fleetview import (
+    SILENT_AFTER_S,
+    FleetView,
+    SilenceWatch,
+    distance_to_goal_m,
+)
 from zenfleet_operator.render import fleet_row
 from zenfleet_protocol.messages import AgentState, Arbitration, Enables
 
@@ -69,3 +74,22 @@ def test_an_alive_agent_unheard_for_ten_heartbeats_is_silent() -> None:
     assert fleet_row(view.agents["a1"], 9.0)[1] == "driving (gone)"
     view.on_alive("a1", True, 9.0)  # a restart: silent counts from its new token
     assert view.agents["a1"].silent_s(9.5) is None
+
+
+def test_the_silence_watch_reports_each_change_once() -> None:
+    view = FleetView()
+    watch = SilenceWatch(view)
+    view.on_state(state("a1"), now_s=0.0)
+    view.on_state(state("a2"), now_s=0.0)
+    assert watch.changes(0.5) == []
+    view.on_state(state("a2"), now_s=1.5)
+    assert watch.changes(2.0) == [("a1", 2.0)]
+    assert watch.changes(2.5) == []  # once
+    view.on_state(state("a1"), now_s=3.0)
+    view.on_state(state("a2"), now_s=3.0)
+    assert watch.changes(3.0) == [("a1", None)]
+    assert watch.changes(5.0) == [("a1", 2.0), ("a2", 2.0)]
+    view.on_alive("a2", False, 5.5)  # gone: dropped, not "heard again"
+    assert watch.changes(6.0) == []
+    view.on_alive("a2", True, 6.0)
+    assert watch.changes(6.5) == []
