@@ -19,6 +19,7 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import zenoh
 from rich.console import Console
@@ -49,7 +50,7 @@ from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
 
 PROG = "zenfleet up"
 #: The summary's ``outcome`` of a run that ended at its goals (see also :func:`_timed_out`).
-GOALS_REACHED = "every agent reached its goal"
+GOALS_REACHED = "every goal reached"
 RERUN_MODES = ("save", "serve", "spawn", "off")
 MONITOR_NAME = "up"
 # The Rerun viewer installed next to this Python (the rerun-sdk wheel ships it).
@@ -105,7 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--require-success",
         action="store_true",
-        help="exit 1 unless every agent reached its goal without contact (by default a run "
+        help="exit 1 unless every agent with a goal reached it and no agent touched anything "
+        "(by default a run "
         "that ends at its goals or at --duration exits 0, DESIGN §6)",
     )
     parser.add_argument(
@@ -195,7 +197,9 @@ class _Watch:
     def __init__(self, session: zenoh.Session) -> None:
         self.alive: Inbox[tuple[str, zenoh.SampleKind]] = Inbox(4096)
         self.states: Inbox[bytes] = Inbox(8192)
-        self.world: Inbox[bytes] = Inbox(256)
+        # Deep: every world state folds into the summary's paths and contacts (a lockstep
+        # world ticks as fast as its agents answer).
+        self.world: Inbox[bytes] = Inbox(8192)
         self._subs = [
             session.liveliness().declare_subscriber(
                 f"{keys.ROOT}/alive/**",
@@ -308,7 +312,8 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         str(Path(args.scenario).resolve()) if Path(args.scenario).is_file() else args.scenario
     )
     progress = FleetProgress.for_goals(
-        {a.id: a.goal for a in plan.scenario.agents if a.id in plan.agent_ids}
+        {a.id: a.goal for a in plan.scenario.agents if a.id in plan.agent_ids},
+        end_t_s=plan.duration_s,
     )
     outcome = "interrupted"
     failure: str | None = None
@@ -365,7 +370,9 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
     summary = progress.summary() | {"outcome": outcome, "scenario": plan.scenario.name}
     (plan.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     console.print(_table(progress, plan))
-    console.print(f"{PROG}: {outcome}; summary in {plan.out / 'summary.json'}")
+    console.print(
+        f"{PROG}: {outcome} ({_verdict(summary)}); summary in {plan.out / 'summary.json'}"
+    )
     if recording is not None:
         console.print(
             f"{PROG}: recording in {recording}; replay it with: {_RERUN} {recording}",
@@ -380,6 +387,25 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
     if not ended or (args.require_success and not summary["success"]):
         return EXIT_FAILURE
     return EXIT_OK
+
+
+def _verdict(summary: dict[str, Any]) -> str:
+    """``success``, or what kept the run from being one (goals missed, agents touching)."""
+    if summary["success"]:
+        return "success"
+    missed = [a["id"] for a in summary["agents"] if a["goal"] is not None and a["time_s"] is None]
+    touched = [a["id"] for a in summary["agents"] if a["contacts"]]
+    why = []
+    if missed:
+        why.append(f"goal not reached: {_ids(missed)}")
+    if touched:
+        why.append(f"contacts: {_ids(touched)}")
+    return "not a success: " + "; ".join(why)
+
+
+def _ids(ids: list[str], most: int = 8) -> str:
+    more = f" and {len(ids) - most} more" if len(ids) > most else ""
+    return ", ".join(ids[:most]) + more
 
 
 def _timed_out(duration_s: float) -> str:
@@ -410,9 +436,11 @@ def _follow(
                 return f"stopped: {stop.reason}"
             _check_children(group)
             watch.states.wait(0.1)
+            # The world's stream first: every state sent before a world state drained here is
+            # then drained too (progress.py folds a world tick once the states of it are in).
             for payload in watch.world.drain():
                 try:
-                    progress.on_world_state(WorldState.decode(payload))
+                    progress.on_world_state(WorldState.decode(payload), time.monotonic())
                 except ProtocolError:
                     continue
                 last_world_s = time.monotonic()
@@ -421,6 +449,7 @@ def _follow(
                     progress.on_agent_state(AgentState.decode(payload))
                 except ProtocolError:
                     continue
+            progress.advance(time.monotonic())
             if live_display is not None:
                 live_display.update(_table(progress, plan), refresh=True)
             else:
@@ -428,9 +457,9 @@ def _follow(
                     if last_status.get(p.agent_id) != p.status:
                         last_status[p.agent_id] = p.status
                         console.print(f"t={progress.t_s:7.2f} s  {p.agent_id}: {p.status}")
-            if progress.all_arrived:
+            if progress.ended == "goals":
                 return GOALS_REACHED
-            if progress.t_s >= plan.duration_s:
+            if progress.ended == "duration":
                 return _timed_out(plan.duration_s)
             if time.monotonic() - last_world_s > WORLD_SILENCE_TIMEOUT_S:
                 raise RuntimeFailure(f"no world state for {WORLD_SILENCE_TIMEOUT_S:.0f} s")

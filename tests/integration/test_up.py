@@ -29,7 +29,8 @@ def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
     for agent in summary["agents"]:
         assert agent["status"] == "arrived" and agent["contacts"] == 0
         assert agent["time_s"] > 0 and agent["path_m"] > 0
-    assert summary["outcome"] == "every agent reached its goal"
+    assert summary["outcome"] == "every goal reached"
+    assert "every goal reached (success)" in result.stdout
     for agent_id in ids:
         assert agent_id in result.stdout
         assert (out / "logs" / f"agent-{agent_id}.log").is_file()
@@ -131,12 +132,27 @@ def test_up_lockstep_runs_are_identical(tmp_path: Path) -> None:
         assert (out / "memory" / "a1.sqlite").is_file()
         summaries.append(summary)
     first, second = summaries
-    # What the agents report is reproducible to the bit in lockstep; the launcher's own view
-    # (path length from the world states it happened to receive) only approximately.
-    exact = ("id", "status", "pose", "goal", "time_s", "contacts", "success")
-    for a, b in zip(first["agents"], second["agents"], strict=True):
-        assert {k: a[k] for k in exact} == {k: b[k] for k in exact}
-        assert a["path_m"] == pytest.approx(b["path_m"], rel=1e-2)
+    # The whole summary, to the bit: the end tick, every pose, path and time (the launcher
+    # folds a world tick only once the agents' states of it are in, zenfleet.progress).
+    assert first == second
+
+
+def test_up_ends_at_the_goals_when_an_agent_has_none(tmp_path: Path) -> None:
+    scenario = tmp_path / "idle.toml"
+    scenario.write_text(
+        'name = "idle"\n[world]\nsize = [4.0, 4.0]\nduration = 60.0\n'
+        '[[agents]]\nid = "a1"\nstart = [1.0, 1.0, 0.0]\ngoal = [3.0, 1.0]\n'
+        '[[agents]]\nid = "idle"\nstart = [1.0, 3.0, 0.0]\n'
+    )
+    out = tmp_path / "run"
+    result = run_up(out, "--scenario", str(scenario), "--lockstep", "--rerun", "off")
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "every goal reached" and summary["t_s"] < 30
+    assert summary["success"] is True
+    agents = {a["id"]: a for a in summary["agents"]}
+    assert agents["a1"]["status"] == "arrived" and agents["a1"]["success"] is True
+    assert agents["idle"]["goal"] is None and agents["idle"]["success"] is True
 
 
 def test_up_lockstep_needs_every_slot() -> None:
