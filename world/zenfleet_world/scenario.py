@@ -916,8 +916,12 @@ def _on_mover_path(p: tuple[float, float], radius_m: float, mover: MoverSpec) ->
     return any(_segment_distance(p, a, b) < reach for a, b in _mover_segments(mover))
 
 
-def parse_scenario(text: str, *, source: str) -> Scenario:
-    """Parse and validate a scenario from TOML text; ``source`` prefixes every error message."""
+def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenario:
+    """Parse and validate a scenario from TOML text; ``source`` prefixes every error message.
+
+    ``seed`` (>= 0), when given, replaces the file's ``seed`` for every draw it makes: random
+    groups' placements here, and the run's sensor noise (``Scenario.seed``).
+    """
     p = _Parser(source)
     try:
         doc = tomllib.loads(text)
@@ -938,7 +942,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
             "description",
             f"expected at most {limits.MAX_TEXT_LEN} characters, got {len(description)}",
         )
-    seed = p.integer(doc.get("seed", 0), "seed", 0)
+    seed = p.integer(doc.get("seed", 0) if seed is None else seed, "seed", 0)
     p.seed = seed
     world = p.world(doc)
     p.dt_s = world.dt_s
@@ -1117,12 +1121,13 @@ def builtin_scenarios() -> list[tuple[str, str]]:
     ]
 
 
-def _parse_builtin(name: str, entry: Traversable) -> Scenario:
-    return parse_scenario(entry.read_text(encoding="utf-8"), source=f"{name}.toml")
+def _parse_builtin(name: str, entry: Traversable, seed: int | None = None) -> Scenario:
+    return parse_scenario(entry.read_text(encoding="utf-8"), source=f"{name}.toml", seed=seed)
 
 
-def load_scenario(ref: str) -> Scenario:
-    """Load a built-in scenario by name, or a scenario file by path.
+def load_scenario(ref: str, *, seed: int | None = None) -> Scenario:
+    """Load a built-in scenario by name, or a scenario file by path (``seed``: see
+    :func:`parse_scenario`).
 
     A ref with a path separator or a ``.toml`` suffix, or naming an existing file, is a path;
     otherwise it must be a built-in name.
@@ -1130,7 +1135,7 @@ def load_scenario(ref: str) -> Scenario:
     builtins = _builtin_files()
     looks_like_path = ref.endswith(".toml") or "/" in ref or "\\" in ref
     if not looks_like_path and ref in builtins:
-        return _parse_builtin(ref, builtins[ref])
+        return _parse_builtin(ref, builtins[ref], seed)
     path = Path(ref)
     if not looks_like_path and not path.is_file():
         names = ", ".join(sorted(builtins)) or "none"
@@ -1149,4 +1154,4 @@ def load_scenario(ref: str) -> Scenario:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{ref}: invalid TOML: not UTF-8 text ({exc.reason})") from None
-    return parse_scenario(text, source=ref)
+    return parse_scenario(text, source=ref, seed=seed)

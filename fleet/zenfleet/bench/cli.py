@@ -80,7 +80,11 @@ def build_parser() -> OneLineParser:
         help=f"controller ({', '.join(controller_names())}); repeatable (default paper)",
     )
     parser.add_argument(
-        "--seeds", type=positive(int), default=1, metavar="N", help="seeds 0..N-1 (default 1)"
+        "--seeds",
+        type=positive(int),
+        default=1,
+        metavar="N",
+        help="N seeds from the first: a scenario file's own seed, 0 for a family (default 1)",
     )
     parser.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
     parser.add_argument("--plots", type=Path, metavar="DIR", help="draw figures into DIR")
@@ -162,7 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for case in cases:
             for controller in controllers:
                 collected: list[AgentMetrics] = []
-                for seed in range(args.seeds):
+                for seed in range(case.first_seed, case.first_seed + args.seeds):
                     try:
                         scenario = case.make(seed)
                     except ScenarioError as exc:
@@ -192,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                             f"({time.perf_counter() - started:.1f} s)",
                             flush=True,
                         )
-                    if args.plots is not None and seed == 0:
+                    if args.plots is not None and seed == case.first_seed:
                         from zenfleet.bench.plots import plot_run
 
                         plot_run(result, args.plots / f"{case.label}-{controller}.png")

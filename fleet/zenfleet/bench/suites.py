@@ -3,13 +3,14 @@
 Suites: ``paper`` (the paper's two experiments, scenarios/paper-*.toml), one suite per family
 of :mod:`zenfleet.bench.families` (``gap``, ``corridor``, …), ``families`` (all of them),
 ``quick`` (the paper scenarios and one case of a few families, for a fast look), ``all``.
-A scenario *file* becomes a case whose seed replaces ``Scenario.seed`` (it only changes the
-sensor-noise draws); a family's seed also generates its scene.
+A case's seeds start at ``first_seed``: a scenario file's own ``seed`` (so a bench of a file
+runs first what ``up`` and ``world`` run), 0 for a family. A file's case loads the file anew for
+each seed, which replaces the file's for every draw (random groups' placements, sensor noise);
+a family's seed generates its scene.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -23,16 +24,22 @@ QUICK_FAMILIES = ("gap", "corridor", "wall", "goalnear", "clutter", "crossing", 
 
 @dataclass(frozen=True)
 class Case:
-    """One bench case: ``make(seed)`` builds its scenario for that seed."""
+    """One bench case: ``make(seed)`` builds its scenario for that seed; ``--seeds N`` runs
+    ``first_seed`` .. ``first_seed + N - 1``."""
 
     label: str
     make: Callable[[int], Scenario]
+    first_seed: int = 0
 
 
 def scenario_case(ref: str) -> Case:
     """A case from a built-in scenario name or a scenario file (ScenarioError if bad)."""
     base = wire_checked(load_scenario(ref))
-    return Case(base.name, lambda seed: dataclasses.replace(base, seed=seed))
+
+    def make(seed: int) -> Scenario:
+        return base if seed == base.seed else wire_checked(load_scenario(ref, seed=seed))
+
+    return Case(base.name, make, base.seed)
 
 
 def family_case(name: str) -> Case:

@@ -10,10 +10,10 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from zenfleet.bench.cli import main
-from zenfleet.bench.suites import suite_names
+from zenfleet.bench.suites import scenario_case, suite_names
 from zenfleet.cli import VERBS
 from zenfleet_agent.controllers import controller_names
-from zenfleet_world.scenario import builtin_scenarios
+from zenfleet_world.scenario import builtin_scenarios, load_scenario
 
 
 def run(argv: list[str]) -> int:
@@ -72,6 +72,35 @@ def test_json_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert all(p.read_bytes()[:4] == b"\x89PNG" for p in plots.iterdir())
     summary = capsys.readouterr().out
     assert "goalnear" in summary and "success" in summary
+
+
+SEEDED = """
+name = "seeded"
+seed = 42
+[world]
+size = [6.0, 6.0]
+duration = 1.0
+[[groups]]
+pattern = "random"
+count = 3
+prefix = "r"
+"""
+
+
+def test_a_scenario_file_is_run_from_its_own_seed(tmp_path: Path) -> None:
+    # The file's seed first (what `up` and `world` run), then the next ones; each seed draws
+    # the random group anew (and the sensor noise), as the file's own seed does.
+    path = tmp_path / "seeded.toml"
+    path.write_text(SEEDED)
+    out = tmp_path / "bench.json"
+    assert main(["--scenario", str(path), "--seeds", "2", "--json", str(out), "--quiet"]) == 0
+    assert [r["seed"] for r in json.loads(out.read_text())["runs"]] == [42, 43]
+    case = scenario_case(str(path))
+    assert case.first_seed == 42
+    first, second = case.make(42), case.make(43)
+    assert first == load_scenario(str(path)) and second.seed == 43
+    assert second == load_scenario(str(path), seed=43)
+    assert [a.start for a in first.agents] != [a.start for a in second.agents]
 
 
 @pytest.mark.parametrize(
