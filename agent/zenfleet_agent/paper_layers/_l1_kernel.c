@@ -723,10 +723,14 @@ static double py_atan2(double y, double x) {
     return atan2(y, x);
 }
 
-/* l0_motion.lyapunov_step; the caller has checked dt != 0. */
+/* l0_motion.lyapunov_step (dt·D at most 1); the caller has checked dt != 0. */
 static inline double lyapunov(double u_prev, double sigma, double sigma_prev, double gain,
                               double dt, double plant_gain) {
-    return u_prev + (plant_gain / dt) * ((1.0 + dt * gain) * sigma - sigma_prev);
+    double rate = dt * gain;
+    if (rate > 1.0) {
+        rate = 1.0;
+    }
+    return u_prev + (plant_gain / dt) * ((1.0 + rate) * sigma - sigma_prev);
 }
 
 /* l1_avoidance.limit_norm; -1 with an exception set if hypot fails. */

@@ -91,9 +91,12 @@ def lyapunov_step(
     """The discrete controller of eq. 9 (and of eq. 16, 23), from σ_i(σ̇_i + D_i σ_i) = 0.
 
     ``u^k = u^(k-1) + (plant_gain/dt)((1 + dt·D) σ^k − σ^(k-1))``. For a plant
-    ``σ^(k+1) = σ^k − (dt/plant_gain) u^k`` it gives ``σ^(k+1) = (1 − dt·D) σ^k``.
+    ``σ^(k+1) = σ^k − (dt/plant_gain) u^k`` it gives ``σ^(k+1) = (1 − dt·D) σ^k``. dt·D is
+    taken at most 1 (deadbeat): beyond, σ would change sign every tick, and beyond 2 grow
+    (D = 8/s: any dt over 0.125 s; every shipped scenario has 0.05 s, dt·D = 0.4).
     """
-    return u_prev + (plant_gain / dt_s) * ((1.0 + dt_s * gain_per_s) * sigma - sigma_prev)
+    rate = min(dt_s * gain_per_s, 1.0)
+    return u_prev + (plant_gain / dt_s) * ((1.0 + rate) * sigma - sigma_prev)
 
 
 def controls_from_wheels(v_right_mps: float, v_left_mps: float) -> tuple[float, float]:

@@ -34,6 +34,19 @@ def test_eq9_drives_sigma_to_zero_at_rate_d(gain: float, plant: float) -> None:
     assert ratios[1:] == pytest.approx([1 - DT * gain] * 9)
 
 
+@pytest.mark.parametrize("dt", [0.125, 0.3, 0.8])
+def test_eq9_is_deadbeat_where_dt_times_d_would_exceed_one(dt: float) -> None:
+    # (1 - dt·D) with D = 8/s: 0 at dt 0.125 s, -1.4 at 0.3 s (it grew), -5.4 at 0.8 s.
+    sigma, sigma_prev, u = 1.0, 1.0, 0.0
+    for _ in range(5):
+        u, sigma_prev = (
+            l0_motion.lyapunov_step(u, sigma, sigma_prev, gain_per_s=8.0, dt_s=dt, plant_gain=L),
+            sigma,
+        )
+        sigma -= (dt / L) * u
+    assert abs(sigma) < 1e-9
+
+
 def test_eq9_without_the_plant_gain_is_unstable_for_the_heading_loop() -> None:
     # The prototype's finding: u2 += (1/dt)(...) instead of (L/dt)(...) diverges (root ~ -2.96).
     sigma, sigma_prev, u = 0.1, 0.1, 0.0

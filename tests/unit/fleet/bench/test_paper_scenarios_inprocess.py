@@ -10,7 +10,7 @@ import pytest
 from zenfleet.bench.metrics import agent_metrics
 from zenfleet.bench.runner import run_in_process
 from zenfleet.bench.suites import scenario_case
-from zenfleet_world.scenario import load_scenario
+from zenfleet_world.scenario import load_scenario, parse_scenario
 
 
 def _no_shortest(*_: object) -> None:
@@ -123,3 +123,16 @@ def test_movers_crossing_the_way_are_given_way_not_run_beside(seed: int) -> None
     # The course given way on is held while it stays clear and nearly as cheap as the best:
     # re-chosen every tick, seed 1's robot weaved (1.01 turn flips per m; held: 0.40).
     assert m.oscillation_per_m <= 0.6, m
+
+
+@pytest.mark.parametrize("dt", [0.05, 0.4, 0.8, 1.0])
+def test_a_coarse_tick_still_reaches_the_goal(dt: float) -> None:
+    # The schema takes dt up to 1 s; eq. 9's dt·D is capped at 1 (l0_motion.lyapunov_step),
+    # without which the robot overshot its goal into the wall at 0.8 s.
+    scenario = parse_scenario(
+        f'name = "coarse"\n[world]\nsize = [10.0, 4.0]\ndt = {dt}\nduration = 60.0\n'
+        '[[agents]]\nid = "a1"\nstart = [1.0, 2.0, 0.0]\ngoal = [9.0, 2.0]\n',
+        source="coarse.toml",
+    )
+    (metrics,) = agent_metrics(run_in_process(scenario, controller="paper"), shortest=_no_shortest)
+    assert metrics.success and metrics.contacts == 0, metrics
