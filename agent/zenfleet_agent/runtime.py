@@ -5,8 +5,9 @@ commands, agent-to-agent messages, watched agents' states and the passage of tim
 with the wheel command, the state (which doubles as the agent's heartbeat), events, the
 Layer-4 records to commit, outgoing messages and, when they changed, the control and
 user-layer snapshots to persist. Safety lives here so it is testable without a network:
-when sensor packets stop for ``sensor_timeout`` the wheels go to 0 and the status becomes
-``no-world``, and the agent recovers by itself when packets return.
+when sensor packets stop for ``sensor_timeout`` (and at least three of the world's tick
+periods) the wheels go to 0 and the status becomes ``no-world``, and the agent recovers by
+itself when packets return.
 
 Per sensor packet: user layers step (lowest first) and their motion requests are combined
 (:func:`zenfleet_agent.layers.combine`); the request's goal overrides the operator's, a hold,
@@ -55,6 +56,9 @@ from zenfleet_protocol.messages import (
 )
 
 DEFAULT_GOAL_TOLERANCE_M = 0.1
+#: Sensors are lost after ``sensor_timeout``, and never before this many of the world's tick
+#: periods (``WorldInfo.period_s``).
+SILENT_PERIODS = 3.0
 
 
 class SlotError(Exception):
@@ -398,12 +402,17 @@ class AgentRuntime:
             },
         )
 
+    @property
+    def sensor_timeout_s(self) -> float:
+        """The silence after which the wheels stop: the ``sensor_timeout`` setting, but never
+        under :data:`SILENT_PERIODS` of the world's tick period (a world ticking every 0.8 s
+        is not lost after 0.5 s)."""
+        period = self._info.period_s if self._info is not None else None
+        return max(self.control.sensor_timeout_s, SILENT_PERIODS * (period or 0.0))
+
     def on_idle(self, now_s: float) -> Outputs:
         """No packet arrived in time: keep the heartbeat, and stop if sensors went silent."""
-        silent = (
-            self._last_packet_s is None
-            or now_s - self._last_packet_s > self.control.sensor_timeout_s
-        )
+        silent = self._last_packet_s is None or now_s - self._last_packet_s > self.sensor_timeout_s
         if silent and self._status != "no-world":
             return self._stop("no-world")
         return self._outputs(self._state(), None)

@@ -505,7 +505,10 @@ class WorldInfo(_Message):
     (0, 10]); ``mode`` one of :data:`MODES`; ``obstacles`` as in the scenario (each with a
     ``type``); ``movers`` as in the scenario; ``fields`` the names sampled into
     ``SensorPacket.fields``; ``defaults`` the scenario's ``body`` and ``sensors`` defaults;
-    ``agents`` every slot by id.
+    ``agents`` every slot by id; ``period_s`` the shortest wall time between two ticks (s, in
+    (0, 1000]; the realtime period, lockstep's lower bound), or None (lockstep as fast as the
+    agents answer, or a world that does not say): an agent never takes its sensors for lost
+    before a few periods have passed.
     """
 
     _KIND: ClassVar[str] = "world.info"
@@ -519,6 +522,7 @@ class WorldInfo(_Message):
     fields: tuple[str, ...] = ()
     defaults: dict[str, Any] = field(default_factory=dict)
     agents: dict[str, SlotInfo] = field(default_factory=dict)
+    period_s: float | None = None
 
     def _to_wire(self) -> dict[str, Any]:
         return {
@@ -526,6 +530,7 @@ class WorldInfo(_Message):
             "size": self.size,
             "dt": self.dt,
             "mode": self.mode,
+            "period_s": self.period_s,
             "obstacles": self.obstacles,
             "movers": self.movers,
             "fields": self.fields,
@@ -551,6 +556,7 @@ class WorldInfo(_Message):
             fields=r.items("fields", _v.text) if r.has("fields") else (),
             defaults=r.free_map("defaults") if r.has("defaults") else {},
             agents=agents,
+            period_s=r.number("period_s", 0.0, 1000.0, lo_open=True) if r.has("period_s") else None,
         )
 
 

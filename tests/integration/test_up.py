@@ -155,6 +155,24 @@ def test_up_ends_at_the_goals_when_an_agent_has_none(tmp_path: Path) -> None:
     assert agents["idle"]["goal"] is None and agents["idle"]["success"] is True
 
 
+def test_up_drives_a_world_with_a_coarse_tick_in_realtime(tmp_path: Path) -> None:
+    # dt = 0.8 s ticks at 1.25 Hz: the agents' sensors are not lost between packets (3
+    # periods, WorldInfo.period_s), the world's watchdog allows two periods, and a command
+    # drives the tick it answers. Before, the robot never moved.
+    scenario = tmp_path / "coarse.toml"
+    scenario.write_text(
+        'name = "coarse"\n[world]\nsize = [5.0, 4.0]\ndt = 0.8\nduration = 40.0\n'
+        '[[agents]]\nid = "a1"\nstart = [1.0, 2.0, 0.0]\ngoal = [4.0, 2.0]\n'
+    )
+    out = tmp_path / "run"
+    result = run_up(out, "--scenario", str(scenario), "--rerun", "off", timeout_s=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "every goal reached", summary
+    (agent,) = summary["agents"]
+    assert agent["success"] is True and agent["path_m"] < 3.5, agent
+
+
 def test_up_lockstep_needs_every_slot() -> None:
     result = zenfleet("up", "--lockstep", "--agents", "2")
     assert result.returncode == 2

@@ -61,16 +61,22 @@ def _slot(agent: AgentSpec) -> SlotInfo:
 
 
 def world_info(
-    scenario: Scenario, *, mode: str, slots: tuple[AgentSpec, ...] | None = None
+    scenario: Scenario,
+    *,
+    mode: str,
+    slots: tuple[AgentSpec, ...] | None = None,
+    period_s: float | None = None,
 ) -> WorldInfo:
     """The ``zenfleet/world/info`` message of ``scenario`` (``slots``: every body, scenario
-    slots and dynamic joiners; default the scenario's agents)."""
+    slots and dynamic joiners; default the scenario's agents; ``period_s``: the shortest wall
+    time between ticks, see :class:`WorldInfo`)."""
     body, sensors = scenario.body, scenario.sensors
     return WorldInfo(
         name=scenario.name,
         size=scenario.world.size_m,
         dt=scenario.world.dt_s,
         mode=mode,
+        period_s=period_s,
         obstacles=tuple(obstacle.to_dict() for obstacle in scenario.obstacles),
         movers=tuple(mover.to_dict() for mover in scenario.movers),
         fields=tuple(spec.name for spec in scenario.fields),

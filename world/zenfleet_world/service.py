@@ -5,8 +5,10 @@ liveliness, wheel commands, ``world/info`` queries and ``world/@ctl/<verb>`` com
 publishes every live agent's sensor packet and ``zenfleet/world/state`` for tick k, and (3)
 integrates k → k+1 with each live agent's command.
 
-- **realtime**: ticks at a fixed rate; a command older than ``command_timeout_s`` counts as
-  wheels 0 (the world-side half of "a robot that loses its commands stops").
+- **realtime**: ticks at a fixed rate; (2) comes at the start of the period and (3) at its
+  end, so a command that answers packet k in time drives tick k; a command older than
+  ``command_timeout_s`` (and than two periods) counts as wheels 0 (the world-side half of "a
+  robot that loses its commands stops").
 - **lockstep**: starts at tick 0 once every scenario slot has joined — its liveliness token
   is up and it asked ``world/info?id=<ID>`` (so it holds the info before its first packet) —
   or fails after ``join_timeout_s`` naming who is missing; then for each tick waits until
@@ -79,6 +81,20 @@ class WorldOptions:
     join_timeout_s: float = 60.0
     join_grace_s: float = 10.0
     max_ticks: int | None = None
+
+    @property
+    def period_s(self) -> float | None:
+        """The shortest wall time between two ticks: the realtime period (20 Hz without a
+        rate), lockstep's 1/rate, or None (lockstep as fast as the agents answer)."""
+        if self.rate_hz:
+            return 1.0 / self.rate_hz
+        return 1.0 / 20.0 if self.mode == "realtime" else None
+
+    @property
+    def watchdog_s(self) -> float:
+        """The realtime watchdog: ``command_timeout_s``, but never under two periods (a
+        command answers the packet of the tick before, so it is a period old when used)."""
+        return max(self.command_timeout_s, 2.0 * (self.period_s or 0.0))
 
 
 @dataclass(slots=True)
@@ -155,7 +171,10 @@ class _World:
 
     def _refresh_info(self) -> None:
         self.info_payload = world_info(
-            self.engine.scenario, mode=self.options.mode, slots=self.engine.slots
+            self.engine.scenario,
+            mode=self.options.mode,
+            slots=self.engine.slots,
+            period_s=self.options.period_s,
         ).encode()
 
     def _reject_other(self, what: str, sender: str, reason: object) -> None:
@@ -358,21 +377,18 @@ class _World:
     # ---- realtime ---------------------------------------------------------------------------
 
     def run_realtime(self) -> None:
-        period_s = 1.0 / (self.options.rate_hz or 20.0)
+        """Each tick: publish tick k, wait out the period while the agents answer it, then
+        integrate k → k + 1 with each live agent's newest command. A command that answers
+        packet k within the period drives tick k, as in lockstep; integrating first and
+        waiting after put a period of latency into every loop (at dt = 0.8 s the robot
+        circled its goal)."""
+        period_s = self.options.period_s or 1.0 / 20.0
+        watchdog_s = self.options.watchdog_s
         next_tick_s = self.clock()
         while not self.done():
             self.poll()
-            now = self.clock()
+            tick = self.engine.tick
             self.publish()
-            if not self.paused:
-                self.step(
-                    {
-                        agent_id: cmd.wheels
-                        for agent_id, cmd in self.commands.items()
-                        if agent_id in self.live
-                        and now - cmd.received_s <= self.options.command_timeout_s
-                    }
-                )
             next_tick_s += period_s
             delay = next_tick_s - self.clock()
             if delay < -period_s:
@@ -380,6 +396,19 @@ class _World:
                 next_tick_s = self.clock()
             elif delay > 0:
                 self.stop.wait(delay)
+            if self.stop.is_set():
+                return
+            self.poll()
+            if self.paused or self.engine.tick != tick:  # paused, or reset: publish afresh
+                continue
+            now = self.clock()
+            self.step(
+                {
+                    agent_id: cmd.wheels
+                    for agent_id, cmd in self.commands.items()
+                    if agent_id in self.live and now - cmd.received_s <= watchdog_s
+                }
+            )
 
     # ---- lockstep ---------------------------------------------------------------------------
 

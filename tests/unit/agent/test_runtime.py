@@ -93,6 +93,20 @@ def test_silent_sensors_stop_the_wheels_then_packets_resume_driving() -> None:
     assert runtime.on_sensors(_packet(2), now_s=2.0).state.status == "driving"
 
 
+def test_a_slow_world_is_not_lost_before_three_of_its_tick_periods() -> None:
+    # dt = 0.8 s ticking at 1.25 Hz: the 0.5 s default would stop the wheels between packets.
+    runtime = _runtime()
+    runtime.on_world_info(dataclasses.replace(_info(), dt=0.8, period_s=0.8))
+    assert runtime.sensor_timeout_s == pytest.approx(2.4)
+    runtime.on_sensors(_packet(1), now_s=1.0)
+    assert runtime.on_idle(1.0 + 0.9).wheels is None  # a packet is merely due: heartbeat
+    assert runtime.on_idle(1.0 + 2.3).wheels is None
+    out = runtime.on_idle(1.0 + 2.5)
+    assert out.state.status == "no-world" and out.wheels is not None
+    runtime.on_world_info(_info())  # a world that does not say: the setting alone
+    assert runtime.sensor_timeout_s == 0.5
+
+
 def test_arrival_is_an_event() -> None:
     runtime = _runtime()
     runtime.on_world_info(_info())

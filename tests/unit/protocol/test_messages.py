@@ -184,6 +184,7 @@ def test_wire_keys_are_the_design_names() -> None:
         "v",
         *("name", "size", "dt", "mode", "obstacles", "movers", "fields", "defaults"),
         "agents",
+        "period_s",  # an extension (DESIGN §4: extend freely, never rename)
     }
     assert set(info["agents"]["a1"]) == {"start", "goal", "enable", "body", "sensors"}
     assert set(info["agents"]["a1"]["body"]) == {"radius", "wheel_base", "max_wheel_speed"}
@@ -232,6 +233,11 @@ def test_fields_with_defaults_may_be_omitted_and_nil_means_absent() -> None:
     assert AgentEvent.decode(pack(raw)).data == {}
     minimal = {"v": 1, "name": "n", "size": [1, 1], "dt": 0.1, "mode": "lockstep"}
     assert WorldInfo.decode(pack(minimal)) == WorldInfo("n", (1.0, 1.0), 0.1, "lockstep")
+    assert WorldInfo.decode(pack(minimal | {"period_s": None})).period_s is None
+    assert WorldInfo.decode(pack(minimal | {"period_s": 0.8})).period_s == 0.8
+    for bad in (0.0, -1.0, 1e4, "fast"):
+        with pytest.raises(ProtocolError, match="period_s"):
+            WorldInfo.decode(pack(minimal | {"period_s": bad}))
 
 
 def test_free_form_lists_stay_lists() -> None:
