@@ -651,8 +651,8 @@ class _Parser:
             )
         skey = f"{key}.sources"
         items = self.array(table["sources"], skey, "an array of tables")
-        if not 1 <= len(items) <= 1024:
-            raise self.error(skey, f"expected 1..1024 sources, got {len(items)}")
+        if len(items) > 1024:  # none: a constant field, its base
+            raise self.error(skey, f"expected at most 1024 sources, got {len(items)}")
         sources = []
         for i, item in enumerate(items):
             k = f"{skey}[{i}]"

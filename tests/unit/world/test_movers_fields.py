@@ -111,6 +111,12 @@ def test_fields_are_sampled_at_each_body() -> None:
     assert readings["b"].fields == {"heat": pytest.approx(3.0 * math.exp(-2.0))}
 
 
+def test_a_field_without_sources_is_its_base_everywhere() -> None:
+    scene = MOVER_SCENE + '[[fields]]\nname = "level"\nbase = 2.5\nsources = []\n'
+    engine = WorldEngine(parse_scenario(scene, source="m.toml"))
+    assert {r.fields["level"] for r in engine.sense().values()} == {2.5}
+
+
 def test_dynamic_joiners_are_placed_free_deterministically_and_sensed() -> None:
     scenario = parse_scenario(MOVER_SCENE, source="m.toml")
     engine = WorldEngine(scenario)

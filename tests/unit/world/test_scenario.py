@@ -357,8 +357,8 @@ def test_obstacle_types_and_to_dict() -> None:
         ),
         (
             'name = "t"',
-            'name = "t"\n[[fields]]\nname = "r"\nsources = []',
-            "my.toml: fields[0].sources: expected 1..1024 sources, got 0",
+            'name = "t"\n[[fields]]\nname = "r"\nsources = [' + "{}, " * 1025 + "]",
+            "my.toml: fields[0].sources: expected at most 1024 sources, got 1025",
         ),
         (
             'name = "t"',
