@@ -32,6 +32,7 @@ from typing import Any, Final
 import numpy as np
 
 from zenfleet_protocol import limits
+from zenfleet_world.polygons import self_crossing
 
 __all__ = [
     "AgentSpec",
@@ -605,6 +606,14 @@ class _Parser:
         points = tuple(self.point(item, f"{pkey}[{i}]") for i, item in enumerate(items))
         if abs(_shoelace_area(points)) <= 1e-12:
             raise self.error(pkey, "polygon has zero area")
+        crossing = self_crossing(points)
+        if crossing is not None:
+            i, j = crossing
+            raise self.error(
+                pkey,
+                f"the polygon crosses itself: its edge from point {i} meets its edge from "
+                f"point {j} (give the outline in order, without loops)",
+            )
         return PolygonObstacle(points=points)
 
     def enable(self, value: object, key: str) -> EnableFlags:

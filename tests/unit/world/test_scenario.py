@@ -357,6 +357,13 @@ def test_obstacle_types_and_to_dict() -> None:
         ),
         (
             'name = "t"',
+            'name = "t"\n[[obstacles]]\ntype = "polygon"\n'
+            "points = [[0.5, 0.5], [2.5, 2.5], [2.5, 0.5], [0.5, 3.5]]",
+            "my.toml: obstacles[0].points: the polygon crosses itself: its edge from point 0 "
+            "meets its edge from point 2",
+        ),
+        (
+            'name = "t"',
             'name = "t"\n[[fields]]\nname = "r"\nsources = [' + "{}, " * 1025 + "]",
             "my.toml: fields[0].sources: expected at most 1024 sources, got 1025",
         ),
