@@ -1036,8 +1036,9 @@ def _check_placement(  # noqa: PLR0917 - internal helper
     warnings: dict[str, None],
 ) -> None:
     """Starts and goals inside the arena and starts clear of each other (else ScenarioError);
-    a start overlapping an obstacle or a mover, and a goal the body cannot stand on for an
-    obstacle, are added to ``warnings`` (one line each).
+    a start overlapping an obstacle or a mover, a goal the body cannot stand on for an
+    obstacle, and two goals too near for both bodies, are added to ``warnings`` (one line
+    each).
 
     ``keys[i]`` names where agent i came from (``agents[3]`` or ``groups[0]``), for messages.
     A start on an obstacle is a warning, not an error: DESIGN.md's own schema example puts one
@@ -1089,6 +1090,16 @@ def _check_placement(  # noqa: PLR0917 - internal helper
                         goal_key,
                         f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} overlaps "
                         f"obstacles[{k}] ({kind}): the body cannot stand there",
+                    )
+                    warnings[str(warning)] = None
+            for other in agents[:i]:
+                if other.goal is not None and math.dist(agent.goal, other.goal) < (
+                    r + other.body.radius_m
+                ):
+                    warning = p.error(
+                        goal_key,
+                        f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} overlaps the goal "
+                        f"of agent {other.id!r}: both bodies cannot stand there at once",
                     )
                     warnings[str(warning)] = None
 

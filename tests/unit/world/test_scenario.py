@@ -531,6 +531,17 @@ def test_a_start_on_an_obstacle_or_a_mover_loads_with_a_warning(
     assert warnings_of(text) == (expected,)
 
 
+def test_goals_too_near_for_both_bodies_load_with_a_warning() -> None:
+    goals = BASE.replace("start = [1.0, 1.0, 0.0]", "start = [1.0, 1.0, 0.0]\ngoal = [8.0, 1.0]")
+    near = '[[agents]]\nid = "a2"\nstart = [1.0, 4.0, 0.0]\ngoal = [8.3, 1.0]\n'
+    assert warnings_of(goals + near) == (
+        "my.toml: agents[1].goal: goal (8.3, 1) of agent 'a2' overlaps the goal of agent 'a1': "
+        "both bodies cannot stand there at once",
+    )
+    apart = near.replace("8.3, 1.0", "8.4, 1.0")  # radii 0.2 + 0.2: they just fit
+    assert warnings_of(goals + apart) == ()
+
+
 def test_a_group_warns_once_per_agent_on_an_obstacle() -> None:
     # Each group re-checks the agents placed before it: a warning is still given once.
     wall = '[[obstacles]]\ntype = "segment"\nstart = [1.1, 0.0]\nend = [1.1, 2.0]\n'
