@@ -7,7 +7,10 @@ state has come (in lockstep the world makes tick k + 1 only from every agent's w
 and each agent sends its state before its wheels), or it has waited ``hold_s``. The run ends
 at the first folded tick at which every goal is reached, or whose time reaches ``end_t_s``;
 poses, paths and contacts are those of that tick, each agent's status its newest as of it.
-So two lockstep runs of one scenario give the same summary.
+So two lockstep runs of one scenario give the same summary. States an agent sends before its
+first sensor packet (``no-world``, tick 0) do not count as its state of a tick. A world whose
+ticks go back (restarted or reset) starts the bookkeeping over: the summary is of the run
+since then, and says how many times that happened (``world_restarts``).
 """
 
 from __future__ import annotations
@@ -19,9 +22,9 @@ from typing import Any
 
 from zenfleet_protocol.messages import AgentState, WorldState
 
-#: An agent's newest states kept to read its status as of the folded tick (a lockstep agent
-#: is at most a tick ahead of the world states folded; realtime ones a few).
-RECENT_STATES = 64
+#: At most this many of an agent's states are kept to read its status as of the folded tick
+#: (those after it, and the newest one up to it: a bound only if folding stalls).
+RECENT_STATES = 65_536
 
 
 @dataclass(slots=True)
@@ -105,6 +108,7 @@ class FleetProgress:
     t_s: float = 0.0
     tick: int = -1
     world_states: int = 0
+    world_restarts: int = 0
     ended: str | None = None
     _pending: deque[tuple[float, WorldState]] = field(default_factory=deque)
     _contact_pairs: set[tuple[str, str]] = field(default_factory=set)
@@ -136,10 +140,25 @@ class FleetProgress:
             progress.arrived_tick, progress.arrived_t_s = state.tick, state.t
 
     def on_world_state(self, world: WorldState, now_s: float) -> None:
-        """Hold ``world`` (received at ``now_s``, any monotonic clock) until it can be folded."""
+        """Hold ``world`` (received at ``now_s``, any monotonic clock) until it can be folded;
+        a tick before the newest one is a restarted world (one repeated is a paused one)."""
         newest = self._pending[-1][1].tick if self._pending else self.tick
-        if world.tick > newest:
-            self._pending.append((now_s, world))
+        if world.tick < newest and self.ended is None:
+            self._restart()
+        elif world.tick == newest:
+            return
+        self._pending.append((now_s, world))
+
+    def _restart(self) -> None:
+        self.world_restarts += 1
+        self.tick, self.t_s = -1, 0.0
+        self._pending.clear()
+        self._contact_pairs.clear()
+        self._last_xy.clear()
+        for p in self.agents.values():
+            p.arrived_tick = p.arrived_t_s = p.pose = None
+            p.contact_ticks, p.path_m = 0, 0.0
+            p._recent.clear()
 
     def advance(self, now_s: float) -> None:
         """Fold every held world state that can be folded, in tick order, until the run ends."""
@@ -156,7 +175,11 @@ class FleetProgress:
                 self.ended = "duration"
 
     def _states_reached(self, tick: int) -> bool:
-        heard = [p.state.tick for p in self.agents.values() if p.state is not None]
+        heard = [
+            p.state.tick
+            for p in self.agents.values()
+            if p.state is not None and p.state.status != "no-world"
+        ]
         return bool(heard) and min(heard) >= tick
 
     def _goals_reached(self, tick: int) -> bool:
@@ -166,6 +189,9 @@ class FleetProgress:
     def _fold(self, world: WorldState) -> None:
         self.tick, self.t_s = world.tick, world.t
         self.world_states += 1
+        for p in self.agents.values():  # keep the newest state up to this tick, and later ones
+            while len(p._recent) > 1 and p._recent[1].tick <= world.tick:
+                p._recent.popleft()
         for agent_id, pose in world.agents.items():
             progress = self.agents.get(agent_id)
             if progress is None:
@@ -194,4 +220,5 @@ class FleetProgress:
             "success": all(p.succeeded_by(self.tick) for p in self.agents.values()),
             "agents": [p.to_dict(self.tick) for p in self.agents.values()],
             "contacts": [list(pair) for pair in self.contact_pairs],
+            "world_restarts": self.world_restarts,
         }

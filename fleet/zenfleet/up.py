@@ -171,24 +171,39 @@ def _plan(args: argparse.Namespace) -> Plan:
     )
 
 
-def _table(progress: FleetProgress, plan: Plan) -> Table:
-    table = Table(title=f"{plan.scenario.name}  t = {progress.t_s:6.2f} s / {plan.duration_s:g} s")
+def _table(rows: list[dict[str, Any]], plan: Plan, t_s: float) -> Table:
+    """The fleet table of ``rows`` (the summary's per-agent objects, or :func:`_live_rows`)."""
+    table = Table(title=f"{plan.scenario.name}  t = {t_s:6.2f} s / {plan.duration_s:g} s")
     for column in ("agent", "status", "x", "y", "heading", "to goal", "contacts", "arrived at"):
         table.add_column(column, justify="left" if column in ("agent", "status") else "right")
-    for p in progress.agents.values():
-        pose = p.state.pose if p.state is not None else None
-        dist = p.distance_to_goal_m
+    for row in rows:
+        pose, dist, arrived = row["pose"], row["distance_to_goal_m"], row["time_s"]
         table.add_row(
-            p.agent_id,
-            p.status,
+            row["id"],
+            row["status"],
             f"{pose[0]:.2f}" if pose else "-",
             f"{pose[1]:.2f}" if pose else "-",
             f"{math.degrees(pose[2]):.0f}°" if pose else "-",
             f"{dist:.2f} m" if dist is not None else "-",
-            str(p.contact_ticks),
-            f"{p.arrived_t_s:.2f} s" if p.arrived_t_s is not None else "-",
+            str(row["contacts"]),
+            f"{arrived:.2f} s" if arrived is not None else "-",
         )
     return table
+
+
+def _live_rows(progress: FleetProgress) -> list[dict[str, Any]]:
+    """What the live table shows: each agent's newest state, the contacts folded so far."""
+    return [
+        {
+            "id": p.agent_id,
+            "status": p.status,
+            "pose": p.state.pose if p.state is not None else None,
+            "distance_to_goal_m": p.distance_to_goal_m,
+            "contacts": p.contact_ticks,
+            "time_s": p.arrived_t_s,
+        }
+        for p in progress.agents.values()
+    ]
 
 
 class _Watch:
@@ -367,9 +382,10 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
             outcome = f"failed: {failure}"
         if args.rerun != "off":
             _stop_fleet_before_monitor(group)
-    summary = progress.summary() | {"outcome": outcome, "scenario": plan.scenario.name}
+    end = progress.summary()
+    summary = end | {"outcome": outcome, "scenario": plan.scenario.name}
     (plan.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    console.print(_table(progress, plan))
+    console.print(_table(end["agents"], plan, end["t_s"]))  # as of the end tick
     console.print(
         f"{PROG}: {outcome} ({_verdict(summary)}); summary in {plan.out / 'summary.json'}"
     )
@@ -451,7 +467,7 @@ def _follow(
                     continue
             progress.advance(time.monotonic())
             if live_display is not None:
-                live_display.update(_table(progress, plan), refresh=True)
+                live_display.update(_table(_live_rows(progress), plan, progress.t_s), refresh=True)
             else:
                 for p in progress.agents.values():
                     if last_status.get(p.agent_id) != p.status:

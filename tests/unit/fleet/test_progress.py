@@ -132,3 +132,45 @@ def test_stale_world_states_and_unknown_agents_are_ignored() -> None:
     assert progress.tick == 2 and progress.world_states == 2
     progress.on_agent_state(_state("unknown", "arrived", 1))
     assert set(progress.agents) == {"a"}
+
+
+def test_the_status_as_of_the_end_holds_when_the_launcher_lags_far_behind() -> None:
+    # A lockstep world runs hundreds of ticks a second: the launcher may drain 120 ticks of
+    # both streams at once, the agent's states far past the tick the run ends at.
+    progress = FleetProgress.for_goals({"a": (1.0, 0.0)})
+    for tick in range(120):
+        progress.on_world_state(_world(tick, a=0.0), now_s=0.0)
+    for tick in range(120):
+        progress.on_agent_state(_state("a", "arrived" if tick >= 10 else "driving", tick))
+    progress.advance(now_s=0.0)
+    assert progress.ended == "goals" and progress.tick == 10
+    assert progress.summary()["agents"][0]["status"] == "arrived"
+
+
+def test_states_before_the_first_packet_are_not_states_of_tick_0() -> None:
+    # An agent heartbeats `no-world` at tick 0 until its first packet; tick 0 must wait for
+    # its real state of tick 0 (here: it starts on its goal).
+    progress = FleetProgress.for_goals({"a": (0.0, 0.0)})
+    progress.on_agent_state(_state("a", "no-world", 0))
+    progress.on_world_state(_world(0, a=0.0), now_s=0.0)
+    progress.advance(now_s=0.1)
+    assert progress.tick == -1
+    progress.on_agent_state(_state("a", "arrived", 0))
+    progress.advance(now_s=0.2)
+    assert progress.ended == "goals" and progress.tick == 0
+
+
+def test_a_world_whose_ticks_go_back_starts_the_bookkeeping_over() -> None:
+    progress = FleetProgress.for_goals({"a": (1.0, 0.0)})
+    for tick in range(3):
+        progress.on_agent_state(_state("a", "driving", tick))
+        progress.on_world_state(_world(tick, (("a", "wall"),), a=0.5 * tick), now_s=0.0)
+    progress.advance(now_s=0.0)
+    progress.on_world_state(_world(2, a=9.0), now_s=0.0)  # repeated (paused): ignored
+    assert progress.agents["a"].path_m == pytest.approx(1.0)
+    progress.on_world_state(_world(0, a=0.0), now_s=0.0)  # reset
+    progress.on_agent_state(_state("a", "driving", 0))
+    progress.advance(now_s=0.0)
+    summary = progress.summary()
+    assert summary["world_restarts"] == 1 and summary["tick"] == 0
+    assert summary["contacts"] == [] and summary["agents"][0]["path_m"] == 0.0
