@@ -52,8 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive(),
         default=0.5,
         metavar="S",
-        help="realtime: a wheel command older than S seconds, and than two tick periods, "
-        "counts as wheels 0 (default 0.5)",
+        help="realtime: a wheel command older than S seconds counts as wheels 0 (default 0.5)",
     )
     parser.add_argument(
         "--step-timeout",

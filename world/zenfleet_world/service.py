@@ -7,8 +7,8 @@ integrates k → k+1 with each live agent's command.
 
 - **realtime**: ticks at a fixed rate; (2) comes at the start of the period and (3) at its
   end, so a command that answers packet k in time drives tick k; a command older than
-  ``command_timeout_s`` (and than two periods) counts as wheels 0 (the world-side half of "a
-  robot that loses its commands stops").
+  ``command_timeout_s`` counts as wheels 0 (the world-side half of "a robot that loses its
+  commands stops").
 - **lockstep**: starts at tick 0 once every scenario slot has joined — its liveliness token
   is up and it asked ``world/info?id=<ID>`` (so it holds the info before its first packet) —
   or fails after ``join_timeout_s`` naming who is missing; then for each tick waits until
@@ -89,12 +89,6 @@ class WorldOptions:
         if self.rate_hz:
             return 1.0 / self.rate_hz
         return 1.0 / 20.0 if self.mode == "realtime" else None
-
-    @property
-    def watchdog_s(self) -> float:
-        """The realtime watchdog: ``command_timeout_s``, but never under two periods (a
-        command answers the packet of the tick before, so it is a period old when used)."""
-        return max(self.command_timeout_s, 2.0 * (self.period_s or 0.0))
 
 
 @dataclass(slots=True)
@@ -383,7 +377,9 @@ class _World:
         waiting after put a period of latency into every loop (at dt = 0.8 s the robot
         circled its goal)."""
         period_s = self.options.period_s or 1.0 / 20.0
-        watchdog_s = self.options.watchdog_s
+        # A command is stamped when polled, just before the step it drives: one answering
+        # packet k in time is 0 s old at step k, and a period old at k + 1.
+        watchdog_s = self.options.command_timeout_s
         next_tick_s = self.clock()
         while not self.done():
             self.poll()
