@@ -60,7 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=within_setting("sensor_timeout"),
         default=0.5,
         metavar="S",
-        help="stop the wheels when no sensor packet arrived for S seconds (default 0.5)",
+        help="stop the wheels when no sensor packet arrived for S seconds, and for three of "
+        "the world's tick periods (default 0.5)",
     )
     parser.add_argument(
         "--goal-tolerance",

@@ -13,9 +13,10 @@ from typing import Any, Final
 from zenfleet_protocol.messages import AgentState
 
 #: An agent publishes its state at least every 0.1 s (its heartbeat, even without a world):
-#: one alive but unheard for ten periods is stuck (a frozen or wedged loop keeps its
-#: liveliness token until its session's lease runs out, or for good).
-SILENT_AFTER_S: Final = 1.0
+#: one alive but unheard for 3 s is stuck (a frozen or wedged loop keeps its liveliness token
+#: until its session's lease runs out, or for good). Not less: a healthy agent's loop may
+#: block up to ~1.1 s asking for the world info, and a loaded host delays states.
+SILENT_AFTER_S: Final = 3.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,12 +34,12 @@ class AgentView:
     def since_heard_s(self, now_s: float) -> float | None:
         return None if self.heard_s is None else max(0.0, now_s - self.heard_s)
 
-    def silent_s(self, now_s: float) -> float | None:
+    def silent_s(self, now_s: float, after_s: float = SILENT_AFTER_S) -> float | None:
         """How long an alive agent has not been heard (counted from when its token came, if
-        that is later), once that exceeds :data:`SILENT_AFTER_S`; else None."""
+        that is later), once that exceeds ``after_s``; else None."""
         times = [t for t in (self.heard_s, self.seen_s) if t is not None]
         last = max(times, default=None)
-        if not self.alive or last is None or now_s - last <= SILENT_AFTER_S:
+        if not self.alive or last is None or now_s - last <= after_s:
             return None
         return now_s - last
 
@@ -48,8 +49,9 @@ class AgentView:
             return self.state.status
         return "joining" if self.alive else "gone"
 
-    def to_json(self, now_s: float) -> dict[str, Any]:
-        """The object of ``operator fleet --json`` (contract: id, status, pose, goal, …)."""
+    def to_json(self, now_s: float, silent_after_s: float = SILENT_AFTER_S) -> dict[str, Any]:
+        """The object of ``operator fleet --json`` (contract: id, status, pose, goal, …);
+        ``silent``: see :meth:`silent_s`."""
         s = self.state
         since = self.since_heard_s(now_s)
         return {
@@ -64,7 +66,7 @@ class AgentView:
             "t": s.t if s else None,
             "wheels_ref": list(s.wheels_ref) if s else None,
             "last_heard_s": round(since, 3) if since is not None else None,
-            "silent": self.silent_s(now_s) is not None,
+            "silent": self.silent_s(now_s, silent_after_s) is not None,
         }
 
 

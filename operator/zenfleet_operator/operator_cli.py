@@ -19,7 +19,7 @@ from typing import Any, Final
 from zenfleet_operator.client import DEFAULT_TIMEOUT_S, ClientError, CommandResult, FleetClient
 from zenfleet_operator.collect import DEFAULT_CHUNK, collect
 from zenfleet_operator.completion import WORLD_VERBS
-from zenfleet_operator.fleetview import AgentView
+from zenfleet_operator.fleetview import SILENT_AFTER_S, AgentView
 from zenfleet_operator.grammar import AGENT_VERBS, GrammarError, parse_agent_command
 from zenfleet_operator.render import ack_line, fleet_table, log_line
 from zenfleet_operator.store import EXPORT_FORMATS, LogStore, StoreError
@@ -148,12 +148,15 @@ def _print_json(value: object) -> None:
 def _fleet(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> int:
     agents = client.discover(timeout_s=args.ack_timeout)
     now = client.now_s()
+    # A one-shot look listens for --ack-timeout only: silent is unheard for half of it (a
+    # healthy agent is heard every 0.1 s), or for SILENT_AFTER_S if that is shorter.
+    after_s = min(SILENT_AFTER_S, args.ack_timeout / 2)
     if args.json:
-        _print_json([a.to_json(now) for a in agents])
+        _print_json([a.to_json(now, after_s) for a in agents])
     elif agents:
         from rich.console import Console
 
-        Console().print(fleet_table(agents, now))
+        Console().print(fleet_table(agents, now, after_s))
     if not agents:
         raise RuntimeFailure("no agents reachable (no agent liveliness token seen)")
     return EXIT_OK

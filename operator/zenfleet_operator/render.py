@@ -13,7 +13,7 @@ from typing import Final
 from rich.table import Table
 
 from zenfleet_operator.client import Ack
-from zenfleet_operator.fleetview import AgentView, distance_to_goal_m
+from zenfleet_operator.fleetview import SILENT_AFTER_S, AgentView, distance_to_goal_m
 from zenfleet_protocol.messages import AgentEvent, LogRecord
 
 FLEET_COLUMNS: Final = (
@@ -27,8 +27,11 @@ FLEET_COLUMNS: Final = (
 )
 
 
-def fleet_row(view: AgentView, now_s: float) -> tuple[str, ...]:
-    """One fleet-table row of :data:`FLEET_COLUMNS`."""
+def fleet_row(
+    view: AgentView, now_s: float, silent_after_s: float = SILENT_AFTER_S
+) -> tuple[str, ...]:
+    """One fleet-table row of :data:`FLEET_COLUMNS` (``silent_after_s``: see
+    :meth:`AgentView.silent_s`)."""
     s = view.state
     since = view.since_heard_s(now_s)
     if s is None:
@@ -41,7 +44,7 @@ def fleet_row(view: AgentView, now_s: float) -> tuple[str, ...]:
         enables = " ".join(name if on else f"-{name}" for name, on in e.to_dict().items())
         controller = s.controller
     heard = f"{since:.1f} s" if since is not None else "-"
-    silent = view.silent_s(now_s)
+    silent = view.silent_s(now_s, silent_after_s)
     if not view.alive:
         status = f"{view.status} (gone)"
     elif silent is not None:
@@ -59,12 +62,14 @@ def fleet_row(view: AgentView, now_s: float) -> tuple[str, ...]:
     )
 
 
-def fleet_table(views: Sequence[AgentView], now_s: float) -> Table:
+def fleet_table(
+    views: Sequence[AgentView], now_s: float, silent_after_s: float = SILENT_AFTER_S
+) -> Table:
     table = Table(title=f"{len(views)} agents")
     for column in FLEET_COLUMNS:
         table.add_column(column, no_wrap=column in ("id", "status", "pose"))
     for view in views:
-        table.add_row(*fleet_row(view, now_s))
+        table.add_row(*fleet_row(view, now_s, silent_after_s))
     return table
 
 

@@ -57,39 +57,43 @@ def test_json_object_of_fleet_contract() -> None:
     assert obj["silent"] is False
 
 
-def test_an_alive_agent_unheard_for_ten_heartbeats_is_silent() -> None:
+def test_an_alive_agent_unheard_for_a_while_is_silent() -> None:
+    quiet = SILENT_AFTER_S
     view = FleetView()
     view.on_state(state("a1"), now_s=1.0)
     view.on_alive("a2", True, 1.0)  # a token, never a state
     for agent_id in ("a1", "a2"):
         agent = view.agents[agent_id]
-        assert agent.silent_s(1.0 + SILENT_AFTER_S) is None
-        assert agent.silent_s(4.0) == 3.0
-        assert agent.to_json(4.0)["silent"] is True
-    assert fleet_row(view.agents["a1"], 4.0)[1] == "driving (silent 3 s)"
-    view.on_state(state("a1"), now_s=4.0)  # heard again
-    assert view.agents["a1"].silent_s(4.5) is None
-    view.on_alive("a1", False, 5.0)  # gone is gone, not silent
-    assert view.agents["a1"].silent_s(9.0) is None
-    assert fleet_row(view.agents["a1"], 9.0)[1] == "driving (gone)"
-    view.on_alive("a1", True, 9.0)  # a restart: silent counts from its new token
-    assert view.agents["a1"].silent_s(9.5) is None
+        assert agent.silent_s(1.0 + quiet) is None
+        assert agent.silent_s(2.0 + quiet) == quiet + 1.0
+        assert agent.to_json(2.0 + quiet)["silent"] is True
+        assert agent.silent_s(1.5, after_s=0.4) == 0.5  # a one-shot look's shorter threshold
+    assert fleet_row(view.agents["a1"], 2.0 + quiet)[1] == f"driving (silent {quiet + 1:.0f} s)"
+    now = 2.0 + quiet
+    view.on_state(state("a1"), now_s=now)  # heard again
+    assert view.agents["a1"].silent_s(now + 0.5) is None
+    view.on_alive("a1", False, now + 1)  # gone is gone, not silent
+    assert view.agents["a1"].silent_s(now + 2 * quiet) is None
+    assert fleet_row(view.agents["a1"], now + 2 * quiet)[1] == "driving (gone)"
+    view.on_alive("a1", True, now + 2 * quiet)  # a restart: silent counts from its new token
+    assert view.agents["a1"].silent_s(now + 2 * quiet + 0.5) is None
 
 
 def test_the_silence_watch_reports_each_change_once() -> None:
+    quiet = SILENT_AFTER_S
     view = FleetView()
     watch = SilenceWatch(view)
     view.on_state(state("a1"), now_s=0.0)
     view.on_state(state("a2"), now_s=0.0)
-    assert watch.changes(0.5) == []
-    view.on_state(state("a2"), now_s=1.5)
-    assert watch.changes(2.0) == [("a1", 2.0)]
-    assert watch.changes(2.5) == []  # once
-    view.on_state(state("a1"), now_s=3.0)
-    view.on_state(state("a2"), now_s=3.0)
-    assert watch.changes(3.0) == [("a1", None)]
-    assert watch.changes(5.0) == [("a1", 2.0), ("a2", 2.0)]
-    view.on_alive("a2", False, 5.5)  # gone: dropped, not "heard again"
-    assert watch.changes(6.0) == []
-    view.on_alive("a2", True, 6.0)
-    assert watch.changes(6.5) == []
+    assert watch.changes(quiet / 2) == []
+    view.on_state(state("a2"), now_s=quiet)
+    assert watch.changes(quiet + 1) == [("a1", quiet + 1)]
+    assert watch.changes(quiet + 1.5) == []  # once
+    view.on_state(state("a1"), now_s=quiet + 2)
+    view.on_state(state("a2"), now_s=quiet + 2)
+    assert watch.changes(quiet + 2) == [("a1", None)]
+    assert watch.changes(2 * quiet + 3) == [("a1", quiet + 1), ("a2", quiet + 1)]
+    view.on_alive("a2", False, 2 * quiet + 4)  # gone: dropped, not "heard again"
+    assert watch.changes(2 * quiet + 5) == []
+    view.on_alive("a2", True, 2 * quiet + 5)
+    assert watch.changes(2 * quiet + 5.5) == []
