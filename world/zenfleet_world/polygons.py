@@ -32,25 +32,37 @@ def self_crossing(points: Sequence[tuple[float, float]]) -> tuple[int, int] | No
         return None  # a triangle's edges are all neighbours
     start_pts = p[:, 0] + 1j * p[:, 1]  # edge k: start_pts[k] → end_pts[k]
     end_pts = np.roll(start_pts, -1)
+    x_lo, x_hi = (
+        np.minimum(p[:, 0], np.roll(p[:, 0], -1)),
+        np.maximum(p[:, 0], np.roll(p[:, 0], -1)),
+    )
+    y_lo, y_hi = (
+        np.minimum(p[:, 1], np.roll(p[:, 1], -1)),
+        np.maximum(p[:, 1], np.roll(p[:, 1], -1)),
+    )
     index = np.arange(n)
     for start in range(0, n, _ROWS):
         rows = slice(start, min(n, start + _ROWS))
-        a, b = start_pts[rows, None], end_pts[rows, None]
-        o1 = _orient(a, b, start_pts)
-        o2 = _orient(a, b, end_pts)
-        o3 = _orient(start_pts, end_pts, a)
-        o4 = _orient(start_pts, end_pts, b)
-        boxes = np.ones(o1.shape, dtype=bool)
-        for part in (np.real, np.imag):
-            lo, hi = np.minimum(part(a), part(b)), np.maximum(part(a), part(b))
-            lo_all = np.minimum(part(start_pts), part(end_pts))
-            hi_all = np.maximum(part(start_pts), part(end_pts))
-            boxes &= (lo <= hi_all) & (lo_all <= hi)
         i = index[rows, None]
-        apart = (index[None, :] > i + 1) & ~((i == 0) & (index[None, :] == n - 1))
-        meet = (o1 * o2 <= 0) & (o3 * o4 <= 0) & boxes & apart
-        hits = np.argwhere(meet)
+        # Broad phase: pairs whose boxes overlap, edges apart (not neighbours, j > i).
+        near = (
+            (index[None, :] > i + 1)
+            & ~((i == 0) & (index[None, :] == n - 1))
+            & (x_lo[rows, None] <= x_hi[None, :])
+            & (x_lo[None, :] <= x_hi[rows, None])
+            & (y_lo[rows, None] <= y_hi[None, :])
+            & (y_lo[None, :] <= y_hi[rows, None])
+        )
+        row, col = np.nonzero(near)  # row-major: by i, then j
+        if not len(row):
+            continue
+        ei, ej = row + start, col
+        a, b, c, d = start_pts[ei], end_pts[ei], start_pts[ej], end_pts[ej]
+        meet = (_orient(a, b, c) * _orient(a, b, d) <= 0) & (
+            _orient(c, d, a) * _orient(c, d, b) <= 0
+        )
+        hits = np.flatnonzero(meet)
         if len(hits):
-            row, col = hits[0]
-            return int(kept[start + row]), int(kept[col])
+            k = hits[0]
+            return int(kept[ei[k]]), int(kept[ej[k]])
     return None
