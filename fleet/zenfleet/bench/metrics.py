@@ -139,7 +139,8 @@ def agent_metrics(
                 role="robot" if trace.oa_enabled else "mover",
                 success=success,
                 contacts=contacts,
-                time_s=reached * result.dt_s if success and reached is not None else None,
+                # ticks × dt, without its float residue (30.700000000000003 s)
+                time_s=round(reached * result.dt_s, 9) if success and reached is not None else None,
                 path_m=path,
                 straight_m=straight,
                 shortest_m=best,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -43,6 +44,13 @@ def test_the_run_ends_when_every_robot_arrived() -> None:
     assert m.success and m.contacts == 0 and m.time_s is not None
     assert m.straight_ratio is not None and m.straight_ratio >= 1.0 - 1e-9
     assert m.min_clearance_m > 0.0
+
+
+def test_the_time_to_goal_has_no_float_residue() -> None:
+    # goalnear seed 0 arrives at tick 269: 269 × 0.05 is 13.450000000000001 in floats.
+    result = run_in_process(FAMILIES["goalnear"](0), controller="paper")
+    (m,) = agent_metrics(result)
+    assert m.time_s == 13.45 and json.dumps(m.time_s) == "13.45"
 
 
 def test_straight_collides_and_the_metrics_say_so() -> None:
