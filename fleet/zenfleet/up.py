@@ -183,7 +183,7 @@ def _table(rows: list[dict[str, Any]], plan: Plan, t_s: float) -> Table:
             row["status"],
             f"{pose[0]:.2f}" if pose else "-",
             f"{pose[1]:.2f}" if pose else "-",
-            f"{math.degrees(pose[2]):.0f}°" if pose else "-",
+            f"{round(math.degrees(pose[2]))}°" if pose else "-",  # round: never "-0°"
             f"{dist:.2f} m" if dist is not None else "-",
             str(row["contacts"]),
             f"{arrived:.2f} s" if arrived is not None else "-",

@@ -38,7 +38,7 @@ def fleet_row(
         pose = goal = enables = controller = "-"
     else:
         x, y, phi = s.pose
-        pose = f"{x:.2f} {y:.2f} {math.degrees(phi):.0f}°"
+        pose = f"{x:.2f} {y:.2f} {round(math.degrees(phi))}°"  # round: never "-0°"
         goal = f"{s.goal[0]:.2f} {s.goal[1]:.2f}" if s.goal is not None else "-"
         e = s.enables
         enables = " ".join(name if on else f"-{name}" for name, on in e.to_dict().items())

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import dataclasses
+
 from zenfleet_operator.fleetview import (
     SILENT_AFTER_S,
     FleetView,
@@ -97,3 +99,9 @@ def test_the_silence_watch_reports_each_change_once() -> None:
     assert watch.changes(2 * quiet + 5) == []
     view.on_alive("a2", True, 2 * quiet + 5)
     assert watch.changes(2 * quiet + 5.5) == []
+
+
+def test_a_heading_just_below_zero_shows_as_0_degrees() -> None:
+    view = FleetView()
+    view.on_state(dataclasses.replace(state("a1"), pose=(1.0, 2.0, -1e-4)), now_s=0.0)
+    assert fleet_row(view.agents["a1"], 0.0)[2] == "1.00 2.00 0°"  # not "-0°"
