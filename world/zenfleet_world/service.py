@@ -116,7 +116,8 @@ class _World:
         self.clock = clock
         self.lockstep = options.mode == "lockstep"
         n = max(1, len(engine.agent_ids))
-        self.wheel_inbox: Inbox[tuple[str, bytes]] = Inbox(max(4096, 16 * n))
+        # (key, payload, when it arrived): the watchdog ages a command from its arrival.
+        self.wheel_inbox: Inbox[tuple[str, bytes, float]] = Inbox(max(4096, 16 * n))
         self.alive_inbox: Inbox[tuple[str, zenoh.SampleKind]] = Inbox(max(1024, 4 * n))
         self.gate = WheelGate()
         self.other_rejections: Counter[str] = Counter()
@@ -139,7 +140,7 @@ class _World:
         self.ctl_queryable = session.declare_queryable(f"{keys.ROOT}/world/@ctl/*")
         self.wheels_sub = session.declare_subscriber(
             keys.ALL_AGENT_WHEELS,
-            lambda s: self.wheel_inbox.put((str(s.key_expr), s.payload.to_bytes())),
+            lambda s: self.wheel_inbox.put((str(s.key_expr), s.payload.to_bytes(), clock())),
         )
         self.alive_sub = session.liveliness().declare_subscriber(
             keys.ALL_ALIVE_AGENTS,
@@ -220,15 +221,15 @@ class _World:
 
     # ---- input ------------------------------------------------------------------------------
 
-    def apply_wheels(self, now_s: float) -> None:
-        for key, payload in self.wheel_inbox.drain():
+    def apply_wheels(self) -> None:
+        for key, payload, arrived_s in self.wheel_inbox.drain():
             verdict = self.gate.check(
                 key, payload, tick=self.engine.tick, bodies=self.engine, exact_tick=self.lockstep
             )
             if isinstance(verdict, Accepted):
                 if verdict.agent_id in self.live:
                     self.commands[verdict.agent_id] = _Command(
-                        verdict.command.wheels, verdict.command.tick, now_s
+                        verdict.command.wheels, verdict.command.tick, arrived_s
                     )
             elif verdict.first:
                 log.warning(
@@ -332,7 +333,7 @@ class _World:
     def poll(self) -> None:
         self.apply_membership()
         self.withdraw_unjoined()
-        self.apply_wheels(self.clock())
+        self.apply_wheels()
         self.answer_info()
         self.answer_ctl()
 
@@ -377,8 +378,8 @@ class _World:
         waiting after put a period of latency into every loop (at dt = 0.8 s the robot
         circled its goal)."""
         period_s = self.options.period_s or 1.0 / 20.0
-        # A command is stamped when polled, just before the step it drives: one answering
-        # packet k in time is 0 s old at step k, and a period old at k + 1.
+        # A command is aged from its arrival (stamped in the subscriber's callback): one that
+        # came before a stall, polled after it, is as old as the stall.
         watchdog_s = self.options.command_timeout_s
         next_tick_s = self.clock()
         while not self.done():
@@ -388,9 +389,12 @@ class _World:
             next_tick_s += period_s
             delay = next_tick_s - self.clock()
             if delay < -period_s:
-                # Too far behind (a stall): drop the backlog instead of racing to catch up.
-                next_tick_s = self.clock()
-            elif delay > 0:
+                # Too far behind (a stall): drop the backlog instead of racing to catch up, and
+                # give the agents a whole period to answer the packet just sent (it may have
+                # left only now: a step at once would use their answers to an older one).
+                next_tick_s = self.clock() + period_s
+                delay = period_s
+            if delay > 0:
                 self.stop.wait(delay)
             if self.stop.is_set():
                 return
