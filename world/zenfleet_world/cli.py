@@ -52,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive(),
         default=0.5,
         metavar="S",
-        help="realtime: a wheel command older than S seconds counts as wheels 0 (default 0.5)",
+        help="realtime: a wheel command that arrived more than S seconds (and 1.5 tick "
+        "periods) ago counts as wheels 0 (default 0.5)",
     )
     parser.add_argument(
         "--step-timeout",

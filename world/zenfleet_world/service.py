@@ -6,9 +6,9 @@ publishes every live agent's sensor packet and ``zenfleet/world/state`` for tick
 integrates k → k+1 with each live agent's command.
 
 - **realtime**: ticks at a fixed rate; (2) comes at the start of the period and (3) at its
-  end, so a command that answers packet k in time drives tick k; a command older than
-  ``command_timeout_s`` counts as wheels 0 (the world-side half of "a robot that loses its
-  commands stops").
+  end, so a command that answers packet k in time drives tick k; a command that arrived more
+  than ``command_timeout_s`` (and 1.5 periods) ago counts as wheels 0 (the world-side half of
+  "a robot that loses its commands stops").
 - **lockstep**: starts at tick 0 once every scenario slot has joined — its liveliness token
   is up and it asked ``world/info?id=<ID>`` (so it holds the info before its first packet) —
   or fails after ``join_timeout_s`` naming who is missing; then for each tick waits until
@@ -89,6 +89,13 @@ class WorldOptions:
         if self.rate_hz:
             return 1.0 / self.rate_hz
         return 1.0 / 20.0 if self.mode == "realtime" else None
+
+    @property
+    def watchdog_s(self) -> float:
+        """The realtime watchdog: ``command_timeout_s``, but never under 1.5 periods. A
+        command is aged from its arrival, and one answering packet k arrives up to a period
+        before the step it drives; one answering k − 1 is then more than 1.5 periods old."""
+        return max(self.command_timeout_s, 1.5 * (self.period_s or 0.0))
 
 
 @dataclass(slots=True)
@@ -380,7 +387,7 @@ class _World:
         period_s = self.options.period_s or 1.0 / 20.0
         # A command is aged from its arrival (stamped in the subscriber's callback): one that
         # came before a stall, polled after it, is as old as the stall.
-        watchdog_s = self.options.command_timeout_s
+        watchdog_s = self.options.watchdog_s
         next_tick_s = self.clock()
         while not self.done():
             self.poll()
