@@ -32,14 +32,8 @@ def self_crossing(points: Sequence[tuple[float, float]]) -> tuple[int, int] | No
         return None  # a triangle's edges are all neighbours
     start_pts = p[:, 0] + 1j * p[:, 1]  # edge k: start_pts[k] → end_pts[k]
     end_pts = np.roll(start_pts, -1)
-    x_lo, x_hi = (
-        np.minimum(p[:, 0], np.roll(p[:, 0], -1)),
-        np.maximum(p[:, 0], np.roll(p[:, 0], -1)),
-    )
-    y_lo, y_hi = (
-        np.minimum(p[:, 1], np.roll(p[:, 1], -1)),
-        np.maximum(p[:, 1], np.roll(p[:, 1], -1)),
-    )
+    x_lo, x_hi = np.minimum(start_pts.real, end_pts.real), np.maximum(start_pts.real, end_pts.real)
+    y_lo, y_hi = np.minimum(start_pts.imag, end_pts.imag), np.maximum(start_pts.imag, end_pts.imag)
     index = np.arange(n)
     for start in range(0, n, _ROWS):
         rows = slice(start, min(n, start + _ROWS))

@@ -53,6 +53,7 @@ __all__ = [
     "builtin_scenarios",
     "load_scenario",
     "parse_scenario",
+    "read_scenario",
 ]
 
 _ID_PATTERN: Final = re.compile(r"[A-Za-z0-9_-]{1,64}")
@@ -1141,13 +1142,13 @@ def builtin_scenarios() -> list[tuple[str, str]]:
     ]
 
 
-def _parse_builtin(name: str, entry: Traversable, seed: int | None = None) -> Scenario:
-    return parse_scenario(entry.read_text(encoding="utf-8"), source=f"{name}.toml", seed=seed)
+def _parse_builtin(name: str, entry: Traversable) -> Scenario:
+    return parse_scenario(entry.read_text(encoding="utf-8"), source=f"{name}.toml")
 
 
-def load_scenario(ref: str, *, seed: int | None = None) -> Scenario:
-    """Load a built-in scenario by name, or a scenario file by path (``seed``: see
-    :func:`parse_scenario`).
+def read_scenario(ref: str) -> tuple[str, str]:
+    """The TOML text of a built-in scenario by name, or of a scenario file by path, and the
+    source its messages name (ScenarioError if there is none to read).
 
     A ref with a path separator or a ``.toml`` suffix, or naming an existing file, is a path;
     otherwise it must be a built-in name.
@@ -1155,7 +1156,7 @@ def load_scenario(ref: str, *, seed: int | None = None) -> Scenario:
     builtins = _builtin_files()
     looks_like_path = ref.endswith(".toml") or "/" in ref or "\\" in ref
     if not looks_like_path and ref in builtins:
-        return _parse_builtin(ref, builtins[ref], seed)
+        return builtins[ref].read_text(encoding="utf-8"), f"{ref}.toml"
     path = Path(ref)
     if not looks_like_path and not path.is_file():
         names = ", ".join(sorted(builtins)) or "none"
@@ -1171,7 +1172,13 @@ def load_scenario(ref: str, *, seed: int | None = None) -> Scenario:
     except OSError as exc:
         raise ScenarioError(f"{ref}: cannot read: {exc.strerror or exc}") from None
     try:
-        text = data.decode("utf-8")
+        return data.decode("utf-8"), ref
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{ref}: invalid TOML: not UTF-8 text ({exc.reason})") from None
-    return parse_scenario(text, source=ref, seed=seed)
+
+
+def load_scenario(ref: str, *, seed: int | None = None) -> Scenario:
+    """Load a built-in scenario by name, or a scenario file by path (:func:`read_scenario`;
+    ``seed``: see :func:`parse_scenario`)."""
+    text, source = read_scenario(ref)
+    return parse_scenario(text, source=source, seed=seed)

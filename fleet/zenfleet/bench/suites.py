@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from zenfleet.bench.families import FAMILIES
 from zenfleet_world.info import wire_checked
-from zenfleet_world.scenario import Scenario, load_scenario
+from zenfleet_world.scenario import Scenario, parse_scenario, read_scenario
 
 PAPER_SCENARIOS = ("paper-stationary", "paper-moving")
 QUICK_FAMILIES = ("gap", "corridor", "wall", "goalnear", "clutter", "crossing", "swap")
@@ -33,11 +33,14 @@ class Case:
 
 
 def scenario_case(ref: str) -> Case:
-    """A case from a built-in scenario name or a scenario file (ScenarioError if bad)."""
-    base = wire_checked(load_scenario(ref))
+    """A case from a built-in scenario name or a scenario file (ScenarioError if bad). The
+    file is read once; another seed parses its text again (its random groups are drawn at
+    parse time). The wire check is the base's: a seed moves bodies, not the info's size."""
+    text, source = read_scenario(ref)
+    base = wire_checked(parse_scenario(text, source=source))
 
     def make(seed: int) -> Scenario:
-        return base if seed == base.seed else wire_checked(load_scenario(ref, seed=seed))
+        return base if seed == base.seed else parse_scenario(text, source=source, seed=seed)
 
     return Case(base.name, make, base.seed)
 

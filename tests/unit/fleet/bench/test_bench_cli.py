@@ -97,9 +97,10 @@ def test_a_scenario_file_is_run_from_its_own_seed(tmp_path: Path) -> None:
     assert [r["seed"] for r in json.loads(out.read_text())["runs"]] == [42, 43]
     case = scenario_case(str(path))
     assert case.first_seed == 42
+    expected = load_scenario(str(path)), load_scenario(str(path), seed=43)
+    path.unlink()  # the case read the file once
     first, second = case.make(42), case.make(43)
-    assert first == load_scenario(str(path)) and second.seed == 43
-    assert second == load_scenario(str(path), seed=43)
+    assert (first, second) == expected and second.seed == 43
     assert [a.start for a in first.agents] != [a.start for a in second.agents]
 
 
