@@ -24,6 +24,7 @@ from zenfleet.children import Child, ChildGroup
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusOptions, open_session
 from zenfleet_protocol.channels import Inbox
+from zenfleet_protocol.messages import CommandReply
 
 T = TypeVar("T")
 REPO = Path(__file__).resolve().parents[1]
@@ -67,6 +68,12 @@ class Probe:
             self.session.liveliness().declare_subscriber(key, inbox.put, history=True)
         )
         return inbox
+
+    def world_ctl(self, verb: str) -> CommandReply:
+        """Send ``zenfleet/world/@ctl/<verb>`` and return the world's one reply."""
+        replies = list(self.session.get(keys.world_ctl(verb), timeout=10.0))
+        assert len(replies) == 1 and replies[0].ok is not None, verb
+        return CommandReply.decode(replies[0].ok.payload.to_bytes())
 
     def close(self) -> None:
         for handle in self._handles:

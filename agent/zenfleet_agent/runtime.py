@@ -13,6 +13,9 @@ Per sensor packet: user layers step (lowest first) and their motion requests are
 (:func:`zenfleet_agent.layers.combine`); the request's goal overrides the operator's, a hold,
 ``stop`` or ``disable drive`` give the controller ``enables.drive = False`` *and* force the
 wheels to 0 here (whatever the controller does), and the speed scales multiply both wheels.
+A packet equal to the one last stepped on, with no command, message or world info since (a
+paused world, or a lockstep world waiting for a slow agent, sends its tick again), is
+answered with the same wheels and not stepped: a pause leaves the trajectory as it was.
 
 Every record gets the next ``seq`` of this agent (``next_seq`` comes from memory on start);
 events are records too, published with the same seq.
@@ -41,6 +44,7 @@ from zenfleet_agent.layers import (
 )
 from zenfleet_agent.neighbours import NeighbourTable
 from zenfleet_protocol.messages import (
+    LOCKSTEP_RESEND_S,
     AgentEvent,
     AgentState,
     Arbitration,
@@ -119,6 +123,8 @@ class AgentRuntime:
     _status: str = "no-world"
     _goal: tuple[float, float] | None = None  # the goal driven to (a layer may override)
     _last: ControlOutput | None = None
+    #: The packet last stepped on and its answer, until an input other than a packet arrives.
+    _answered: tuple[SensorPacket, WheelCommand] | None = None
     _records: list[LogRecord] = field(default_factory=list)
     _events: list[AgentEvent] = field(default_factory=list)
     _outgoing: list[Outgoing] = field(default_factory=list)
@@ -152,6 +158,7 @@ class AgentRuntime:
         self.control = control
         self._goal = control.goal
         self._seeded = True
+        self._answered = None
         self._event("resumed", control.to_dict())
 
     def restore_layers(self, snapshot: dict[str, Any]) -> None:
@@ -167,6 +174,7 @@ class AgentRuntime:
         """Take this agent's slot from the world's info; raise SlotError if there is none."""
         if info == self._info:
             return
+        self._answered = None
         slot = info.agents.get(self.agent_id)
         if slot is None:
             known = ", ".join(sorted(info.agents)) or "none"
@@ -236,6 +244,7 @@ class AgentRuntime:
     def on_message(self, subject: str, data: dict[str, Any]) -> None:
         """An agent-to-agent message on ``msg/<subject>``: logged, then handed to every layer."""
         self._record("msg", {"subject": subject, "data": data})
+        self._answered = None
         self._stack.on_message(subject, data)
 
     def on_command(self, verb: str, payload: bytes) -> CommandReply:
@@ -244,6 +253,7 @@ class AgentRuntime:
         Every command received (applied or refused) is a ``command`` event and record.
         """
         verb = verb[:64]
+        self._answered = None  # answer the next packet anew, even the same one
         try:
             command = decode_command(verb, payload)
             data = self._apply(command)
@@ -293,13 +303,27 @@ class AgentRuntime:
     def configure_layer(self, name: str, args: dict[str, Any]) -> None:
         """Send ``configure`` with the ``--layer SPEC=JSON`` arguments; CommandError or
         LayerCommandError on refusal."""
+        self._answered = None
         self._stack.command(name, "configure", args)
 
+    def repeats(self, packet: SensorPacket) -> bool:
+        """Whether ``packet`` is the one last stepped on, with nothing else heard since: it
+        is then answered again, not stepped (see :meth:`on_sensors`)."""
+        return self._answered is not None and self._answered[0] == packet
+
     def on_sensors(self, packet: SensorPacket, now_s: float) -> Outputs:
-        """Run one control step for ``packet``; answer with wheels for the same tick."""
+        """Run one control step for ``packet``; answer with wheels for the same tick.
+
+        A repeat of the packet last stepped on (:meth:`repeats`) is answered with the same
+        wheels, without a step or a log sample: the controller's filters and memory, the
+        layers and the Layer-4 log see each tick once, however often a paused world sends it.
+        """
         slot = self._slot
         if slot is None:
             raise SlotError("sensor packet before world info")
+        if self._answered is not None and self._answered[0] == packet:
+            self._last_packet_s = now_s
+            return self._outputs(self._state(), self._answered[1])
         ranges = np.asarray(packet.ranges, dtype=np.float64)
         ranges.setflags(write=False)  # layers and controller share it; neither may change it
         if ranges.shape != slot.platform.sensor_angles_rad.shape:
@@ -354,6 +378,7 @@ class AgentRuntime:
         if self._packets % control.log_every == 1 or control.log_every == 1:
             self._log_sample(packet, state)
         wheels = WheelCommand(tick=packet.tick, wheels=output.wheels_ref_mps)
+        self._answered = (packet, wheels)
         return self._outputs(state, wheels)
 
     def _step_layers(
@@ -406,8 +431,10 @@ class AgentRuntime:
     def sensor_timeout_s(self) -> float:
         """The silence after which the wheels stop: the ``sensor_timeout`` setting, but never
         under :data:`SILENT_PERIODS` of the world's tick period (a world ticking every 0.8 s
-        is not lost after 0.5 s)."""
+        is not lost after 0.5 s), nor in lockstep of its resend period."""
         period = self._info.period_s if self._info is not None else None
+        if self._lockstep:
+            period = max(period or 0.0, LOCKSTEP_RESEND_S)
         return max(self.control.sensor_timeout_s, SILENT_PERIODS * (period or 0.0))
 
     def on_idle(self, now_s: float) -> Outputs:
@@ -419,6 +446,7 @@ class AgentRuntime:
 
     def _stop(self, status: str) -> Outputs:
         self._last = None
+        self._answered = None
         self._set_status(status)
         wheels = WheelCommand(tick=self._tick, wheels=(0.0, 0.0))
         return self._outputs(self._state(), wheels)

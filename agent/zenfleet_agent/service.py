@@ -299,7 +299,7 @@ def run_agent(
             if payload is not None and runtime.has_world:
                 try:
                     packet = SensorPacket.decode(payload)
-                    if neighbour_sub is not None:
+                    if neighbour_sub is not None and not runtime.repeats(packet):
                         await_neighbours(packet.tick)
                     out = runtime.on_sensors(packet, clock())
                 except (ProtocolError, SlotError) as exc:

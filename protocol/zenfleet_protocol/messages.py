@@ -43,6 +43,7 @@ from zenfleet_protocol.keys import InvalidIdError, validate_verb
 __all__ = [
     "GRIPPER_ACTIONS",
     "LAYERS",
+    "LOCKSTEP_RESEND_S",
     "MODES",
     "SCHEMA_VERSION",
     "STATUSES",
@@ -76,6 +77,10 @@ STATUSES: Final = ("idle", "driving", "arrived", "stopped", "blocked", "no-world
 LAYERS: Final = ("drive", "dtg", "oa")
 MODES: Final = ("realtime", "lockstep")
 GRIPPER_ACTIONS: Final = ("open", "close")
+#: A lockstep world that waits on a tick (for a slow agent, or paused) sends that tick's
+#: sensor packets again at least this often (s), so the agents that answered it are not left
+#: silent long enough to take their world for lost; they answer a repeat without stepping.
+LOCKSTEP_RESEND_S: Final = 0.05
 
 Payload = bytes | bytearray | memoryview
 
@@ -508,7 +513,7 @@ class WorldInfo(_Message):
     ``agents`` every slot by id; ``period_s`` the shortest wall time between two ticks (s, in
     (0, 1000]; the realtime period, lockstep's lower bound), or None (lockstep as fast as the
     agents answer, or a world that does not say): an agent never takes its sensors for lost
-    before a few periods have passed.
+    before a few periods have passed (in lockstep, a few :data:`LOCKSTEP_RESEND_S`).
     """
 
     _KIND: ClassVar[str] = "world.info"

@@ -13,26 +13,22 @@ from __future__ import annotations
 import math
 import signal
 import time
+from collections import Counter
 from collections.abc import Callable
 
 import pytest
 import zenoh
 
+from agent_probe import fetch_log
 from fleet_harness import Fleet, Probe, agent_ids_alive, wait_until
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
-from zenfleet_protocol.messages import CommandReply, WheelCommand, WorldInfo, WorldState
+from zenfleet_protocol.messages import AgentState, WheelCommand, WorldInfo, WorldState
 from zenfleet_world.scenario import load_scenario
 
 pytestmark = pytest.mark.integration
 
 Pose = tuple[float, float, float]
-
-
-def world_ctl(probe: Probe, verb: str) -> CommandReply:
-    replies = list(probe.session.get(keys.world_ctl(verb), timeout=10.0))
-    assert len(replies) == 1 and replies[0].ok is not None, verb
-    return CommandReply.decode(replies[0].ok.payload.to_bytes())
 
 
 def world_info(probe: Probe) -> WorldInfo:
@@ -102,7 +98,7 @@ def test_dead_body_stays_and_is_taken_over_on_rejoin(fleet: Fleet) -> None:
     settle = states.next_ticks(5)[-1]
     frozen = states.next_ticks(30)
     assert {s.agents["a1"] for s in frozen} == {settle.agents["a1"]}  # stays, as an obstacle
-    assert "a1" not in world_ctl(probe, "status").data["live"]
+    assert "a1" not in probe.world_ctl("status").data["live"]
     stopped_at = settle.agents["a1"]
     assert stopped_at[0] > start_pose[0] + 0.05  # it had driven
 
@@ -132,7 +128,7 @@ def test_joiner_without_a_slot_is_placed_at_a_free_spot(fleet: Fleet) -> None:
     for obstacle in scenario.obstacles:
         center = obstacle.to_dict()["center"]
         assert math.dist((x, y), center) >= r + obstacle.to_dict()["radius"]
-    assert "zz9" in world_ctl(probe, "status").data["live"]
+    assert "zz9" in probe.world_ctl("status").data["live"]
 
 
 def test_a_query_that_never_joins_leaves_no_body(fleet: Fleet) -> None:
@@ -200,7 +196,7 @@ def test_watchdog_stops_a_silent_agent(fleet: Fleet) -> None:
         states.next_ticks(40)  # 1 s at 40 Hz, well past the 0.3 s watchdog
         tail = states.next_ticks(20)
         assert len({s.agents["a1"] for s in tail}) == 1  # the body stopped
-        assert "a1" in world_ctl(probe, "status").data["live"]
+        assert "a1" in probe.world_ctl("status").data["live"]
         assert time.monotonic() - stopped_since < 30
     finally:
         agent.process.send_signal(signal.SIGCONT)
@@ -209,30 +205,41 @@ def test_watchdog_stops_a_silent_agent(fleet: Fleet) -> None:
 
 def test_world_commands_answer_with_replies(fleet: Fleet) -> None:
     probe, states, _ = start(fleet)
-    status = world_ctl(probe, "status")
+    status = probe.world_ctl("status")
     assert status.ok and status.id == "world" and status.verb == "status"
     assert status.data["mode"] == "realtime" and status.data["paused"] is False
     assert status.data["bodies"] == ["a1", "a2", "a3"]
 
-    fleet.start_agent("a1")
+    fleet.start_agent("a1", "--log-every", "1")
     start_pose = load_scenario("default").agents[0].start
     states.until(moving("a1", start_pose), "a1 driving")
-    paused = world_ctl(probe, "pause")
+    a1_states = probe.watch(keys.agent_state("a1"))
+    paused = probe.world_ctl("pause")
     assert paused.ok and paused.data["paused"] is True
     frozen = states.next_ticks(20)[5:]
     assert len({s.tick for s in frozen}) == 1  # the clock stands still (packets repeat)
     assert len({s.agents["a1"] for s in frozen}) == 1
-    resumed = world_ctl(probe, "resume")
+    # The agent answers each repeat without stepping: its state of the held tick is one.
+    held = [
+        state
+        for sample in a1_states.drain()
+        if (state := AgentState.decode(sample.payload.to_bytes())).tick == frozen[0].tick
+    ]
+    assert len(held) >= 10 and all(s == held[0] for s in held), held[:3]
+    # ... nor logging it again: Layer 4 has one sensor sample per tick.
+    logged = Counter(r.tick for r in fetch_log(probe, "a1") if r.kind == "sensors")
+    assert logged[frozen[0].tick] == 1 and max(logged.values()) == 1
+    resumed = probe.world_ctl("resume")
     assert resumed.ok and resumed.data["paused"] is False
     ticks = [s.tick for s in states.next_ticks(10)]
     assert ticks[-1] > ticks[0]
 
-    reset = world_ctl(probe, "reset")
+    reset = probe.world_ctl("reset")
     assert reset.ok and reset.data["tick"] == 0
     back = states.until(lambda s: s.tick <= 2, "tick 0 again")
     assert math.dist(back.agents["a1"][:2], start_pose[:2]) < 0.05
 
-    bad = world_ctl(probe, "explode")
+    bad = probe.world_ctl("explode")
     assert bad.ok is False and bad.error is not None and "unknown verb 'explode'" in bad.error
 
 
@@ -258,6 +265,6 @@ def test_garbage_wheels_are_rejected_counted_and_the_world_keeps_ticking(fleet: 
     assert after[-1].agents["a1"][0] > before.agents["a1"][0]
     speed = math.dist(after[-1].agents["a1"][:2], after[-2].agents["a1"][:2]) / 0.05
     assert speed <= 0.5 + 1e-9
-    status = world_ctl(probe, "status")
+    status = probe.world_ctl("status")
     # Counted (a burst of puts may lose a few in transit under load, so not an exact count).
     assert status.data["rejected"] >= len(junk) * 20

@@ -2,14 +2,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
+from typing import Any
 
 import pytest
 
 from message_fixtures import agent_state
-from zenfleet_agent.controller import ControlOutput, Observation, stopped
+from zenfleet_agent.controller import Controller, ControlOutput, Observation, stopped
 from zenfleet_agent.controllers import make_controller
 from zenfleet_agent.runtime import AgentRuntime, SlotError
 from zenfleet_protocol.messages import (
+    LOCKSTEP_RESEND_S,
     AgentState,
     BodyInfo,
     Enables,
@@ -233,3 +236,99 @@ def test_a_new_goal_ends_the_old_arrival_at_once() -> None:
     assert runtime.status == "driving"
     assert runtime.on_command("goto", b'{"x": 3, "y": 1}').ok  # the same goal: no change
     assert runtime.status == "driving"
+
+
+@dataclasses.dataclass
+class _Counting:
+    """A real controller that records the tick of each of its steps in ``steps``."""
+
+    inner: Controller[Any]
+    steps: list[int]
+    name: str = "counting"
+
+    def initial_state(self) -> Any:
+        return self.inner.initial_state()
+
+    def step(self, state: Any, obs: Observation) -> tuple[Any, ControlOutput]:
+        self.steps.append(obs.tick)
+        return self.inner.step(state, obs)
+
+
+def _counting_runtime() -> tuple[AgentRuntime, list[int]]:
+    """A runtime whose controllers (one per world info) all record their steps in one list."""
+    steps: list[int] = []
+    runtime = AgentRuntime(
+        agent_id="a1",
+        controller_name="paper",
+        make_controller=lambda p: _Counting(make_controller("paper", p), steps),
+    )
+    runtime.on_world_info(_info())
+    return runtime, steps
+
+
+NEAR_WALL = (0.6,) + (2.0,) * 7
+
+
+def test_a_repeated_packet_is_answered_again_without_a_step() -> None:
+    # A paused world (or a lockstep world waiting on a slow agent) sends its tick again: the
+    # controller, the layers and the log see the tick once, and the answer is the same.
+    runtime, steps = _counting_runtime()
+    first = runtime.on_sensors(_packet(3, ranges=NEAR_WALL), now_s=1.0)
+    assert first.wheels is not None and any(r.kind == "sensors" for r in first.records)
+    for k in range(5):
+        again = runtime.on_sensors(_packet(3, ranges=NEAR_WALL), now_s=1.1 + k)
+        assert again.wheels == first.wheels and again.state == first.state
+        assert not again.records and not again.events
+    assert steps == [3]
+    assert runtime.on_idle(5.3).wheels is None  # the repeats kept the world alive
+    runtime.on_sensors(_packet(4, ranges=NEAR_WALL), now_s=5.4)
+    runtime.on_sensors(_packet(4, x=1.01, ranges=NEAR_WALL), now_s=5.5)  # not the same packet
+    assert steps == [3, 4, 4]
+
+
+@pytest.mark.parametrize(
+    "heard",
+    [
+        lambda r: r.on_command("goto", b'{"x": 3, "y": 1}'),
+        lambda r: r.on_command("goto", b'{"x": 99, "y": 1}'),  # refused, but heard
+        lambda r: r.on_message("hello", {"n": 1}),
+        lambda r: r.on_world_info(dataclasses.replace(_info(), name="another")),
+    ],
+    ids=["goto", "refused", "message", "world-info"],
+)
+def test_a_repeated_packet_is_stepped_again_after_a_command_a_message_or_new_info(
+    heard: Callable[[AgentRuntime], object],
+) -> None:
+    runtime, steps = _counting_runtime()
+    runtime.on_sensors(_packet(3), now_s=1.0)
+    heard(runtime)
+    runtime.on_sensors(_packet(3), now_s=1.1)
+    assert steps == [3, 3]
+
+
+def test_a_stop_during_a_pause_stops_the_wheels_at_the_repeated_packet() -> None:
+    runtime, _ = _counting_runtime()
+    driving = runtime.on_sensors(_packet(3), now_s=1.0)
+    assert driving.wheels is not None and driving.wheels.wheels[0] > 0
+    assert runtime.on_command("stop", b"").ok
+    stopped_out = runtime.on_sensors(_packet(3), now_s=1.1)
+    assert stopped_out.wheels is not None and stopped_out.wheels.wheels == (0.0, 0.0)
+    assert stopped_out.state.status == "stopped"
+
+
+def test_after_a_lost_world_the_same_packet_is_stepped_again() -> None:
+    runtime, steps = _counting_runtime()
+    runtime.on_sensors(_packet(3), now_s=1.0)
+    assert runtime.on_idle(2.0).state.status == "no-world"  # silent: wheels 0 were sent
+    out = runtime.on_sensors(_packet(3), now_s=2.1)
+    assert steps == [3, 3] and out.state.status == "driving"
+    assert out.wheels is not None and out.wheels.wheels[0] > 0
+
+
+def test_in_lockstep_the_sensors_are_not_lost_before_three_resend_periods() -> None:
+    runtime = _runtime()
+    assert runtime.on_command("set", b'{"name": "sensor_timeout", "value": 0.05}').ok
+    runtime.on_world_info(dataclasses.replace(_info(), mode="lockstep"))
+    assert runtime.sensor_timeout_s == pytest.approx(3 * LOCKSTEP_RESEND_S)
+    runtime.on_world_info(_info())  # realtime at its own period: the setting
+    assert runtime.sensor_timeout_s == pytest.approx(0.05)
