@@ -1,7 +1,11 @@
-"""Lockstep over real processes reproduces the in-process run bit for bit; a lockstep world
-whose slots do not all join fails naming who is missing."""
+"""Lockstep over real processes reproduces the in-process run bit for bit, with or without a
+pause in the middle; a lockstep world whose slots do not all join fails naming who is
+missing."""
 
 from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
 
 import pytest
 import zenoh
@@ -100,6 +104,60 @@ def test_lockstep_over_zenoh_equals_the_in_process_run(fleet: Fleet, scenario: s
         assert state.contacts == reference.contacts, f"tick {tick}"
         moved |= state.agents != want[0].agents
     assert moved
+
+
+def test_a_pause_in_lockstep_leaves_the_run_bit_for_bit_as_it_was(fleet: Fleet) -> None:
+    # Paused longer than the agents' 0.5 s sensor timeout: the world sends the tick again
+    # (LOCKSTEP_RESEND_S), the agents answer it again without stepping, and none takes its
+    # world for lost (that answered the tick with wheels 0, which the world then stepped).
+    ids = [a.id for a in load_scenario("default").agents]
+    fleet.start_router()
+    probe = fleet.open_probe()
+    world_states = probe.watch(keys.WORLD_STATE)
+    agent_states = probe.watch(keys.ALL_AGENT_STATES)
+    world = fleet.start_world("default", "--lockstep", "--ticks", str(TICKS))
+    for agent_id in ids:
+        fleet.start_agent(agent_id)
+    got: dict[int, WorldState] = {}
+    sent: Counter[int] = Counter()
+
+    def fold(samples: list[zenoh.Sample]) -> None:
+        for sample in samples:
+            state = WorldState.decode(sample.payload.to_bytes())
+            got.setdefault(state.tick, state)
+            sent[state.tick] += 1
+        assert world.exited() in (None, 0), world.last_line()
+
+    def reached(tick: int) -> Callable[[list[zenoh.Sample]], bool]:
+        def seen(samples: list[zenoh.Sample]) -> bool:
+            fold(samples)
+            return tick in got
+
+        return seen
+
+    wait_until(world_states, reached(40), timeout_s=120, what="lockstep tick 40")
+    agent_states.drain()  # from before the pause (and the agents' heartbeats before tick 0)
+    assert probe.world_ctl("pause").data["paused"] is True
+    held: list[int] = []
+
+    def repeated(samples: list[zenoh.Sample]) -> bool:
+        fold(samples)
+        held[:] = [tick for tick, n in sent.items() if n >= 30]  # 1.5 s at 0.05 s a resend
+        return bool(held)
+
+    wait_until(world_states, repeated, timeout_s=30, what="a paused tick sent 30 times")
+    during = [AgentState.decode(s.payload.to_bytes()) for s in agent_states.drain()]
+    assert max(got) == held[0]  # the clock stood still
+    assert {s.id for s in during if s.tick == held[0]} == set(ids)
+    assert not [s for s in during if s.status == "no-world"]
+    assert probe.world_ctl("resume").data["paused"] is False
+    wait_until(world_states, reached(TICKS - 1), timeout_s=120, what=f"{TICKS} lockstep ticks")
+    want = in_process("default", TICKS)
+    assert sorted(got) == list(range(len(got)))
+    for tick, state in sorted(got.items()):
+        assert state.agents == want[tick].agents, f"tick {tick}"  # exact floats
+        assert state.contacts == want[tick].contacts, f"tick {tick}"
+    assert got[TICKS - 1].agents != got[held[0]].agents  # it drove on after the pause
 
 
 def test_lockstep_fails_naming_the_slots_that_did_not_join(fleet: Fleet) -> None:

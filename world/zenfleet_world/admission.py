@@ -7,8 +7,10 @@ infinities never pass), its speeds are not absurd (``|v| <= absurd_mps``; speeds
 body's own limit but below that are clamped later, keeping the curvature), and its tick is
 neither in the future nor older than the newest command already accepted from that agent
 (lockstep additionally wants exactly the current tick, and only the first command for it).
-Everything else is rejected, counted per sender, and reported as ``first`` once per sender so
-the service logs each sender once.
+In lockstep, a command equal to the one last accepted from its agent is a :class:`Repeated`,
+neither applied nor counted: an agent answers a resent packet again, and its answer may cross
+the step. Everything else is rejected, counted per sender, and reported as ``first`` once per
+sender so the service logs each sender once.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from dataclasses import dataclass
 from zenfleet_protocol import keys
 from zenfleet_protocol.messages import ProtocolError, WheelCommand
 
-__all__ = ["Accepted", "Rejected", "WheelGate"]
+__all__ = ["Accepted", "Rejected", "Repeated", "WheelGate"]
 
 #: Default bound on a credible wheel speed (m/s); a command beyond it is garbage, not a wish.
 ABSURD_MPS = 100.0
@@ -32,6 +34,13 @@ class Accepted:
 
     agent_id: str
     command: WheelCommand
+
+
+@dataclass(frozen=True, slots=True)
+class Repeated:
+    """Lockstep: ``agent_id`` sent its last accepted command again (nothing to do)."""
+
+    agent_id: str
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,6 +63,7 @@ class WheelGate:
         self.absurd_mps = absurd_mps
         self.counts: Counter[str] = Counter()
         self._newest: dict[str, int] = {}
+        self._accepted: dict[str, WheelCommand] = {}
 
     @property
     def total(self) -> int:
@@ -62,10 +72,12 @@ class WheelGate:
     def forget(self, agent_id: str) -> None:
         """Drop ``agent_id``'s newest tick (it left; a rejoined agent starts afresh)."""
         self._newest.pop(agent_id, None)
+        self._accepted.pop(agent_id, None)
 
     def reset(self) -> None:
         """Forget every newest tick (the world went back to tick 0)."""
         self._newest.clear()
+        self._accepted.clear()
 
     def check(
         self,
@@ -75,7 +87,7 @@ class WheelGate:
         tick: int,
         bodies: Container[str],
         exact_tick: bool = False,
-    ) -> Accepted | Rejected:
+    ) -> Accepted | Repeated | Rejected:
         """Accept or reject one sample arriving while the world is at ``tick``.
 
         ``bodies`` are the ids the world has a body for; with ``exact_tick`` (lockstep) only
@@ -98,6 +110,8 @@ class WheelGate:
             return self._reject(
                 agent_id, f"wheel speed {peak:g} m/s is absurd (limit {self.absurd_mps:g})"
             )
+        if exact_tick and command == self._accepted.get(agent_id):
+            return Repeated(agent_id)
         if command.tick > tick:
             return self._reject(agent_id, f"tick {command.tick} is in the future (now {tick})")
         newest = self._newest.get(agent_id, -1)
@@ -110,6 +124,7 @@ class WheelGate:
             # tick (a stop after its sensor timeout while the world waited) must not replace it.
             return self._reject(agent_id, f"second command for tick {tick} (the first counts)")
         self._newest[agent_id] = command.tick
+        self._accepted[agent_id] = command
         return Accepted(agent_id, command)
 
     def _reject(self, sender: str, reason: str) -> Rejected:

@@ -13,8 +13,10 @@ integrates k → k+1 with each live agent's command.
   is up and it asked ``world/info?id=<ID>`` (so it holds the info before its first packet) —
   or fails after ``join_timeout_s`` naming who is missing; then for each tick waits until
   every such agent has answered with wheels *for that tick* (up to ``step_timeout_s``; a late
-  agent drives 0 for that tick), and steps at once. Same scenario, seed and agents -> the
-  in-process run, bit for bit.
+  agent drives 0 for that tick), and steps at once. While it waits (or is paused) it sends
+  the tick's packets again every ``LOCKSTEP_RESEND_S``, so the agents that answered do not take
+  their world for lost and answer again with the same wheels. Same scenario, seed and agents
+  -> the in-process run, bit for bit, with or without a pause.
 
 Membership: a scenario slot is taken by the agent with its id; an id without a slot gets a new
 body at a free spot when its liveliness token appears or when it asks ``world/info?id=<ID>``
@@ -40,11 +42,12 @@ import zenoh
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import (
+    LOCKSTEP_RESEND_S,
     CommandReply,
     WorldState,
 )
 from zenfleet_protocol.process import RuntimeFailure, StopFlag
-from zenfleet_world.admission import Accepted, WheelGate
+from zenfleet_world.admission import Accepted, Rejected, WheelGate
 from zenfleet_world.engine import NoFreeSpotError, WorldEngine
 from zenfleet_world.info import sensor_packet, world_info
 
@@ -238,7 +241,7 @@ class _World:
                     self.commands[verdict.agent_id] = _Command(
                         verdict.command.wheels, verdict.command.tick, arrived_s
                     )
-            elif verdict.first:
+            elif isinstance(verdict, Rejected) and verdict.first:
                 log.warning(
                     "rejected wheel command from %s: %s (further ones are counted)",
                     verdict.sender,
@@ -453,10 +456,16 @@ class _World:
             self.publish()
             tick = self.engine.tick
             deadline = started + self.options.step_timeout_s
+            resend_s = self.clock() + LOCKSTEP_RESEND_S
             while not self.stop.is_set():
                 self.poll()
                 if self.engine.tick != tick:  # a reset arrived: publish tick 0 afresh
                     break
+                if self.clock() >= resend_s:
+                    # The same packets (sensed once per tick); a sensor packet is published
+                    # with DROP, so this also recovers one that was lost.
+                    self.publish()
+                    resend_s = self.clock() + LOCKSTEP_RESEND_S
                 waiting = [
                     agent_id
                     for agent_id in self.live & self.ready

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from zenfleet_protocol import keys
 from zenfleet_protocol.messages import WheelCommand
-from zenfleet_world.admission import Accepted, Rejected, WheelGate
+from zenfleet_world.admission import Accepted, Rejected, Repeated, WheelGate
 
 BODIES = frozenset({"a1", "a2"})
 
@@ -125,3 +125,24 @@ def test_each_kind_of_bad_input_is_rejected_with_its_reason() -> None:
     gate.forget("a1")
     again = gate.check(key, WheelCommand(tick=0, wheels=(0.0, 0.0)).encode(), tick=5, bodies=BODIES)
     assert isinstance(again, Accepted)
+
+
+def test_in_lockstep_an_answer_sent_again_is_a_repeat_neither_applied_nor_counted() -> None:
+    # A lockstep world resends a tick it waits on; each agent answers it again, and an answer
+    # to the resend may arrive after the step (then for the tick before).
+    gate = WheelGate()
+    key = keys.agent_wheels("a1")
+    five = WheelCommand(tick=5, wheels=(0.3, 0.2)).encode()
+
+    def check(payload: bytes, tick: int) -> object:
+        return gate.check(key, payload, tick=tick, bodies=BODIES, exact_tick=True)
+
+    assert isinstance(check(five, 5), Accepted)
+    assert check(five, 5) == Repeated("a1")
+    assert check(five, 6) == Repeated("a1")  # crossed the step
+    assert isinstance(check(WheelCommand(tick=5, wheels=(0.0, 0.0)).encode(), 5), Rejected)
+    assert isinstance(check(WheelCommand(tick=5, wheels=(0.3, 0.2)).encode(), 6), Repeated)
+    assert isinstance(check(WheelCommand(tick=6, wheels=(0.3, 0.2)).encode(), 6), Accepted)
+    assert gate.counts["a1"] == 1
+    gate.reset()
+    assert isinstance(check(five, 5), Accepted)  # after a reset, the first answer again
