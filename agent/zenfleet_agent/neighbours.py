@@ -82,12 +82,15 @@ class NeighbourTable:
     _states: dict[str, list[AgentState]] = field(default_factory=dict)
 
     def hear(self, state: AgentState) -> None:
-        """Remember ``state`` (a duplicate or an older tick than all kept is ignored)."""
+        """Remember ``state`` (a duplicate is ignored). A tick before every kept one means
+        the world was reset: that agent's older states are of a run that is gone."""
         kept = self._states.pop(state.id, None)
         if kept is None:
             kept = []
             if len(self._states) >= self.max_agents:
                 del self._states[next(iter(self._states))]
+        if kept and state.tick < kept[0].tick:
+            kept = []
         if all(s.tick != state.tick for s in kept):
             kept.append(state)
             kept.sort(key=lambda s: s.tick)

@@ -15,7 +15,9 @@ Per sensor packet: user layers step (lowest first) and their motion requests are
 wheels to 0 here (whatever the controller does), and the speed scales multiply both wheels.
 A packet equal to the one last stepped on, with no command, message or world info since (a
 paused world, or a lockstep world waiting for a slow agent, sends its tick again), is
-answered with the same wheels and not stepped: a pause leaves the trajectory as it was.
+answered with the same wheels and not stepped: a pause leaves the trajectory as it was. A
+packet whose tick is before the last one means the world was reset: the controller starts
+afresh (a ``world_reset`` event), so a reset run is the run from the start.
 
 Every record gets the next ``seq`` of this agent (``next_seq`` comes from memory on start);
 events are records too, published with the same seq.
@@ -332,7 +334,10 @@ class AgentRuntime:
                 f"{slot.platform.sensor_angles_rad.size} sensors"
             )
         self._last_packet_s = now_s
+        before = self._tick
         self._tick, self._t_s, self._pose = packet.tick, packet.t, packet.pose
+        if packet.tick < before:
+            self._start_over(slot, before)
         control = self.control
         request = self._step_layers(packet, ranges, slot.platform, now_s)
         self._goal = request.goal if request.goal is not None else control.goal
@@ -380,6 +385,16 @@ class AgentRuntime:
         wheels = WheelCommand(tick=packet.tick, wheels=output.wheels_ref_mps)
         self._answered = (packet, wheels)
         return self._outputs(state, wheels)
+
+    def _start_over(self, slot: _Slot, from_tick: int) -> None:
+        """Ticks went back: the world was reset to its start. The controller starts afresh
+        (its filters and memory describe a run that is gone), and the log samples count from
+        there, as in a new run; the goal, enables, settings and user layers are the
+        operator's and stay."""
+        self._event("world_reset", {"from_tick": from_tick, "to_tick": self._tick})
+        slot.controller_state = slot.controller.initial_state()
+        self._last = None
+        self._packets = 0
 
     def _step_layers(
         self, packet: SensorPacket, ranges: Any, platform: Platform, now_s: float

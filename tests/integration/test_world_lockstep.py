@@ -1,16 +1,18 @@
 """Lockstep over real processes reproduces the in-process run bit for bit, with or without a
-pause in the middle; a lockstep world whose slots do not all join fails naming who is
-missing."""
+pause in the middle, and again from the start after a reset; a lockstep world whose slots do
+not all join fails naming who is missing."""
 
 from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import pytest
 import zenoh
 
 from fleet_harness import Fleet, wait_until, zenfleet
+from zenfleet.children import Child
 from zenfleet_agent.controllers import DEFAULT_CONTROLLER, make_controller, uses_neighbours
 from zenfleet_agent.runtime import AgentRuntime
 from zenfleet_protocol import keys
@@ -28,6 +30,9 @@ from zenfleet_world.scenario import load_scenario
 pytestmark = pytest.mark.integration
 
 TICKS = 150
+#: Ticks run before a reset, and compared after it: long enough for the paper-moving
+#: scenario's agent to meet the first mover (its velocity-aware avoidance reads their states).
+REPLAY = 250
 
 
 def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
@@ -75,6 +80,45 @@ def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
     return states
 
 
+@dataclass
+class Ticks:
+    """The world's states as received: the first state of each tick, and how often each tick
+    was sent. ``from_tick_0`` ignores every state before the first one of tick 0 (after a
+    reset, states of the run before may still be on their way)."""
+
+    world: Child
+    from_tick_0: bool = False
+    got: dict[int, WorldState] = field(default_factory=dict)
+    sent: Counter[int] = field(default_factory=Counter)
+
+    def fold(self, samples: list[zenoh.Sample]) -> None:
+        for sample in samples:
+            state = WorldState.decode(sample.payload.to_bytes())
+            if self.from_tick_0 and state.tick != 0 and 0 not in self.got:
+                continue
+            self.got.setdefault(state.tick, state)
+            self.sent[state.tick] += 1
+        assert self.world.exited() in (None, 0), self.world.last_line()
+
+    def reached(self, tick: int) -> Callable[[list[zenoh.Sample]], bool]:
+        def seen(samples: list[zenoh.Sample]) -> bool:
+            self.fold(samples)
+            return tick in self.got
+
+        return seen
+
+    def assert_in_process(self, scenario_name: str, ticks: int) -> None:
+        """Every tick from 0 on, once, and each of the first ``ticks`` + 1 equal to the
+        in-process run's (exact floats)."""
+        assert sorted(self.got) == list(range(len(self.got)))
+        want = in_process(scenario_name, ticks)
+        for tick in range(ticks + 1):
+            state, reference = self.got[tick], want[tick]
+            assert state.agents == reference.agents, f"tick {tick}"
+            assert state.movers == reference.movers, f"tick {tick}"
+            assert state.contacts == reference.contacts, f"tick {tick}"
+
+
 @pytest.mark.parametrize("scenario", ["default", "paper-moving"])
 def test_lockstep_over_zenoh_equals_the_in_process_run(fleet: Fleet, scenario: str) -> None:
     ids = [a.id for a in load_scenario(scenario).agents]
@@ -84,26 +128,10 @@ def test_lockstep_over_zenoh_equals_the_in_process_run(fleet: Fleet, scenario: s
     world = fleet.start_world(scenario, "--lockstep", "--ticks", str(TICKS))
     for agent_id in ids:
         fleet.start_agent(agent_id)
-    got: dict[int, WorldState] = {}
-
-    def fold(samples: list[zenoh.Sample]) -> bool:
-        for sample in samples:
-            state = WorldState.decode(sample.payload.to_bytes())
-            got.setdefault(state.tick, state)
-        assert world.exited() in (None, 0), world.last_line()
-        return TICKS - 1 in got
-
-    wait_until(world_states, fold, timeout_s=150, what=f"{TICKS} lockstep ticks")
-    want = in_process(scenario, TICKS)
-    assert sorted(got) == list(range(len(got)))  # every tick, once, from 0
-    moved = False
-    for tick, state in sorted(got.items()):
-        reference = want[tick]
-        assert state.agents == reference.agents, f"tick {tick}"  # exact floats
-        assert state.movers == reference.movers, f"tick {tick}"
-        assert state.contacts == reference.contacts, f"tick {tick}"
-        moved |= state.agents != want[0].agents
-    assert moved
+    ticks = Ticks(world)
+    wait_until(world_states, ticks.reached(TICKS - 1), timeout_s=150, what=f"{TICKS} ticks")
+    ticks.assert_in_process(scenario, TICKS - 1)
+    assert ticks.got[TICKS - 1].agents != ticks.got[0].agents  # it moved
 
 
 def test_a_pause_in_lockstep_leaves_the_run_bit_for_bit_as_it_was(fleet: Fleet) -> None:
@@ -118,46 +146,49 @@ def test_a_pause_in_lockstep_leaves_the_run_bit_for_bit_as_it_was(fleet: Fleet) 
     world = fleet.start_world("default", "--lockstep", "--ticks", str(TICKS))
     for agent_id in ids:
         fleet.start_agent(agent_id)
-    got: dict[int, WorldState] = {}
-    sent: Counter[int] = Counter()
-
-    def fold(samples: list[zenoh.Sample]) -> None:
-        for sample in samples:
-            state = WorldState.decode(sample.payload.to_bytes())
-            got.setdefault(state.tick, state)
-            sent[state.tick] += 1
-        assert world.exited() in (None, 0), world.last_line()
-
-    def reached(tick: int) -> Callable[[list[zenoh.Sample]], bool]:
-        def seen(samples: list[zenoh.Sample]) -> bool:
-            fold(samples)
-            return tick in got
-
-        return seen
-
-    wait_until(world_states, reached(40), timeout_s=120, what="lockstep tick 40")
+    ticks = Ticks(world)
+    wait_until(world_states, ticks.reached(40), timeout_s=120, what="lockstep tick 40")
     agent_states.drain()  # from before the pause (and the agents' heartbeats before tick 0)
     assert probe.world_ctl("pause").data["paused"] is True
     held: list[int] = []
 
     def repeated(samples: list[zenoh.Sample]) -> bool:
-        fold(samples)
-        held[:] = [tick for tick, n in sent.items() if n >= 30]  # 1.5 s at 0.05 s a resend
+        ticks.fold(samples)
+        held[:] = [tick for tick, n in ticks.sent.items() if n >= 30]  # 1.5 s at a 0.05 s resend
         return bool(held)
 
     wait_until(world_states, repeated, timeout_s=30, what="a paused tick sent 30 times")
     during = [AgentState.decode(s.payload.to_bytes()) for s in agent_states.drain()]
-    assert max(got) == held[0]  # the clock stood still
+    assert max(ticks.got) == held[0]  # the clock stood still
     assert {s.id for s in during if s.tick == held[0]} == set(ids)
     assert not [s for s in during if s.status == "no-world"]
     assert probe.world_ctl("resume").data["paused"] is False
-    wait_until(world_states, reached(TICKS - 1), timeout_s=120, what=f"{TICKS} lockstep ticks")
-    want = in_process("default", TICKS)
-    assert sorted(got) == list(range(len(got)))
-    for tick, state in sorted(got.items()):
-        assert state.agents == want[tick].agents, f"tick {tick}"  # exact floats
-        assert state.contacts == want[tick].contacts, f"tick {tick}"
-    assert got[TICKS - 1].agents != got[held[0]].agents  # it drove on after the pause
+    wait_until(world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
+    ticks.assert_in_process("default", TICKS - 1)
+    assert ticks.got[TICKS - 1].agents != ticks.got[held[0]].agents  # it drove on after
+
+
+@pytest.mark.parametrize("scenario", ["default", "paper-moving"])
+def test_a_reset_in_lockstep_runs_again_bit_for_bit_as_from_the_start(
+    fleet: Fleet, scenario: str
+) -> None:
+    # After the reset every agent sees the ticks go back and starts its controller afresh,
+    # and each drops the others' states of the run before (Layer 6 neighbours): the run
+    # from tick 0 is the in-process run again, not one carrying the old run's memory.
+    ids = [a.id for a in load_scenario(scenario).agents]
+    fleet.start_router()
+    probe = fleet.open_probe()
+    world_states = probe.watch(keys.WORLD_STATE)
+    world = fleet.start_world(scenario, "--lockstep")
+    for agent_id in ids:
+        fleet.start_agent(agent_id)
+    first = Ticks(world)
+    wait_until(world_states, first.reached(REPLAY), timeout_s=120, what=f"lockstep tick {REPLAY}")
+    assert probe.world_ctl("reset").data["tick"] == 0
+    again = Ticks(world, from_tick_0=True)
+    wait_until(world_states, again.reached(REPLAY), timeout_s=120, what=f"{REPLAY} ticks again")
+    again.assert_in_process(scenario, REPLAY)
+    assert first.got[REPLAY].agents != again.got[0].agents  # it had driven before the reset
 
 
 def test_lockstep_fails_naming_the_slots_that_did_not_join(fleet: Fleet) -> None:

@@ -59,6 +59,17 @@ def test_duplicates_are_ignored_and_only_a_few_states_per_agent_are_kept() -> No
     assert len(table.at(30, 30 * DT, lockstep=True, radius_of=radius)) == 1
 
 
+def test_after_a_world_reset_the_states_from_tick_0_on_count_again() -> None:
+    table = NeighbourTable()
+    for tick in range(500, 504):
+        table.hear(state("m1", tick, 5.0))
+    for tick, x in [(0, 1.0), (1, 1.0), (2, 1.02)]:  # the world went back to its start
+        table.hear(state("m1", tick, x))
+    (n,) = table.at(3, 3 * DT, lockstep=True, radius_of=radius)
+    assert n.x_m == pytest.approx(1.02 + 0.4 * DT) and n.vx_mps == pytest.approx(0.4)
+    assert table.missing(3) == frozenset()  # heard for tick 2, as it should have been
+
+
 def test_the_table_is_bounded_forgetting_the_agent_heard_longest_ago() -> None:
     table = NeighbourTable(max_agents=3)
     for i in range(5):

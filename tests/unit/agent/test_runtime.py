@@ -10,7 +10,7 @@ import pytest
 from message_fixtures import agent_state
 from zenfleet_agent.controller import Controller, ControlOutput, Observation, stopped
 from zenfleet_agent.controllers import make_controller
-from zenfleet_agent.runtime import AgentRuntime, SlotError
+from zenfleet_agent.runtime import AgentRuntime, Outputs, SlotError
 from zenfleet_protocol.messages import (
     LOCKSTEP_RESEND_S,
     AgentState,
@@ -323,6 +323,28 @@ def test_after_a_lost_world_the_same_packet_is_stepped_again() -> None:
     out = runtime.on_sensors(_packet(3), now_s=2.1)
     assert steps == [3, 3] and out.state.status == "driving"
     assert out.wheels is not None and out.wheels.wheels[0] > 0
+
+
+def test_after_a_world_reset_the_agent_drives_as_in_a_run_from_the_start() -> None:
+    # The ticks going back is a world reset: the controller's filters and memory are of a run
+    # that is gone (here 32 ticks with a wall ahead), so the answers are a fresh runtime's,
+    # and the log samples fall on the same ticks.
+    def sampled(outs: list[Outputs]) -> list[int]:
+        return [r.tick for out in outs for r in out.records if r.kind == "sensors"]
+
+    replay = [_packet(k, x=1.0 + 0.01 * k) for k in range(12)]
+    reset, _ = _counting_runtime()
+    fresh, _ = _counting_runtime()
+    for runtime in (reset, fresh):
+        assert runtime.on_command("set", b'{"name": "log_every", "value": 5}').ok
+    for k in range(32):
+        reset.on_sensors(_packet(k, x=2.0, ranges=NEAR_WALL), now_s=k * 0.05)
+    after = [reset.on_sensors(p, now_s=p.t) for p in replay]
+    want = [fresh.on_sensors(p, now_s=p.t) for p in replay]
+    assert [(o.wheels, o.state) for o in after] == [(o.wheels, o.state) for o in want]
+    resets = [(r.tick, r.data) for out in after for r in out.records if r.kind == "world_reset"]
+    assert resets == [(0, {"from_tick": 31, "to_tick": 0})]
+    assert sampled(after) == sampled(want) == [0, 5, 10]
 
 
 def test_in_lockstep_the_sensors_are_not_lost_before_three_resend_periods() -> None:
