@@ -90,6 +90,17 @@ class Outputs:
     layers: dict[str, Any] | None = None
 
 
+@dataclass(frozen=True, slots=True)
+class _Answer:
+    """The packet last stepped on and what the step made of it: a repeat of the packet is
+    answered with these, and they are what the robot was doing at that tick."""
+
+    packet: SensorPacket
+    wheels: WheelCommand
+    output: ControlOutput
+    status: str
+
+
 @dataclass(slots=True)
 class _Slot:
     platform: Platform
@@ -126,7 +137,7 @@ class AgentRuntime:
     _goal: tuple[float, float] | None = None  # the goal driven to (a layer may override)
     _last: ControlOutput | None = None
     #: The packet last stepped on and its answer, until an input other than a packet arrives.
-    _answered: tuple[SensorPacket, WheelCommand] | None = None
+    _answered: _Answer | None = None
     _records: list[LogRecord] = field(default_factory=list)
     _events: list[AgentEvent] = field(default_factory=list)
     _outgoing: list[Outgoing] = field(default_factory=list)
@@ -311,7 +322,7 @@ class AgentRuntime:
     def repeats(self, packet: SensorPacket) -> bool:
         """Whether ``packet`` is the one last stepped on, with nothing else heard since: it
         is then answered again, not stepped (see :meth:`on_sensors`)."""
-        return self._answered is not None and self._answered[0] == packet
+        return self._answered is not None and self._answered.packet == packet
 
     def on_sensors(self, packet: SensorPacket, now_s: float) -> Outputs:
         """Run one control step for ``packet``; answer with wheels for the same tick.
@@ -323,9 +334,14 @@ class AgentRuntime:
         slot = self._slot
         if slot is None:
             raise SlotError("sensor packet before world info")
-        if self._answered is not None and self._answered[0] == packet:
+        answered = self._answered
+        if answered is not None and answered.packet == packet:
+            # After a stall of the world longer than the sensor timeout the agent stopped
+            # (no-world); the world kept the answer it had, so the robot is back to it.
             self._last_packet_s = now_s
-            return self._outputs(self._state(), self._answered[1])
+            self._last = answered.output
+            self._set_status(answered.status)
+            return self._outputs(self._state(), answered.wheels)
         ranges = np.asarray(packet.ranges, dtype=np.float64)
         ranges.setflags(write=False)  # layers and controller share it; neither may change it
         if ranges.shape != slot.platform.sensor_angles_rad.shape:
@@ -383,7 +399,7 @@ class AgentRuntime:
         if self._packets % control.log_every == 1 or control.log_every == 1:
             self._log_sample(packet, state)
         wheels = WheelCommand(tick=packet.tick, wheels=output.wheels_ref_mps)
-        self._answered = (packet, wheels)
+        self._answered = _Answer(packet, wheels, output, status)
         return self._outputs(state, wheels)
 
     def _start_over(self, slot: _Slot, from_tick: int) -> None:
@@ -456,12 +472,16 @@ class AgentRuntime:
         """No packet arrived in time: keep the heartbeat, and stop if sensors went silent."""
         silent = self._last_packet_s is None or now_s - self._last_packet_s > self.sensor_timeout_s
         if silent and self._status != "no-world":
-            return self._stop("no-world")
+            # The packet answered last is kept: a lockstep world that stalled (stopped,
+            # swapped out) sends that tick again when it resumes, and stepping it twice would
+            # leave the controller a tick ahead of the world, which kept the first answer.
+            return self._stop("no-world", keep_answer=True)
         return self._outputs(self._state(), None)
 
-    def _stop(self, status: str) -> Outputs:
+    def _stop(self, status: str, *, keep_answer: bool = False) -> Outputs:
         self._last = None
-        self._answered = None
+        if not keep_answer:
+            self._answered = None
         self._set_status(status)
         wheels = WheelCommand(tick=self._tick, wheels=(0.0, 0.0))
         return self._outputs(self._state(), wheels)

@@ -1,9 +1,10 @@
 """Lockstep over real processes reproduces the in-process run bit for bit, with or without a
-pause in the middle, and again from the start after a reset; a lockstep world whose slots do
-not all join fails naming who is missing."""
+pause or a stall of the world in the middle, and again from the start after a reset; a
+lockstep world whose slots do not all join fails naming who is missing."""
 
 from __future__ import annotations
 
+import signal
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -166,6 +167,38 @@ def test_a_pause_in_lockstep_leaves_the_run_bit_for_bit_as_it_was(fleet: Fleet) 
     wait_until(world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
     ticks.assert_in_process("default", TICKS - 1)
     assert ticks.got[TICKS - 1].agents != ticks.got[held[0]].agents  # it drove on after
+
+
+def test_a_stalled_lockstep_world_resumes_the_run_bit_for_bit(fleet: Fleet) -> None:
+    # The world process stopped (SIGSTOP: a stalled or swapped-out host) past the agents'
+    # sensor timeout: every agent stops its wheels (no-world), and when the world resumes
+    # and sends its tick again each answers it as before, without stepping it a second time
+    # (which left its controller a tick ahead of the world, which kept the first answer).
+    ids = [a.id for a in load_scenario("default").agents]
+    fleet.start_router()
+    probe = fleet.open_probe()
+    world_states = probe.watch(keys.WORLD_STATE)
+    agent_states = probe.watch(keys.ALL_AGENT_STATES)
+    world = fleet.start_world("default", "--lockstep", "--ticks", str(TICKS))
+    for agent_id in ids:
+        fleet.start_agent(agent_id)
+    ticks = Ticks(world)
+    wait_until(world_states, ticks.reached(40), timeout_s=120, what="lockstep tick 40")
+    agent_states.drain()  # the agents' heartbeats before tick 0 said no-world too
+    stopped: set[str] = set()
+
+    def all_stopped(samples: list[zenoh.Sample]) -> bool:
+        states = [AgentState.decode(s.payload.to_bytes()) for s in samples]
+        stopped.update(s.id for s in states if s.status == "no-world")
+        return stopped == set(ids)
+
+    world.process.send_signal(signal.SIGSTOP)
+    try:
+        wait_until(agent_states, all_stopped, timeout_s=30, what="every agent at no-world")
+    finally:
+        world.process.send_signal(signal.SIGCONT)
+    wait_until(world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
+    ticks.assert_in_process("default", TICKS - 1)
 
 
 @pytest.mark.parametrize("scenario", ["default", "paper-moving"])

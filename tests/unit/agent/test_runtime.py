@@ -316,10 +316,28 @@ def test_a_stop_during_a_pause_stops_the_wheels_at_the_repeated_packet() -> None
     assert stopped_out.state.status == "stopped"
 
 
+def test_after_a_silence_the_same_packet_is_answered_as_before_without_a_step() -> None:
+    # A lockstep world that stalled past the sensor timeout sends its tick again when it
+    # resumes; it kept the first answer, so a second step would put the controller a tick
+    # ahead of the world.
+    runtime, steps = _counting_runtime()
+    first = runtime.on_sensors(_packet(3, ranges=NEAR_WALL), now_s=1.0)
+    silent = runtime.on_idle(2.0)
+    assert silent.state.status == "no-world"
+    assert silent.wheels is not None and silent.wheels.wheels == (0.0, 0.0)
+    again = runtime.on_sensors(_packet(3, ranges=NEAR_WALL), now_s=2.1)
+    assert steps == [3]
+    assert again.wheels == first.wheels and again.state == first.state
+    moves = [(e.data["from"], e.data["to"]) for e in again.events if e.kind == "status"]
+    assert moves == [("no-world", first.state.status)]
+    assert not [r for r in again.records if r.kind == "sensors"]
+
+
 def test_after_a_lost_world_the_same_packet_is_stepped_again() -> None:
     runtime, steps = _counting_runtime()
     runtime.on_sensors(_packet(3), now_s=1.0)
-    assert runtime.on_idle(2.0).state.status == "no-world"  # silent: wheels 0 were sent
+    assert runtime.on_world_lost().state.status == "no-world"  # its token went away
+    runtime.on_world_info(_info())
     out = runtime.on_sensors(_packet(3), now_s=2.1)
     assert steps == [3, 3] and out.state.status == "driving"
     assert out.wheels is not None and out.wheels.wheels[0] > 0
