@@ -6,7 +6,8 @@ world time (states ``closing`` / ``opening``), and while it moves the agent stan
 Commands: the ``gripper {action: open|close}`` verb, or ``layer {name: gripper, verb:
 open|close|configure}``; ``configure {actuate_s}`` sets the actuation time (0–30 s). Every
 change is a Layer-4 record ``gripper.change`` ({from, to}). The state survives a restart (a
-carrier must know it still holds its load); an interrupted motion starts over.
+carrier must know it still holds its load); a motion interrupted by a restart or a world
+reset starts over.
 """
 
 from __future__ import annotations
@@ -63,6 +64,9 @@ class Gripper(UserLayer):
             self._change(moving, ctx)
             self._since_s = None  # starts at the next step, in world time
         return {"gripper": self.state}
+
+    def on_world_reset(self, ctx: LayerContext) -> None:
+        self._since_s = None  # world time went back: a motion under way starts over
 
     def _change(self, to: str, ctx: LayerContext) -> None:
         ctx.log("change", {"from": self.state, "to": to})

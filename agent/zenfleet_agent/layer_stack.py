@@ -110,9 +110,15 @@ class LayerStack:
         return {"layer": name, "result": checked}
 
     def on_message(self, subject: str, data: dict[str, Any]) -> None:
+        self._tell_each(lambda layer, ctx: layer.on_message(subject, data, ctx))
+
+    def on_world_reset(self) -> None:
+        self._tell_each(lambda layer, ctx: layer.on_world_reset(ctx))
+
+    def _tell_each(self, tell: Callable[[UserLayer, LayerContext], None]) -> None:
         for layer in self.layers:
             try:
-                layer.on_message(subject, data, self._contexts[layer.name])
+                tell(layer, self._contexts[layer.name])
             except Exception as exc:  # a user layer's bug must not stop the agent
                 self._error(layer.name, one_line(exc))
 

@@ -157,8 +157,9 @@ class UserLayer:
     The agent builds the layer with no arguments; it calls ``step`` once per sensor packet,
     ``command`` for each ``layer {name, verb, args}`` command (and ``configure`` with the
     ``--layer SPEC=JSON`` arguments at start), ``on_message`` for each agent-to-agent message,
-    ``status`` for the agent's state message, and ``snapshot`` / ``restore`` to survive a
-    restart. None of them may block or do I/O; an
+    ``status`` for the agent's state message, ``snapshot`` / ``restore`` to survive a
+    restart, and ``on_world_reset`` when the world went back to its start. None of them may
+    block or do I/O; an
     exception in ``step`` makes the agent hold still until the layer steps cleanly again.
     """
 
@@ -174,6 +175,12 @@ class UserLayer:
 
     def on_message(self, subject: str, data: Mapping[str, Any], ctx: LayerContext) -> None:
         """An agent-to-agent message arrived on ``msg/<subject>`` (default: ignore)."""
+
+    def on_world_reset(self, ctx: LayerContext) -> None:
+        """The world went back to its start (its ticks went back; world time starts again at
+        the next step's ``t_s``), called before that step. The goal, enables and the layers'
+        own state stay: reset what was timed or measured in the run that is gone (default:
+        nothing)."""
 
     def watched_agents(self) -> frozenset[str]:
         """Ids of the agents whose broadcast state this layer needs in ``LayerInput.peers``."""

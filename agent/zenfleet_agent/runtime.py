@@ -406,8 +406,9 @@ class AgentRuntime:
         """Ticks went back: the world was reset to its start. The controller starts afresh
         (its filters and memory describe a run that is gone), and the log samples count from
         there, as in a new run; the goal, enables, settings and user layers are the
-        operator's and stay."""
+        operator's and stay (each layer is told, :meth:`UserLayer.on_world_reset`)."""
         self._event("world_reset", {"from_tick": from_tick, "to_tick": self._tick})
+        self._stack.on_world_reset()
         slot.controller_state = slot.controller.initial_state()
         self._last = None
         self._packets = 0

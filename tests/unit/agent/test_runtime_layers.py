@@ -284,6 +284,51 @@ def test_a_failing_layer_holds_the_agent_until_it_recovers() -> None:
     assert len(errors) <= 1
 
 
+class ResetWatcher(UserLayer):
+    """Records the tick it was told of a world reset at."""
+
+    name: ClassVar[str] = "resetwatcher"
+    fail = False
+
+    def __init__(self) -> None:
+        self.ticks: list[int] = []
+        self.told: list[int] = []
+
+    def step(self, inp: LayerInput, ctx: LayerContext) -> MotionRequest:
+        self.ticks.append(inp.tick)
+        return MotionRequest()
+
+    def on_world_reset(self, ctx: LayerContext) -> None:
+        self.told.append(self.ticks[-1])
+        if self.fail:
+            raise RuntimeError("cannot start over")
+
+
+class FailingReset(ResetWatcher):
+    name: ClassVar[str] = "failingreset"
+    fail = True
+
+
+def test_a_world_reset_is_told_to_each_layer_before_its_next_step() -> None:
+    # The gripper timed its motion in world time: after the reset it closes in actuate_s
+    # (1 s) from the new start, not 1 s after the old run's time (it held 2 s too long).
+    watcher, failing = ResetWatcher(), FailingReset()
+    runtime, _ = _runtime(Gripper(), watcher, failing)
+    for tick in range(40):
+        runtime.on_sensors(_packet(tick), now_s=tick * 0.05)
+    assert _cmd(runtime, "gripper", action="close").ok
+    for tick in range(40, 45):
+        runtime.on_sensors(_packet(tick), now_s=tick * 0.05)
+    outs = [runtime.on_sensors(_packet(tick), now_s=3.0 + tick * 0.05) for tick in range(21)]
+    assert watcher.told == failing.told == [44]  # told once, the last tick before the reset
+    assert watcher.ticks[-21:] == list(range(21))
+    states = [out.state.layers["gripper"]["state"] for out in outs]
+    assert states == ["closing"] * 20 + ["closed"]
+    errors = [e.data for out in outs for e in out.events if e.kind == "layer_error"]
+    assert errors == [{"layer": "failingreset", "error": "RuntimeError: cannot start over"}]
+    assert outs[-1].wheels is not None and outs[-1].wheels.wheels == (0.4, 0.2)
+
+
 def test_without_sensors_it_stops_and_the_timeout_is_settable() -> None:
     runtime, _ = _runtime()
     runtime.on_sensors(_packet(1), now_s=0.0)
