@@ -12,11 +12,12 @@ from dataclasses import dataclass, field
 import pytest
 import zenoh
 
-from fleet_harness import Fleet, wait_until, zenfleet
+from fleet_harness import Fleet, Probe, wait_until, zenfleet
 from zenfleet.children import Child
 from zenfleet_agent.controllers import DEFAULT_CONTROLLER, make_controller, uses_neighbours
 from zenfleet_agent.runtime import AgentRuntime
 from zenfleet_protocol import keys
+from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import (
     AgentState,
     SensorPacket,
@@ -120,6 +121,34 @@ class Ticks:
             assert state.contacts == reference.contacts, f"tick {tick}"
 
 
+@dataclass
+class Run:
+    """A lockstep run of the default scenario over real processes, and what the probe hears."""
+
+    ids: list[str]
+    probe: Probe
+    world_states: Inbox[zenoh.Sample]
+    agent_states: Inbox[zenoh.Sample]
+    ticks: Ticks
+
+
+def default_run_at_tick_40(fleet: Fleet) -> Run:
+    """The default scenario's world in lockstep for TICKS ticks with every agent, at tick 40;
+    the agents' states heard until then are drained (before tick 0 they said no-world)."""
+    ids = [a.id for a in load_scenario("default").agents]
+    fleet.start_router()
+    probe = fleet.open_probe()
+    world_states = probe.watch(keys.WORLD_STATE)
+    agent_states = probe.watch(keys.ALL_AGENT_STATES)
+    world = fleet.start_world("default", "--lockstep", "--ticks", str(TICKS))
+    for agent_id in ids:
+        fleet.start_agent(agent_id)
+    ticks = Ticks(world)
+    wait_until(world_states, ticks.reached(40), timeout_s=120, what="lockstep tick 40")
+    agent_states.drain()
+    return Run(ids, probe, world_states, agent_states, ticks)
+
+
 @pytest.mark.parametrize("scenario", ["default", "paper-moving"])
 def test_lockstep_over_zenoh_equals_the_in_process_run(fleet: Fleet, scenario: str) -> None:
     ids = [a.id for a in load_scenario(scenario).agents]
@@ -139,18 +168,9 @@ def test_a_pause_in_lockstep_leaves_the_run_bit_for_bit_as_it_was(fleet: Fleet) 
     # Paused longer than the agents' 0.5 s sensor timeout: the world sends the tick again
     # (LOCKSTEP_RESEND_S), the agents answer it again without stepping, and none takes its
     # world for lost (that answered the tick with wheels 0, which the world then stepped).
-    ids = [a.id for a in load_scenario("default").agents]
-    fleet.start_router()
-    probe = fleet.open_probe()
-    world_states = probe.watch(keys.WORLD_STATE)
-    agent_states = probe.watch(keys.ALL_AGENT_STATES)
-    world = fleet.start_world("default", "--lockstep", "--ticks", str(TICKS))
-    for agent_id in ids:
-        fleet.start_agent(agent_id)
-    ticks = Ticks(world)
-    wait_until(world_states, ticks.reached(40), timeout_s=120, what="lockstep tick 40")
-    agent_states.drain()  # from before the pause (and the agents' heartbeats before tick 0)
-    assert probe.world_ctl("pause").data["paused"] is True
+    run = default_run_at_tick_40(fleet)
+    ticks = run.ticks
+    assert run.probe.world_ctl("pause").data["paused"] is True
     held: list[int] = []
 
     def repeated(samples: list[zenoh.Sample]) -> bool:
@@ -158,13 +178,13 @@ def test_a_pause_in_lockstep_leaves_the_run_bit_for_bit_as_it_was(fleet: Fleet) 
         held[:] = [tick for tick, n in ticks.sent.items() if n >= 30]  # 1.5 s at a 0.05 s resend
         return bool(held)
 
-    wait_until(world_states, repeated, timeout_s=30, what="a paused tick sent 30 times")
-    during = [AgentState.decode(s.payload.to_bytes()) for s in agent_states.drain()]
+    wait_until(run.world_states, repeated, timeout_s=30, what="a paused tick sent 30 times")
+    during = [AgentState.decode(s.payload.to_bytes()) for s in run.agent_states.drain()]
     assert max(ticks.got) == held[0]  # the clock stood still
-    assert {s.id for s in during if s.tick == held[0]} == set(ids)
+    assert {s.id for s in during if s.tick == held[0]} == set(run.ids)
     assert not [s for s in during if s.status == "no-world"]
-    assert probe.world_ctl("resume").data["paused"] is False
-    wait_until(world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
+    assert run.probe.world_ctl("resume").data["paused"] is False
+    wait_until(run.world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
     ticks.assert_in_process("default", TICKS - 1)
     assert ticks.got[TICKS - 1].agents != ticks.got[held[0]].agents  # it drove on after
 
@@ -174,31 +194,21 @@ def test_a_stalled_lockstep_world_resumes_the_run_bit_for_bit(fleet: Fleet) -> N
     # sensor timeout: every agent stops its wheels (no-world), and when the world resumes
     # and sends its tick again each answers it as before, without stepping it a second time
     # (which left its controller a tick ahead of the world, which kept the first answer).
-    ids = [a.id for a in load_scenario("default").agents]
-    fleet.start_router()
-    probe = fleet.open_probe()
-    world_states = probe.watch(keys.WORLD_STATE)
-    agent_states = probe.watch(keys.ALL_AGENT_STATES)
-    world = fleet.start_world("default", "--lockstep", "--ticks", str(TICKS))
-    for agent_id in ids:
-        fleet.start_agent(agent_id)
-    ticks = Ticks(world)
-    wait_until(world_states, ticks.reached(40), timeout_s=120, what="lockstep tick 40")
-    agent_states.drain()  # the agents' heartbeats before tick 0 said no-world too
+    run = default_run_at_tick_40(fleet)
     stopped: set[str] = set()
 
     def all_stopped(samples: list[zenoh.Sample]) -> bool:
         states = [AgentState.decode(s.payload.to_bytes()) for s in samples]
         stopped.update(s.id for s in states if s.status == "no-world")
-        return stopped == set(ids)
+        return stopped == set(run.ids)
 
-    world.process.send_signal(signal.SIGSTOP)
+    run.ticks.world.process.send_signal(signal.SIGSTOP)
     try:
-        wait_until(agent_states, all_stopped, timeout_s=30, what="every agent at no-world")
+        wait_until(run.agent_states, all_stopped, timeout_s=30, what="every agent at no-world")
     finally:
-        world.process.send_signal(signal.SIGCONT)
-    wait_until(world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
-    ticks.assert_in_process("default", TICKS - 1)
+        run.ticks.world.process.send_signal(signal.SIGCONT)
+    wait_until(run.world_states, run.ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
+    run.ticks.assert_in_process("default", TICKS - 1)
 
 
 @pytest.mark.parametrize("scenario", ["default", "paper-moving"])
