@@ -2,7 +2,8 @@
 
 Commands (``layer {name: patrol, verb, args}``): ``configure`` / ``set {waypoints: [[x, y],
 …], loop?: bool}`` starts a patrol over 1–256 waypoints (``loop`` true by default: after the
-last one it starts again; false: it stops at the last one and lets go of the goal);
+last one it starts again; false: it stops at the last one and lets go of the goal; a
+waypoint the agent's ``goto`` would refuse, outside the arena, is refused by its index);
 ``cancel {}`` ends it. While patrolling the layer requests the current waypoint as the goal;
 it moves on when the agent is within the goal tolerance of it, logging ``patrol.waypoint``.
 A restarted agent resumes the patrol at the waypoint it was heading for.
@@ -56,7 +57,7 @@ class Patrol(UserLayer):
     def command(self, verb: str, args: Mapping[str, Any], ctx: LayerContext) -> dict[str, Any]:
         if verb in ("configure", "set"):
             only_args(args, ("waypoints", "loop"))
-            self._start(args)
+            self._start(args, ctx)
         elif verb == "cancel":
             only_args(args, ())
             self.waypoints = []
@@ -64,8 +65,13 @@ class Patrol(UserLayer):
             raise LayerCommandError(f"patrol: unknown verb {verb!r} (set, configure, cancel)")
         return self.status()
 
-    def _start(self, args: Mapping[str, Any]) -> None:
+    def _start(self, args: Mapping[str, Any], ctx: LayerContext | None) -> None:
+        """Patrol ``args``; with ``ctx`` (a command), every waypoint must be a goal the
+        agent's ``goto`` would take."""
         points = require_points(args, "waypoints", MAX_WAYPOINTS)
+        for i, (x_m, y_m) in enumerate(points):
+            if ctx is not None:
+                ctx.check_goal(x_m, y_m, what=f"argument 'waypoints'[{i}]")
         loop = args.get("loop", True)
         if not isinstance(loop, bool):
             raise LayerCommandError(f"argument 'loop': expected true or false, got {loop!r:.40}")
@@ -77,7 +83,7 @@ class Patrol(UserLayer):
     def restore(self, data: Mapping[str, Any]) -> None:
         if not data.get("waypoints"):
             return
-        self._start(data)
+        self._start(data, None)  # checked when it was set
         index, laps = data.get("index", 0), data.get("laps", 0)
         if isinstance(index, int) and 0 <= index < len(self.waypoints):
             self.index = index

@@ -47,12 +47,15 @@ class LayerStack:
         log: Callable[[str, dict[str, Any]], None],
         send: Callable[[Outgoing], None],
         error: Callable[[str, str], None],
+        goal_error: Callable[[float, float], str | None] = lambda x_m, y_m: None,
     ) -> None:
         names = [layer.name for layer in layers]
         if len(set(names)) != len(names):
             raise ValueError(f"duplicate layer names in {names}")
         self.layers = tuple(layers)
-        self._contexts = {n: LayerContext(n, log=log, send=send) for n in names}
+        self._contexts = {
+            n: LayerContext(n, log=log, send=send, goal_error=goal_error) for n in names
+        }
         self._error = error
         self._failing: set[str] = set()
         self._unsnappable: set[str] = set()

@@ -132,10 +132,20 @@ class LayerContext:
         *,
         log: Callable[[str, dict[str, Any]], None],
         send: Callable[[Outgoing], None],
+        goal_error: Callable[[float, float], str | None] = lambda x_m, y_m: None,
     ) -> None:
         self._layer = layer
         self._log = log
         self._send = send
+        self._goal_error = goal_error
+
+    def check_goal(self, x_m: float, y_m: float, *, what: str) -> None:
+        """LayerCommandError (``<what>: <why>``) unless the agent's ``goto`` would take
+        ``(x_m, y_m)`` as its goal: inside the arena, the body's radius clear of its border
+        (unchecked before the world's info has arrived)."""
+        error = self._goal_error(x_m, y_m)
+        if error is not None:
+            raise LayerCommandError(f"{what}: {error}")
 
     def log(self, kind: str, data: Mapping[str, Any]) -> None:
         """Append a Layer-4 record of kind ``<layer>.<kind>``; ``data`` must be free-form data."""

@@ -148,7 +148,11 @@ class AgentRuntime:
 
     def __post_init__(self) -> None:
         self._stack = LayerStack(
-            self.layers, log=self._log_record, send=self._outgoing.append, error=self._layer_error
+            self.layers,
+            log=self._log_record,
+            send=self._outgoing.append,
+            error=self._layer_error,
+            goal_error=self._goal_error,
         )
         self._goal = self.control.goal
 
@@ -300,18 +304,23 @@ class AgentRuntime:
         return data
 
     def _check_goal(self, x_m: float, y_m: float) -> None:
-        """CommandError unless the goal lies in the arena as the scenario loader requires of
-        its goals (the body's radius clear of the border); unchecked before world info."""
+        """CommandError unless the goal lies in the arena (see :meth:`_goal_error`)."""
+        error = self._goal_error(x_m, y_m)
+        if error is not None:
+            raise CommandError(f"goto: goal {error}")
+
+    def _goal_error(self, x_m: float, y_m: float) -> str | None:
+        """Why ``(x_m, y_m)`` is no goal — it must lie in the arena as the scenario loader
+        requires of its goals (the body's radius clear of the border) — or None; unchecked
+        before world info."""
         info, slot = self._info, self._slot
         if info is None or slot is None:
-            return
+            return None
         w, h = info.size
         r = slot.platform.radius_m
-        if not (r <= x_m <= w - r and r <= y_m <= h - r):
-            raise CommandError(
-                f"goto: goal ({x_m:g}, {y_m:g}) is not inside the {w:g} x {h:g} m arena "
-                f"(radius {r:g} m)"
-            )
+        if r <= x_m <= w - r and r <= y_m <= h - r:
+            return None
+        return f"({x_m:g}, {y_m:g}) is not inside the {w:g} x {h:g} m arena (radius {r:g} m)"
 
     def configure_layer(self, name: str, args: dict[str, Any]) -> None:
         """Send ``configure`` with the ``--layer SPEC=JSON`` arguments; CommandError or

@@ -195,6 +195,24 @@ def test_patrol_feeds_the_goal_and_loops() -> None:
     assert made[0].seen[-1].goal == (5.0, 1.0)  # the operator's goal again
 
 
+def test_patrol_refuses_a_waypoint_that_goto_would_refuse() -> None:
+    patrol = Patrol()
+    runtime, made = _runtime(patrol)
+    outside = {"waypoints": [[2, 1], [5.9, 1]]}  # the 6 x 2 m arena, a 0.2 m body
+    reply = _cmd(runtime, "layer", name="patrol", verb="set", args=outside)
+    assert not reply.ok
+    assert reply.error == (
+        "argument 'waypoints'[1]: (5.9, 1) is not inside the 6 x 2 m arena (radius 0.2 m)"
+    )
+    assert not patrol.status()["active"]
+    runtime.on_sensors(_packet(1), now_s=0.0)
+    assert made[0].seen[-1].goal == (5.0, 1.0)  # the operator's goal, untouched
+    edge = {"waypoints": [[0.2, 1.8], [5.8, 0.2]]}  # the body just clear of the border
+    assert _cmd(runtime, "layer", name="patrol", verb="set", args=edge).ok
+    goto = _cmd(runtime, "goto", x=5.9, y=1)
+    assert goto.error == "goto: goal (5.9, 1) is not inside the 6 x 2 m arena (radius 0.2 m)"
+
+
 def _peer(x: float, y: float) -> AgentState:
     return AgentState(
         tick=1, t=0.05, id="lead", pose=(x, y, 0.0), status="driving", goal=None,
