@@ -82,14 +82,15 @@ class NeighbourTable:
     _states: dict[str, list[AgentState]] = field(default_factory=dict)
 
     def hear(self, state: AgentState) -> None:
-        """Remember ``state`` (a duplicate is ignored). A tick before every kept one means
-        the world was reset: that agent's older states are of a run that is gone."""
+        """Remember ``state`` (a duplicate is ignored). A tick before the newest kept one
+        means the world was reset (an agent's states arrive in the order it sent them): that
+        agent's kept states are of a run that is gone, even those of the same ticks."""
         kept = self._states.pop(state.id, None)
         if kept is None:
             kept = []
             if len(self._states) >= self.max_agents:
                 del self._states[next(iter(self._states))]
-        if kept and state.tick < kept[0].tick:
+        if kept and state.tick < kept[-1].tick:
             kept = []
         if all(s.tick != state.tick for s in kept):
             kept.append(state)

@@ -59,9 +59,12 @@ def test_duplicates_are_ignored_and_only_a_few_states_per_agent_are_kept() -> No
     assert len(table.at(30, 30 * DT, lockstep=True, radius_of=radius)) == 1
 
 
-def test_after_a_world_reset_the_states_from_tick_0_on_count_again() -> None:
+@pytest.mark.parametrize("before", [range(500, 504), range(3)], ids=["late", "early"])
+def test_after_a_world_reset_the_states_from_tick_0_on_count_again(before: range) -> None:
+    # Reset early, the old run's ticks are the new run's: its states there were not the
+    # same (here the old run's mover was at x = 5), and the new ones must replace them.
     table = NeighbourTable()
-    for tick in range(500, 504):
+    for tick in before:
         table.hear(state("m1", tick, 5.0))
     for tick, x in [(0, 1.0), (1, 1.0), (2, 1.02)]:  # the world went back to its start
         table.hear(state("m1", tick, x))
