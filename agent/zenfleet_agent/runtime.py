@@ -13,9 +13,11 @@ Per sensor packet: user layers step (lowest first) and their motion requests are
 (:func:`zenfleet_agent.layers.combine`); the request's goal overrides the operator's, a hold,
 ``stop`` or ``disable drive`` give the controller ``enables.drive = False`` *and* force the
 wheels to 0 here (whatever the controller does), and the speed scales multiply both wheels.
-A packet equal to the one last stepped on, with no command, message or world info since (a
-paused world, or a lockstep world waiting for a slow agent, sends its tick again), is
-answered with the same wheels and not stepped: a pause leaves the trajectory as it was. A
+A packet equal to the one last stepped on (a paused world, or a lockstep world waiting for a
+slow agent, sends its tick again) is answered with the same wheels and not stepped, so a
+pause leaves the trajectory as it was — in realtime unless a command or a message came
+since; in lockstep what came acts from the next tick, as the world steps with the first
+answer. A
 packet whose tick is before the last one means the world was reset: the controller starts
 afresh (a ``world_reset`` event), so a reset run is the run from the start.
 
@@ -99,6 +101,7 @@ class _Answer:
     wheels: WheelCommand
     output: ControlOutput
     status: str
+    goal: tuple[float, float] | None
 
 
 @dataclass(slots=True)
@@ -136,8 +139,10 @@ class AgentRuntime:
     _status: str = "no-world"
     _goal: tuple[float, float] | None = None  # the goal driven to (a layer may override)
     _last: ControlOutput | None = None
-    #: The packet last stepped on and its answer, until an input other than a packet arrives.
+    #: The packet last stepped on and its answer (until the world's info changes).
     _answered: _Answer | None = None
+    #: A command, a message or a layer's configuration arrived since that step.
+    _heard_since: bool = False
     _records: list[LogRecord] = field(default_factory=list)
     _events: list[AgentEvent] = field(default_factory=list)
     _outgoing: list[Outgoing] = field(default_factory=list)
@@ -261,7 +266,7 @@ class AgentRuntime:
     def on_message(self, subject: str, data: dict[str, Any]) -> None:
         """An agent-to-agent message on ``msg/<subject>``: logged, then handed to every layer."""
         self._record("msg", {"subject": subject, "data": data})
-        self._answered = None
+        self._heard_since = True
         self._stack.on_message(subject, data)
 
     def on_command(self, verb: str, payload: bytes) -> CommandReply:
@@ -270,7 +275,7 @@ class AgentRuntime:
         Every command received (applied or refused) is a ``command`` event and record.
         """
         verb = verb[:64]
-        self._answered = None  # answer the next packet anew, even the same one
+        self._heard_since = True  # realtime answers even the same packet anew
         try:
             command = decode_command(verb, payload)
             data = self._apply(command)
@@ -325,13 +330,25 @@ class AgentRuntime:
     def configure_layer(self, name: str, args: dict[str, Any]) -> None:
         """Send ``configure`` with the ``--layer SPEC=JSON`` arguments; CommandError or
         LayerCommandError on refusal."""
-        self._answered = None
+        self._heard_since = True
         self._stack.command(name, "configure", args)
 
     def repeats(self, packet: SensorPacket) -> bool:
-        """Whether ``packet`` is the one last stepped on, with nothing else heard since: it
-        is then answered again, not stepped (see :meth:`on_sensors`)."""
-        return self._answered is not None and self._answered.packet == packet
+        """Whether ``packet`` is answered again as before, not stepped (see
+        :meth:`on_sensors`)."""
+        return self._repeat_of(packet) is not None
+
+    def _repeat_of(self, packet: SensorPacket) -> _Answer | None:
+        """The answer to give ``packet`` again, if it is the packet last stepped on and
+        nothing was heard since — or, in lockstep, whatever was heard: that world steps the
+        tick with the first answer it got, so what was heard acts from the next tick (a
+        second step would put the controller a tick ahead of the world)."""
+        answered = self._answered
+        if answered is None or answered.packet != packet:
+            return None
+        if self._heard_since and not self._lockstep:
+            return None
+        return answered
 
     def on_sensors(self, packet: SensorPacket, now_s: float) -> Outputs:
         """Run one control step for ``packet``; answer with wheels for the same tick.
@@ -339,17 +356,22 @@ class AgentRuntime:
         A repeat of the packet last stepped on (:meth:`repeats`) is answered with the same
         wheels, without a step or a log sample: the controller's filters and memory, the
         layers and the Layer-4 log see each tick once, however often a paused world sends it.
+        In realtime, after a command or a message, the same packet is stepped again (the
+        world takes the newer answer).
         """
         slot = self._slot
         if slot is None:
             raise SlotError("sensor packet before world info")
-        answered = self._answered
-        if answered is not None and answered.packet == packet:
-            # After a stall of the world longer than the sensor timeout the agent stopped
-            # (no-world); the world kept the answer it had, so the robot is back to it.
+        answered = self._repeat_of(packet)
+        if answered is not None:
             self._last_packet_s = now_s
-            self._last = answered.output
-            self._set_status(answered.status)
+            if self._status == "no-world":
+                # It stopped for silence (a world stalled past the sensor timeout); the world
+                # kept the answer it had, so the robot is back to it (its arrival, if it was
+                # one, was announced when the tick was stepped).
+                self._last = answered.output
+                arrived_elsewhere = answered.status == "arrived" and answered.goal != self._goal
+                self._set_status("driving" if arrived_elsewhere else answered.status, arrival=False)
             return self._outputs(self._state(), answered.wheels)
         ranges = np.asarray(packet.ranges, dtype=np.float64)
         ranges.setflags(write=False)  # layers and controller share it; neither may change it
@@ -408,7 +430,8 @@ class AgentRuntime:
         if self._packets % control.log_every == 1 or control.log_every == 1:
             self._log_sample(packet, state)
         wheels = WheelCommand(tick=packet.tick, wheels=output.wheels_ref_mps)
-        self._answered = _Answer(packet, wheels, output, status)
+        self._answered = _Answer(packet, wheels, output, status, self._goal)
+        self._heard_since = False
         return self._outputs(state, wheels)
 
     def _start_over(self, slot: _Slot, from_tick: int) -> None:
@@ -515,11 +538,13 @@ class AgentRuntime:
             self.control = control
             self._control_dirty = True
 
-    def _set_status(self, status: str) -> None:
+    def _set_status(self, status: str, *, arrival: bool = True) -> None:
+        """Set the status (a ``status`` event when it changes, and ``goal_reached`` when it
+        becomes ``arrived``, unless ``arrival`` is False)."""
         if status != self._status:
             previous, self._status = self._status, status
             self._event("status", {"from": previous, "to": status})
-            if status == "arrived" and self._goal is not None:
+            if status == "arrived" and arrival and self._goal is not None:
                 self._event("goal_reached", {"goal": list(self._goal)})
 
     def _record(self, kind: str, data: dict[str, Any]) -> int:

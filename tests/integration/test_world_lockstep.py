@@ -1,17 +1,20 @@
 """Lockstep over real processes reproduces the in-process run bit for bit, with or without a
-pause or a stall of the world in the middle, and again from the start after a reset; a
-lockstep world whose slots do not all join fails naming who is missing."""
+pause (a command given in it acting from the next tick) or a stall of the world in the
+middle, and again from the start after a reset; a lockstep world whose slots do not all
+join fails naming who is missing."""
 
 from __future__ import annotations
 
 import signal
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+import msgpack
 import pytest
 import zenoh
 
+from agent_probe import ctl
 from fleet_harness import Fleet, Probe, wait_until, zenfleet
 from zenfleet.children import Child
 from zenfleet_agent.controllers import DEFAULT_CONTROLLER, make_controller, uses_neighbours
@@ -37,8 +40,11 @@ TICKS = 150
 REPLAY = 250
 
 
-def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
-    """The reference run: engine and agent runtimes through the same codecs, no Zenoh."""
+def in_process(
+    scenario_name: str, ticks: int, *, commands: Mapping[int, Sequence[Command]] = {}
+) -> dict[int, WorldState]:
+    """The reference run: engine and agent runtimes through the same codecs, no Zenoh;
+    ``commands[k]`` are given to their agents just before the packets of tick k."""
     scenario = load_scenario(scenario_name)
     engine = WorldEngine(scenario)
     info = WorldInfo.decode(world_info(scenario, mode="lockstep").encode())
@@ -58,6 +64,8 @@ def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
     heard: list[AgentState] = []
     listeners = [runtimes[i] for i in engine.agent_ids if uses_neighbours(DEFAULT_CONTROLLER)]
     for _ in range(ticks + 1):
+        for command in commands.get(engine.tick, ()):
+            assert runtimes[command.agent_id].on_command(command.verb, command.payload).ok
         states[engine.tick] = WorldState(
             tick=engine.tick,
             t=engine.t_s,
@@ -80,6 +88,13 @@ def in_process(scenario_name: str, ticks: int) -> dict[int, WorldState]:
                 heard.append(AgentState.decode(out.state.encode()))
         contacts = tuple(engine.step(wheels))
     return states
+
+
+@dataclass(frozen=True)
+class Command:
+    agent_id: str
+    verb: str
+    payload: bytes
 
 
 @dataclass
@@ -109,11 +124,13 @@ class Ticks:
 
         return seen
 
-    def assert_in_process(self, scenario_name: str, ticks: int) -> None:
+    def assert_in_process(
+        self, scenario_name: str, ticks: int, *, commands: Mapping[int, Sequence[Command]] = {}
+    ) -> None:
         """Every tick from 0 on, once, and each of the first ``ticks`` + 1 equal to the
         in-process run's (exact floats)."""
         assert sorted(self.got) == list(range(len(self.got)))
-        want = in_process(scenario_name, ticks)
+        want = in_process(scenario_name, ticks, commands=commands)
         for tick in range(ticks + 1):
             state, reference = self.got[tick], want[tick]
             assert state.agents == reference.agents, f"tick {tick}"
@@ -187,6 +204,35 @@ def test_a_pause_in_lockstep_leaves_the_run_bit_for_bit_as_it_was(fleet: Fleet) 
     wait_until(run.world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
     ticks.assert_in_process("default", TICKS - 1)
     assert ticks.got[TICKS - 1].agents != ticks.got[held[0]].agents  # it drove on after
+
+
+def test_a_command_during_a_lockstep_pause_acts_from_the_next_tick(fleet: Fleet) -> None:
+    # The agent had answered the paused tick; the world steps it with that answer and refuses
+    # any other, so the agent answers it again as before and the command acts from the next
+    # tick (stepping it again put its controller a tick ahead, and each resend's new answer
+    # was refused).
+    run = default_run_at_tick_40(fleet)
+    ticks = run.ticks
+    assert run.probe.world_ctl("pause").data["paused"] is True
+    held: list[int] = []
+
+    def resent(times: int) -> Callable[[list[zenoh.Sample]], bool]:
+        def enough(samples: list[zenoh.Sample]) -> bool:
+            ticks.fold(samples)
+            held[:] = [tick for tick, n in ticks.sent.items() if n >= times]
+            return bool(held)
+
+        return enough
+
+    wait_until(run.world_states, resent(10), timeout_s=30, what="a paused tick sent 10 times")
+    slower = msgpack.packb({"name": "speed_scale", "value": 0.5})
+    assert ctl(run.probe, "a1", "set", slower).ok
+    wait_until(run.world_states, resent(20), timeout_s=30, what="10 more resends")
+    assert run.probe.world_ctl("status").data["rejected"] == 0
+    assert run.probe.world_ctl("resume").data["paused"] is False
+    wait_until(run.world_states, ticks.reached(TICKS - 1), timeout_s=120, what=f"{TICKS} ticks")
+    after = {held[0] + 1: [Command("a1", "set", slower)]}
+    ticks.assert_in_process("default", TICKS - 1, commands=after)
 
 
 def test_a_stalled_lockstep_world_resumes_the_run_bit_for_bit(fleet: Fleet) -> None:

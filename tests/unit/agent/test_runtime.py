@@ -254,7 +254,9 @@ class _Counting:
         return self.inner.step(state, obs)
 
 
-def _counting_runtime() -> tuple[AgentRuntime, list[int]]:
+def _counting_runtime(
+    *, mode: str = "realtime", goal: tuple[float, float] | None = (5.0, 1.0)
+) -> tuple[AgentRuntime, list[int]]:
     """A runtime whose controllers (one per world info) all record their steps in one list."""
     steps: list[int] = []
     runtime = AgentRuntime(
@@ -262,7 +264,7 @@ def _counting_runtime() -> tuple[AgentRuntime, list[int]]:
         controller_name="paper",
         make_controller=lambda p: _Counting(make_controller("paper", p), steps),
     )
-    runtime.on_world_info(_info())
+    runtime.on_world_info(dataclasses.replace(_info(goal=goal), mode=mode))
     return runtime, steps
 
 
@@ -286,15 +288,20 @@ def test_a_repeated_packet_is_answered_again_without_a_step() -> None:
     assert steps == [3, 4, 4]
 
 
+#: What an agent may hear between two packets (the ids name them).
+_HEARD: list[Callable[[AgentRuntime], object]] = [
+    lambda r: r.on_command("goto", b'{"x": 3, "y": 1}'),
+    lambda r: r.on_command("stop", b""),
+    lambda r: r.on_command("goto", b'{"x": 99, "y": 1}'),  # refused, but heard
+    lambda r: r.on_message("hello", {"n": 1}),
+]
+_HEARD_IDS = ["goto", "stop", "refused", "message"]
+
+
 @pytest.mark.parametrize(
     "heard",
-    [
-        lambda r: r.on_command("goto", b'{"x": 3, "y": 1}'),
-        lambda r: r.on_command("goto", b'{"x": 99, "y": 1}'),  # refused, but heard
-        lambda r: r.on_message("hello", {"n": 1}),
-        lambda r: r.on_world_info(dataclasses.replace(_info(), name="another")),
-    ],
-    ids=["goto", "refused", "message", "world-info"],
+    [*_HEARD, lambda r: r.on_world_info(dataclasses.replace(_info(), name="another"))],
+    ids=[*_HEARD_IDS, "world-info"],
 )
 def test_a_repeated_packet_is_stepped_again_after_a_command_a_message_or_new_info(
     heard: Callable[[AgentRuntime], object],
@@ -304,6 +311,42 @@ def test_a_repeated_packet_is_stepped_again_after_a_command_a_message_or_new_inf
     heard(runtime)
     runtime.on_sensors(_packet(3), now_s=1.1)
     assert steps == [3, 3]
+
+
+@pytest.mark.parametrize("heard", _HEARD, ids=_HEARD_IDS)
+def test_in_lockstep_what_is_heard_during_a_pause_acts_from_the_next_tick(
+    heard: Callable[[AgentRuntime], object],
+) -> None:
+    # The lockstep world steps the tick with the first answer it got and refuses any other:
+    # a second step would only put the controller a tick ahead of the world.
+    runtime, steps = _counting_runtime(mode="lockstep")
+    reference, _ = _counting_runtime(mode="lockstep")
+    first = runtime.on_sensors(_packet(3), now_s=1.0)
+    reference.on_sensors(_packet(3), now_s=1.0)
+    heard(runtime)
+    heard(reference)
+    again = runtime.on_sensors(_packet(3), now_s=1.1)
+    assert steps == [3] and again.wheels == first.wheels
+    assert not [r for r in again.records if r.kind == "sensors"]
+    after = runtime.on_sensors(_packet(4, x=1.01), now_s=1.2)
+    want = reference.on_sensors(_packet(4, x=1.01), now_s=1.2)  # heard once, between ticks
+    assert steps == [3, 4] and (after.wheels, after.state) == (want.wheels, want.state)
+
+
+def test_an_arrival_answered_again_after_a_silence_is_not_announced_again() -> None:
+    runtime, steps = _counting_runtime(mode="lockstep", goal=(1.0, 1.0))  # at the goal
+    arrived = runtime.on_sensors(_packet(0), now_s=0.0)
+    assert arrived.state.status == "arrived"
+    assert [e.kind for e in arrived.events].count("goal_reached") == 1
+    assert runtime.on_idle(1.0).state.status == "no-world"
+    again = runtime.on_sensors(_packet(0), now_s=1.1)
+    assert again.state.status == "arrived" and steps == [0]
+    assert "goal_reached" not in [e.kind for e in again.events]
+    # A new goal while it was silent: the arrival answered again was at the old one.
+    runtime.on_idle(2.0)
+    assert runtime.on_command("goto", b'{"x": 3, "y": 1}').ok
+    moved = runtime.on_sensors(_packet(0), now_s=2.1)
+    assert moved.state.status == "driving" and moved.state.goal == (3.0, 1.0) and steps == [0]
 
 
 def test_a_stop_during_a_pause_stops_the_wheels_at_the_repeated_packet() -> None:
