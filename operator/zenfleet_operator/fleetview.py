@@ -65,6 +65,7 @@ class AgentView:
             "tick": s.tick if s else None,
             "t": s.t if s else None,
             "wheels_ref": list(s.wheels_ref) if s else None,
+            "layers": dict(s.layers) if s else None,
             "last_heard_s": round(since, 3) if since is not None else None,
             "silent": self.silent_s(now_s, silent_after_s) is not None,
         }

@@ -65,6 +65,7 @@ def test_fleet_lists_live_agents_and_bad_input_exits_with_one_line(fleet: Fleet)
     for agent in agents:
         assert {"id", "status", "pose", "goal", "enables", "controller"} <= set(agent)
         assert len(agent["pose"]) == 3
+        assert agent["layers"] == {}  # no user layers loaded
     human = operator(fleet, "fleet")
     assert human.returncode == 0 and "a1" in human.stdout and "a2" in human.stdout
 

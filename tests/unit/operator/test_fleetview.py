@@ -57,6 +57,14 @@ def test_json_object_of_fleet_contract() -> None:
     assert obj["controller"] == "paper"
     assert obj["last_heard_s"] == 0.25
     assert obj["silent"] is False
+    assert obj["layers"] == {}  # an agent without user layers
+    patrolling = dataclasses.replace(state("a2"), layers={"patrol": {"active": True, "index": 1}})
+    view.on_state(patrolling, now_s=1.0)
+    assert view.agents["a2"].to_json(now_s=1.0)["layers"] == {
+        "patrol": {"active": True, "index": 1}
+    }
+    view.on_alive("a3", True, 1.0)  # no state yet
+    assert view.agents["a3"].to_json(now_s=1.0)["layers"] is None
 
 
 def test_an_alive_agent_unheard_for_a_while_is_silent() -> None:
