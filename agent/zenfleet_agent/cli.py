@@ -20,6 +20,7 @@ from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
 from zenfleet_agent.service import run_agent
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
+from zenfleet_protocol.messages import LOCKSTEP_RESEND_S
 from zenfleet_protocol.process import (
     EXIT_OK,
     OneLineParser,
@@ -61,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.5,
         metavar="S",
         help="stop the wheels when no sensor packet arrived for S seconds, and for three of "
-        "the world's tick periods (default 0.5)",
+        f"the world's tick periods (in lockstep, at least of its {LOCKSTEP_RESEND_S:g} s "
+        "resend) (default 0.5)",
     )
     parser.add_argument(
         "--goal-tolerance",

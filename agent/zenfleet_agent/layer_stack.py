@@ -37,7 +37,8 @@ class LayerStack:
     """User layers lowest first, each with its :class:`LayerContext`.
 
     ``log(kind, data)`` appends a Layer-4 record, ``send`` queues an outgoing message and
-    ``error(layer, message)`` reports a failing layer (the runtime makes it an event).
+    ``error(layer, message)`` reports a failing layer (the runtime makes it an event);
+    ``goal_error(x, y)`` says why a point is no goal, or None (:meth:`LayerContext.check_goal`).
     """
 
     def __init__(
@@ -47,7 +48,7 @@ class LayerStack:
         log: Callable[[str, dict[str, Any]], None],
         send: Callable[[Outgoing], None],
         error: Callable[[str, str], None],
-        goal_error: Callable[[float, float], str | None] = lambda x_m, y_m: None,
+        goal_error: Callable[[float, float], str | None],
     ) -> None:
         names = [layer.name for layer in layers]
         if len(set(names)) != len(names):
