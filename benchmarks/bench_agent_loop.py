@@ -14,14 +14,14 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from zenfleet_agent.commands import Control
-from zenfleet_agent.controllers import make_controller
-from zenfleet_agent.layer_follow import Follow
-from zenfleet_agent.layer_gripper import Gripper
-from zenfleet_agent.layer_patrol import Patrol
-from zenfleet_agent.layers import UserLayer
-from zenfleet_agent.memory import Memory
+from zenfleet_agent.comms.commands import Control
+from zenfleet_agent.controllers.registry import make_controller
+from zenfleet_agent.memory.store import Memory
 from zenfleet_agent.runtime import AgentRuntime
+from zenfleet_agent.user_layers.contract import UserLayer
+from zenfleet_agent.user_layers.follow import Follow
+from zenfleet_agent.user_layers.gripper import Gripper
+from zenfleet_agent.user_layers.patrol import Patrol
 from zenfleet_protocol.messages import (
     BodyInfo,
     Enables,

@@ -21,7 +21,7 @@ from zenfleet.bench.cli import SUMMARY_COLUMNS, summarize
 from zenfleet.bench.metrics import AgentMetrics, agent_metrics, run_record
 from zenfleet.bench.runner import run_in_process
 from zenfleet.bench.suites import Case, suite
-from zenfleet_agent.controllers import controller_names
+from zenfleet_agent.controllers.registry import controller_names
 
 #: (controller, case label prefix or "*") -> seeds
 PLAN: list[tuple[str, str, int]] = [

@@ -44,11 +44,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-
-from zenfleet_agent.controller import Controller, Observation, Platform
-from zenfleet_agent.controllers import controller_names, make_controller
-from zenfleet_agent.neighbours import Neighbour
-from zenfleet_agent.paper import PaperController, static_params
 from zenfleet_agent.paper_layers import (
     compiled,
     give_way,
@@ -57,7 +52,12 @@ from zenfleet_agent.paper_layers import (
     l2_goal,
     openings,
 )
-from zenfleet_agent.paper_layers.prediction import PredictionParams, predict
+
+from zenfleet_agent.comms.neighbours import Neighbour
+from zenfleet_agent.controllers.contract import Controller, Observation, Platform
+from zenfleet_agent.controllers.extensions.prediction import PredictionParams, predict
+from zenfleet_agent.controllers.paper.controller import PaperController, static_params
+from zenfleet_agent.controllers.registry import controller_names, make_controller
 from zenfleet_protocol.messages import Enables
 
 ANGLES = np.array([2 * math.pi * i / 16 for i in range(16)])
@@ -134,13 +134,15 @@ def base_controllers(rev: str, *, current_kernel: bool = False) -> dict[str, Con
         text=True,
     ).stdout.split()
     sources: dict[Path, str] = {}
-    for path in ["agent/zenfleet_agent/paper.py", *listing]:
+    for path in ["agent/zenfleet_agent/controllers/paper/controller.py", *listing]:
         text = subprocess.run(
             ["git", "show", f"{rev}:{path}"], cwd=REPO, check=True, capture_output=True, text=True
         ).stdout
         sources[REPO / path] = text
         text = text.replace("zenfleet_agent.paper_layers", f"{BASE_PACKAGE}.paper_layers")
-        text = text.replace("zenfleet_agent.paper ", f"{BASE_PACKAGE}.paper ")
+        text = text.replace(
+            "zenfleet_agent.controllers.paper.controller ", f"{BASE_PACKAGE}.paper "
+        )
         (root / path.removeprefix("agent/zenfleet_agent/")).write_text(text)
     kernel = compiled.KERNEL
     built = Path(kernel.__file__) if kernel is not None and kernel.__file__ else None

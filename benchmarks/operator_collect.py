@@ -22,7 +22,7 @@ import time
 import uuid
 from pathlib import Path
 
-from zenfleet_agent.memory import Memory
+from zenfleet_agent.memory.store import Memory
 from zenfleet_operator.client import FleetClient
 from zenfleet_operator.collect import collect
 from zenfleet_operator.store import LogStore

@@ -26,9 +26,9 @@ import numpy as np
 from zenfleet.bench.metrics import clearances
 from zenfleet.bench.runner import run_in_process
 from zenfleet.bench.suites import suite
-from zenfleet_agent import controllers
-from zenfleet_agent.controller import Platform
-from zenfleet_agent.paper import PaperController, PaperParams
+from zenfleet_agent.controllers import registry as controllers
+from zenfleet_agent.controllers.contract import Platform
+from zenfleet_agent.controllers.paper.controller import PaperController, PaperParams
 
 
 def params(overrides: dict[str, Any]) -> PaperParams:

@@ -1,9 +1,10 @@
-"""How often the echo tracker (`paper_layers.prediction`) "sees" motion, per family and seed.
+"""How often the echo tracker (`controllers.extensions.prediction`) "sees" motion, per family
+and seed.
 
 The tracker is off in `paper` since 2026-12-18 (this measurement is why); here it runs as
 `paper` with the tracker switched back on (`PredictionParams()`'s horizons), registered for
 this script only. Runs bench families in-process and counts, through a
-wrapper around L1's call of the tracker (`paper_layers.prediction.predict`), every tracked
+wrapper around L1's call of the tracker (`controllers.extensions.prediction.predict`), every tracked
 cluster's smoothed speed and the ticks in which mover points were predicted. In a scene with
 no movers (clutter) every cluster classified as a mover is a phantom.
 
@@ -24,11 +25,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from zenfleet.bench import families, runner
-from zenfleet_agent import controllers
-from zenfleet_agent.controller import Platform
-from zenfleet_agent.paper import PaperController, PaperParams
-from zenfleet_agent.paper_layers import l1_avoidance
-from zenfleet_agent.paper_layers.prediction import PredictionParams
+from zenfleet_agent.controllers import registry as controllers
+from zenfleet_agent.controllers.contract import Platform
+from zenfleet_agent.controllers.extensions.prediction import PredictionParams
+from zenfleet_agent.controllers.paper import l1_avoidance
+from zenfleet_agent.controllers.paper.controller import PaperController, PaperParams
 
 WITH_TRACKER = "paper-echo-tracker"
 

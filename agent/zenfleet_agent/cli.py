@@ -11,13 +11,17 @@ from pathlib import Path
 
 import zenoh
 
-from zenfleet_agent.commands import SETTINGS, CommandError, Control
-from zenfleet_agent.controllers import DEFAULT_CONTROLLER, controller_names, make_controller
-from zenfleet_agent.layer_registry import LayerLoadError, discover, resolve
-from zenfleet_agent.layers import LayerCommandError, UserLayer
-from zenfleet_agent.memory import DEFAULT_RETAIN, LogStoreError, Memory
+from zenfleet_agent.comms.commands import SETTINGS, CommandError, Control
+from zenfleet_agent.controllers.registry import (
+    DEFAULT_CONTROLLER,
+    controller_names,
+    make_controller,
+)
+from zenfleet_agent.memory.store import DEFAULT_RETAIN, LogStoreError, Memory
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
 from zenfleet_agent.service import run_agent
+from zenfleet_agent.user_layers.contract import LayerCommandError, UserLayer
+from zenfleet_agent.user_layers.registry import LayerLoadError, discover, resolve
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusOptions, add_bus_arguments, serve
 from zenfleet_protocol.messages import LOCKSTEP_RESEND_S

@@ -10,7 +10,8 @@ periods) the wheels go to 0 and the status becomes ``no-world``, and the agent r
 itself when packets return.
 
 Per sensor packet: user layers step (lowest first) and their motion requests are combined
-(:func:`zenfleet_agent.layers.combine`); the request's goal overrides the operator's, a hold,
+(:func:`zenfleet_agent.user_layers.contract.combine`); the request's goal overrides the
+operator's, a hold,
 ``stop`` or ``disable drive`` give the controller ``enables.drive = False`` *and* force the
 wheels to 0 here (whatever the controller does), and the speed scales multiply both wheels.
 A packet equal to the one last stepped on (a paused world, or a lockstep world waiting for a
@@ -35,10 +36,16 @@ from typing import Any
 
 import numpy as np
 
-from zenfleet_agent.commands import CommandError, Control
-from zenfleet_agent.controller import Controller, ControlOutput, Observation, Platform, stopped
-from zenfleet_agent.layer_stack import LayerStack, one_line
-from zenfleet_agent.layers import (
+from zenfleet_agent.comms.commands import CommandError, Control
+from zenfleet_agent.comms.neighbours import NeighbourTable
+from zenfleet_agent.controllers.contract import (
+    Controller,
+    ControlOutput,
+    Observation,
+    Platform,
+    stopped,
+)
+from zenfleet_agent.user_layers.contract import (
     NO_REQUEST,
     LayerCommandError,
     LayerInput,
@@ -46,7 +53,7 @@ from zenfleet_agent.layers import (
     Outgoing,
     UserLayer,
 )
-from zenfleet_agent.neighbours import NeighbourTable
+from zenfleet_agent.user_layers.stack import LayerStack, one_line
 from zenfleet_protocol.messages import (
     LOCKSTEP_RESEND_S,
     AgentEvent,

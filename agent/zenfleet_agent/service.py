@@ -6,7 +6,7 @@ the world's liveliness, ``@ctl`` queries, ``msg/**`` messages and, for controlle
 them, every other agent's state); the main loop decodes,
 steps the runtime, commits the Layer-4 records of the iteration (one transaction) and only
 then publishes and answers the commands, so whatever anyone saw is in memory. ``@log``
-queries are answered on their own thread (:mod:`zenfleet_agent.logserver`). A bad message is
+queries are answered on their own thread (:mod:`zenfleet_agent.memory.server`). A bad message is
 counted and reported once per kind, never fatal.
 """
 
@@ -24,9 +24,9 @@ from typing import TypeVar
 import msgpack
 import zenoh
 
-from zenfleet_agent.controllers import uses_neighbours
-from zenfleet_agent.logserver import LogServer
-from zenfleet_agent.memory import Memory
+from zenfleet_agent.controllers.registry import uses_neighbours
+from zenfleet_agent.memory.server import LogServer
+from zenfleet_agent.memory.store import Memory
 from zenfleet_agent.runtime import AgentRuntime, Outputs, SlotError
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox, Latest
@@ -175,7 +175,7 @@ def run_agent(
     def publish(out: Outputs) -> None:
         # The state before the wheels: the world's next packet follows from the wheels, so
         # through one router every agent hears this state before that packet (lockstep
-        # neighbours, zenfleet_agent.neighbours).
+        # neighbours, zenfleet_agent.comms.neighbours).
         state_pub.put(out.state.encode())
         if out.wheels is not None:
             wheels_pub.put(out.wheels.encode())

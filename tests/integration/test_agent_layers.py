@@ -111,8 +111,8 @@ def test_follow_keeps_its_distance_behind_the_leader(fleet: Fleet) -> None:
     [
         ("nosuch", "unknown layer 'nosuch' (registered: follow, gripper, patrol"),
         ("nosuch_module_x:Layer", "cannot import 'nosuch_module_x'"),
-        ("zenfleet_agent.layers:NoClass", "has no 'NoClass'"),
-        ("zenfleet_agent.layers:LayerInput", "is not a UserLayer subclass"),
+        ("zenfleet_agent.user_layers.contract:NoClass", "has no 'NoClass'"),
+        ("zenfleet_agent.user_layers.contract:LayerInput", "is not a UserLayer subclass"),
         ('patrol={"waypoints": 3}', "--layer patrol: argument 'waypoints'"),
         ("patrol=[1]", "config must be a JSON map"),
         ("patrol={bad", "config is not JSON"),

@@ -17,7 +17,7 @@ import zenoh
 from agent_probe import ctl
 from fleet_harness import Fleet, Probe, wait_until, zenfleet
 from zenfleet.children import Child
-from zenfleet_agent.controllers import DEFAULT_CONTROLLER, make_controller, uses_neighbours
+from zenfleet_agent.controllers.registry import DEFAULT_CONTROLLER, make_controller, uses_neighbours
 from zenfleet_agent.runtime import AgentRuntime
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox

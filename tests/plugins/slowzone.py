@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
-from zenfleet_agent.layers import (
+from zenfleet_agent.user_layers.contract import (
     LayerCommandError,
     LayerContext,
     LayerInput,

@@ -22,7 +22,7 @@ from typing import Any
 from zenfleet.bench.metrics import AgentMetrics, agent_metrics, run_record
 from zenfleet.bench.runner import run_in_process
 from zenfleet.bench.suites import Case, scenario_case, suite, suite_names
-from zenfleet_agent.controllers import controller_names
+from zenfleet_agent.controllers.registry import controller_names
 from zenfleet_protocol.bus import BusOptions, add_bus_arguments
 from zenfleet_protocol.process import (
     EXIT_OK,

@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from zenfleet_agent.controller import Controller, Platform
-from zenfleet_agent.controllers import make_controller, uses_neighbours
+from zenfleet_agent.controllers.contract import Controller, Platform
+from zenfleet_agent.controllers.registry import make_controller, uses_neighbours
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
 from zenfleet_protocol.messages import AgentState, SensorPacket, WheelCommand, WorldInfo
 from zenfleet_world.engine import WorldEngine
@@ -141,7 +141,7 @@ def run_in_process(
     mover_log: list[tuple[tuple[float, float, float], ...]] = []
     tick = 0
     # Layer 6 as over Zenoh: at tick k every agent has heard the others' states of tick k-1
-    # (zenfleet_agent.neighbours), each through its wire form.
+    # (zenfleet_agent.comms.neighbours), each through its wire form.
     heard: list[AgentState] = []
     listeners = [runtimes[i] for i in ids if uses_neighbours(names[i])]
     while tick < limit:

@@ -8,8 +8,8 @@ from typing import Any
 import pytest
 
 from message_fixtures import agent_state
-from zenfleet_agent.controller import Controller, ControlOutput, Observation, stopped
-from zenfleet_agent.controllers import make_controller
+from zenfleet_agent.controllers.contract import Controller, ControlOutput, Observation, stopped
+from zenfleet_agent.controllers.registry import make_controller
 from zenfleet_agent.runtime import AgentRuntime, Outputs, SlotError
 from zenfleet_protocol.messages import (
     LOCKSTEP_RESEND_S,

@@ -12,13 +12,13 @@ import msgpack
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zenfleet_agent.commands import Control
-from zenfleet_agent.controller import ControlOutput, Observation, Platform, stopped
-from zenfleet_agent.layer_follow import Follow
-from zenfleet_agent.layer_gripper import Gripper
-from zenfleet_agent.layer_patrol import Patrol
-from zenfleet_agent.layers import LayerContext, LayerInput, MotionRequest, UserLayer
+from zenfleet_agent.comms.commands import Control
+from zenfleet_agent.controllers.contract import ControlOutput, Observation, Platform, stopped
 from zenfleet_agent.runtime import AgentRuntime
+from zenfleet_agent.user_layers.contract import LayerContext, LayerInput, MotionRequest, UserLayer
+from zenfleet_agent.user_layers.follow import Follow
+from zenfleet_agent.user_layers.gripper import Gripper
+from zenfleet_agent.user_layers.patrol import Patrol
 from zenfleet_protocol.messages import (
     VERBS,
     AgentState,

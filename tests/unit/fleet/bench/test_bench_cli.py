@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from zenfleet.bench.cli import main
 from zenfleet.bench.suites import scenario_case, suite_names
 from zenfleet.cli import VERBS
-from zenfleet_agent.controllers import controller_names
+from zenfleet_agent.controllers.registry import controller_names
 from zenfleet_world.scenario import builtin_scenarios, load_scenario
 
 
