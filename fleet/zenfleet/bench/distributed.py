@@ -1,7 +1,7 @@
 """``zenfleet bench --distributed``: the in-process run, over real processes in lockstep.
 
 One run = a Zenoh router on a free loopback port, ``zenfleet world --lockstep`` on the
-scenario (written as TOML by :func:`~zenfleet_world.scenario_toml.dump_scenario`, so a
+scenario (written as TOML by :func:`~zenfleet_world.scenario.dump.dump_scenario`, so a
 generated scenario or a seed override reaches the world exactly), and one ``zenfleet agent``
 process per agent, all in a fresh namespace. This process watches as a plain Zenoh client and
 records what the in-process runner records, from the bus:
@@ -41,7 +41,7 @@ from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import AgentState, ProtocolError, WheelCommand, WorldState
 from zenfleet_protocol.process import RuntimeFailure, UsageError
 from zenfleet_world.scenario import Scenario
-from zenfleet_world.scenario_toml import dump_scenario
+from zenfleet_world.scenario.dump import dump_scenario
 
 __all__ = ["run_distributed"]
 

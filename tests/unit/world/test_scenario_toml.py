@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 from zenfleet_world.scenario import builtin_scenarios, load_scenario, parse_scenario
-from zenfleet_world.scenario_toml import dump_scenario
+from zenfleet_world.scenario.dump import dump_scenario
 
 
 @pytest.mark.parametrize("name", [name for name, _ in builtin_scenarios()])

@@ -1,14 +1,10 @@
-"""Scenario files (DESIGN §5): the TOML schema, its validation and the built-in scenarios.
+"""Scenario files: the TOML text read and validated into a :class:`~.schema.Scenario`.
 
-A scenario is parsed into frozen dataclasses with SI units in every name (metres, seconds,
-radians). Per-agent ``body`` / ``sensors`` overrides are merged into each :class:`AgentSpec`, so
-consumers never look at the defaults again.
-
-Every problem is reported as a :class:`ScenarioError` with a one-line message
+Every problem is reported as a :class:`~.schema.ScenarioError` with a one-line message
 ``<file>: <dotted.key>: <reason>``, e.g.
 ``my.toml: agents[1].start: expected 3 numbers [x, y, heading_rad], got 2``.
 
-The whole schema of DESIGN §5: ``name``, ``description``, ``seed``, ``[world]`` (with
+The whole schema (docs/scenarios.md): ``name``, ``description``, ``seed``, ``[world]`` (with
 ``border``: whether the arena edge is a wall, default true), ``[body]``, ``[sensors]``,
 ``[[obstacles]]``, ``[[movers]]``, ``[[agents]]``, ``[[groups]]`` (``circle`` and ``random``
 patterns, expanded into agents at load time, after the explicit agents) and ``[[fields]]``.
@@ -16,45 +12,46 @@ patterns, expanded into agents at load time, after the explicit agents) and ``[[
 
 from __future__ import annotations
 
-import importlib.resources
-import itertools
 import math
 import re
 import tomllib
 import zlib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import date, datetime, time
-from importlib.resources.abc import Traversable
-from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 
 from zenfleet_protocol import limits
 from zenfleet_world.polygons import self_crossing
+from zenfleet_world.scenario.groups import Members, PlacementError, circle_group, random_group
+from zenfleet_world.scenario.placement import (
+    PLACEMENT_TRIES,
+    Placement,
+    Scene,
+    check_placement,
+    fmt,
+)
+from zenfleet_world.scenario.schema import (
+    MOVER_LOOPS,
+    AgentSpec,
+    BodySpec,
+    CircleObstacle,
+    EnableFlags,
+    FieldSource,
+    FieldSpec,
+    MoverSpec,
+    Obstacle,
+    PolygonObstacle,
+    Scenario,
+    ScenarioError,
+    SegmentObstacle,
+    SensorSpec,
+    WorldSpec,
+)
 
-__all__ = [
-    "AgentSpec",
-    "BodySpec",
-    "CircleObstacle",
-    "EnableFlags",
-    "FieldSource",
-    "FieldSpec",
-    "MoverSpec",
-    "Obstacle",
-    "Placement",
-    "PolygonObstacle",
-    "Scenario",
-    "ScenarioError",
-    "SegmentObstacle",
-    "SensorSpec",
-    "WorldSpec",
-    "builtin_scenarios",
-    "load_scenario",
-    "parse_scenario",
-    "read_scenario",
-]
+__all__ = ["MAX_TRAVEL_RADII", "MIN_RADIUS_M", "MIN_SIGMA_M", "parse_scenario"]
 
 _ID_PATTERN: Final = re.compile(r"[A-Za-z0-9_-]{1,64}")
 _FIELD_NAME_PATTERN: Final = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
@@ -66,226 +63,8 @@ MIN_RADIUS_M: Final = 0.01
 MAX_TRAVEL_RADII: Final = 100
 #: The narrowest field source (m): a narrower Gaussian underflows to NaN near its centre.
 MIN_SIGMA_M: Final = 1e-3
-_PLACEMENT_TRIES: Final = 200
 _MAX_SENSORS: Final = 256
 _MAX_RAYS: Final = 32
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be loaded; the message is one line ``<file>: <key>: <reason>``."""
-
-
-# --------------------------------------------------------------------------------------------
-# Specs
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class WorldSpec:
-    """The arena ``[0, w] x [0, h]`` (m, bordered by walls), control period and run length."""
-
-    size_m: tuple[float, float]
-    dt_s: float
-    duration_s: float
-    border: bool = True
-
-
-@dataclass(frozen=True)
-class BodySpec:
-    """A differential-drive body: disc radius, wheel base ``L`` of paper eq. 1, wheel limit."""
-
-    radius_m: float
-    wheel_base_m: float
-    max_wheel_speed_mps: float
-
-    def to_dict(self) -> dict[str, float]:
-        """The scenario's own TOML form (``radius``, ``wheel_base``, ``max_wheel_speed``)."""
-        return {
-            "radius": self.radius_m,
-            "wheel_base": self.wheel_base_m,
-            "max_wheel_speed": self.max_wheel_speed_mps,
-        }
-
-
-@dataclass(frozen=True)
-class SensorSpec:
-    """A ring of range sensors on the body's rim.
-
-    ``angles_rad[i]`` is sensor i's mounting angle from the heading (counter-clockwise, 0 =
-    straight ahead); each sensor sees a cone of width ``fov_rad`` sampled by ``rays_per_cone``
-    rays, up to ``range_m``. Faults: Gaussian ``noise_m`` (std, m), ``dropout`` probability
-    per reading, ``dead`` sensor indices (always read ``range_m``).
-    """
-
-    angles_rad: tuple[float, ...]
-    range_m: float
-    fov_rad: float
-    rays_per_cone: int
-    noise_m: float
-    dropout: float
-    dead: tuple[int, ...]
-
-    @property
-    def count(self) -> int:
-        """Number of sensors S."""
-        return len(self.angles_rad)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Layout for ``world/info``: ``angles`` (rad), ``range`` (m), ``fov`` (rad), extras."""
-        return {
-            "angles": list(self.angles_rad),
-            "range": self.range_m,
-            "fov": self.fov_rad,
-            "rays": self.rays_per_cone,
-            "noise": self.noise_m,
-            "dropout": self.dropout,
-            "dead": list(self.dead),
-        }
-
-
-@dataclass(frozen=True)
-class EnableFlags:
-    """Layer 3 enables of one agent."""
-
-    drive: bool = True
-    dtg: bool = True
-    oa: bool = True
-
-    def to_dict(self) -> dict[str, bool]:
-        """``{drive, dtg, oa}``."""
-        return {"drive": self.drive, "dtg": self.dtg, "oa": self.oa}
-
-
-@dataclass(frozen=True)
-class CircleObstacle:
-    """A static disc: ``center`` (m), ``radius_m``."""
-
-    center: tuple[float, float]
-    radius_m: float
-
-    def to_dict(self) -> dict[str, Any]:
-        """The scenario's TOML form ``{type = "circle", center, radius}``."""
-        return {"type": "circle", "center": list(self.center), "radius": self.radius_m}
-
-
-@dataclass(frozen=True)
-class SegmentObstacle:
-    """A zero-thickness wall from ``start`` to ``end`` (m)."""
-
-    start: tuple[float, float]
-    end: tuple[float, float]
-
-    def to_dict(self) -> dict[str, Any]:
-        """The scenario's TOML form ``{type = "segment", start, end}``."""
-        return {"type": "segment", "start": list(self.start), "end": list(self.end)}
-
-
-@dataclass(frozen=True)
-class PolygonObstacle:
-    """A solid polygon given by its vertices (m), in order, at least 3, non-degenerate."""
-
-    points: tuple[tuple[float, float], ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        """The scenario's TOML form ``{type = "polygon", points}``."""
-        return {"type": "polygon", "points": [list(p) for p in self.points]}
-
-
-Obstacle = CircleObstacle | SegmentObstacle | PolygonObstacle
-
-MOVER_LOOPS: Final = ("bounce", "cycle")
-
-
-@dataclass(frozen=True)
-class MoverSpec:
-    """A scripted moving disc: ``radius_m``, waypoints ``path`` (m), ``speed_mps`` along it.
-
-    ``loop = "bounce"`` goes back and forth along the path; ``"cycle"`` returns from the last
-    waypoint to the first and goes round. It starts at ``path[0]`` at t = 0.
-    """
-
-    radius_m: float
-    path: tuple[tuple[float, float], ...]
-    speed_mps: float
-    loop: str
-
-    def to_dict(self) -> dict[str, Any]:
-        """The scenario's TOML form ``{radius, path, speed, loop}``."""
-        return {
-            "radius": self.radius_m,
-            "path": [list(p) for p in self.path],
-            "speed": self.speed_mps,
-            "loop": self.loop,
-        }
-
-
-@dataclass(frozen=True)
-class FieldSource:
-    """A Gaussian bump ``strength * exp(-|p - center|^2 / (2 sigma_m^2))``."""
-
-    center: tuple[float, float]
-    strength: float
-    sigma_m: float
-
-
-@dataclass(frozen=True)
-class FieldSpec:
-    """An environmental scalar field: ``base`` plus the sum of its sources, sampled at a point."""
-
-    name: str
-    sources: tuple[FieldSource, ...]
-    base: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """The scenario's TOML form ``{name, base, sources = [{center, strength, sigma}]}``."""
-        return {
-            "name": self.name,
-            "base": self.base,
-            "sources": [
-                {"center": list(src.center), "strength": src.strength, "sigma": src.sigma_m}
-                for src in self.sources
-            ],
-        }
-
-
-@dataclass(frozen=True)
-class AgentSpec:
-    """One scenario slot, with the default body and sensors already merged with its overrides.
-
-    ``start`` is ``(x_m, y_m, heading_rad)``; ``goal`` is ``(x_m, y_m)`` or None.
-    """
-
-    id: str
-    start: tuple[float, float, float]
-    goal: tuple[float, float] | None
-    enable: EnableFlags
-    body: BodySpec
-    sensors: SensorSpec
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A validated scenario; ``source`` names where it came from (file path or built-in)."""
-
-    name: str
-    description: str
-    seed: int
-    world: WorldSpec
-    body: BodySpec
-    sensors: SensorSpec
-    obstacles: tuple[Obstacle, ...]
-    agents: tuple[AgentSpec, ...]
-    source: str = field(default="<string>")
-    movers: tuple[MoverSpec, ...] = ()
-    fields: tuple[FieldSpec, ...] = ()
-    #: What the loader accepted but a user should hear of (one line each, naming the file and
-    #: the key): an agent that starts overlapping an obstacle or a mover, a goal on an obstacle.
-    warnings: tuple[str, ...] = field(default=(), compare=False)
-
-
-# --------------------------------------------------------------------------------------------
-# Parsing
-# --------------------------------------------------------------------------------------------
 
 _WORLD_KEYS: Final = ("size", "dt", "duration", "border")
 _BODY_KEYS: Final = ("radius", "wheel_base", "max_wheel_speed")
@@ -355,10 +134,6 @@ def _type_name(value: object) -> str:
     if isinstance(value, datetime | date | time):
         return "datetime"
     return type(value).__name__
-
-
-def _fmt(value: float) -> str:
-    return f"{value:g}"
 
 
 class _Parser:
@@ -433,13 +208,13 @@ class _Parser:
     def positive(self, value: object, key: str) -> float:
         number = self.number(value, key)
         if number <= 0.0:
-            raise self.error(key, f"expected a number > 0, got {_fmt(number)}")
+            raise self.error(key, f"expected a number > 0, got {fmt(number)}")
         return number
 
     def non_negative(self, value: object, key: str) -> float:
         number = self.number(value, key)
         if number < 0.0:
-            raise self.error(key, f"expected a number >= 0, got {_fmt(number)}")
+            raise self.error(key, f"expected a number >= 0, got {fmt(number)}")
         return number
 
     def in_range(
@@ -449,7 +224,7 @@ class _Parser:
         if number < low or number > high or (low_open and number == low):
             bracket = "(" if low_open else "["
             raise self.error(
-                key, f"expected a number in {bracket}{_fmt(low)}, {_fmt(high)}], got {_fmt(number)}"
+                key, f"expected a number in {bracket}{fmt(low)}, {fmt(high)}], got {fmt(number)}"
             )
         return number
 
@@ -486,7 +261,7 @@ class _Parser:
         w, h = self.vector(table["size"], "world.size", "width, height")
         for i, extent in enumerate((w, h)):
             if extent <= 0.0:
-                raise self.error(f"world.size[{i}]", f"expected a number > 0, got {_fmt(extent)}")
+                raise self.error(f"world.size[{i}]", f"expected a number > 0, got {fmt(extent)}")
         dt = self.in_range(table.get("dt", 0.05), "world.dt", 0.0, 1.0, low_open=True)
         duration = self.positive(table.get("duration", 60.0), "world.duration")
         border = self.boolean(table.get("border", True), "world.border")
@@ -512,7 +287,7 @@ class _Parser:
         fractions of it: 1e-300 m never finished a tick)."""
         radius = self.positive(value, key)
         if radius < MIN_RADIUS_M:
-            raise self.error(key, f"expected a radius >= {MIN_RADIUS_M:g} m, got {_fmt(radius)}")
+            raise self.error(key, f"expected a radius >= {MIN_RADIUS_M:g} m, got {fmt(radius)}")
         return radius
 
     def travel(self, speed_mps: float, radius_m: float, key: str) -> None:
@@ -521,8 +296,8 @@ class _Parser:
         if reach > MAX_TRAVEL_RADII * radius_m:
             raise self.error(
                 key,
-                f"{_fmt(speed_mps)} m/s for dt {_fmt(self.dt_s)} s moves {_fmt(reach)} m a tick, "
-                f"more than {MAX_TRAVEL_RADII} times the radius {_fmt(radius_m)} m",
+                f"{fmt(speed_mps)} m/s for dt {fmt(self.dt_s)} s moves {fmt(reach)} m a tick, "
+                f"more than {MAX_TRAVEL_RADII} times the radius {fmt(radius_m)} m",
             )
 
     def sensors(self, table: Mapping[str, Any], key_of: Callable[[str], str]) -> SensorSpec:
@@ -637,11 +412,11 @@ class _Parser:
             if not (0.0 <= x <= w and 0.0 <= y <= h):
                 raise self.error(
                     f"{pkey}[{i}]",
-                    f"waypoint ({_fmt(x)}, {_fmt(y)}) is outside the {_fmt(w)} x {_fmt(h)} m arena",
+                    f"waypoint ({fmt(x)}, {fmt(y)}) is outside the {fmt(w)} x {fmt(h)} m arena",
                 )
         speed = self.non_negative(table["speed"], f"{key}.speed")
         if speed > 1e3:
-            raise self.error(f"{key}.speed", f"expected a number <= 1000, got {_fmt(speed)}")
+            raise self.error(f"{key}.speed", f"expected a number <= 1000, got {fmt(speed)}")
         self.travel(speed, radius, f"{key}.speed")
         loop = self.string(table.get("loop", "bounce"), f"{key}.loop")
         if loop not in MOVER_LOOPS:
@@ -705,43 +480,6 @@ def _shoelace_area(points: tuple[tuple[float, float], ...]) -> float:
     return 0.5 * total
 
 
-def _segment_distance(
-    p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]
-) -> float:
-    """Distance (m) from point p to segment ab."""
-    ax, ay = a
-    dx, dy = b[0] - ax, b[1] - ay
-    length2 = dx * dx + dy * dy
-    u = 0.0 if length2 == 0.0 else ((p[0] - ax) * dx + (p[1] - ay) * dy) / length2
-    u = min(1.0, max(0.0, u))
-    return math.hypot(p[0] - (ax + u * dx), p[1] - (ay + u * dy))
-
-
-def _inside_polygon(p: tuple[float, float], points: tuple[tuple[float, float], ...]) -> bool:
-    """Even-odd rule containment."""
-    x, y = p
-    inside = False
-    for (x1, y1), (x2, y2) in zip(points, points[1:] + points[:1], strict=True):
-        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
-            inside = not inside
-    return inside
-
-
-def _overlaps(p: tuple[float, float], radius_m: float, obstacle: Obstacle) -> bool:
-    """Whether a disc (centre p, radius) overlaps the obstacle (touching is allowed)."""
-    if isinstance(obstacle, CircleObstacle):
-        c = obstacle.center
-        return math.hypot(p[0] - c[0], p[1] - c[1]) < radius_m + obstacle.radius_m
-    if isinstance(obstacle, SegmentObstacle):
-        return _segment_distance(p, obstacle.start, obstacle.end) < radius_m
-    pts = obstacle.points
-    if _inside_polygon(p, pts):
-        return True
-    return any(
-        _segment_distance(p, a, b) < radius_m for a, b in zip(pts, pts[1:] + pts[:1], strict=True)
-    )
-
-
 def _merged(
     defaults: Mapping[str, Any], override: Mapping[str, Any], own: str, inherited: str
 ) -> tuple[dict[str, Any], Callable[[str], str]]:
@@ -796,13 +534,8 @@ def _agent(
     )
 
 
-def _group(  # noqa: PLR0917 - internal helper
-    p: _Parser,
-    ctx: _Context,
-    item: object,
-    key: str,
-    first_key: dict[str, str],
-    placed: Placement,
+def _group(
+    p: _Parser, ctx: _Context, item: object, key: str, *, seen: dict[str, str], placed: Placement
 ) -> list[AgentSpec]:
     """Expand one ``[[groups]]`` table into agents (ids ``<prefix><1..count>``)."""
     table = p.table(item, key)
@@ -816,114 +549,37 @@ def _group(  # noqa: PLR0917 - internal helper
     index = key[key.index("[") + 1 : key.index("]")]
     prefix = p.string(table.get("prefix", f"g{index}-"), f"{key}.prefix")
     body, sensors, enable = _platform(p, ctx, table, key)
-    ids = [f"{prefix}{i + 1}" for i in range(count)]
+    ids = tuple(f"{prefix}{i + 1}" for i in range(count))
     for agent_id in ids:
-        _check_id(p, agent_id, f"{key}.prefix", first_key)
-        first_key[agent_id] = key
+        _check_id(p, agent_id, f"{key}.prefix", seen)
+        seen[agent_id] = key
+    members = Members(ids, body, sensors, enable)
     if pattern == "circle":
-        cx, cy = p.point(table["center"], f"{key}.center")
-        radius = p.positive(table["radius"], f"{key}.radius")
-        agents = []
-        for i, agent_id in enumerate(ids):
-            angle = 2.0 * math.pi * i / count
-            ux, uy = math.cos(angle), math.sin(angle)
-            agents.append(
-                AgentSpec(
-                    id=agent_id,
-                    start=(cx + radius * ux, cy + radius * uy, math.atan2(-uy, -ux)),
-                    goal=(cx - radius * ux, cy - radius * uy),
-                    enable=enable,
-                    body=body,
-                    sensors=sensors,
-                )
-            )
-        return agents
+        center = p.point(table["center"], f"{key}.center")
+        return circle_group(
+            members, center=center, radius_m=p.positive(table["radius"], f"{key}.radius")
+        )
     w, h = placed.size
     region = (0.0, 0.0, w, h)
     if "region" in table:
-        region = p.vector(table["region"], f"{key}.region", "x_min, y_min, x_max, y_max")  # type: ignore[assignment]
-        if not (region[0] < region[2] and region[1] < region[3]):
+        x0, y0, x1, y1 = p.vector(table["region"], f"{key}.region", "x_min, y_min, x_max, y_max")
+        if not (x0 < x1 and y0 < y1):
             raise p.error(f"{key}.region", "expected x_min < x_max and y_min < y_max")
+        region = (x0, y0, x1, y1)
     with_goals = p.boolean(table.get("goals", True), f"{key}.goals")
-    seed = p.seed
-    rng = np.random.default_rng([seed, zlib.crc32(key.encode())])
-    agents = []
-    goals = Placement(placed.size, list(placed.obstacles), [], list(placed.movers))
-    for agent_id in ids:
-        start = placed.find(rng, region, body.radius_m)
-        if start is None:
+    rng = np.random.default_rng([p.seed, zlib.crc32(key.encode())])
+    try:
+        return random_group(members, rng=rng, region=region, placed=placed, with_goals=with_goals)
+    except PlacementError as exc:
+        if exc.what == "goal":
             raise p.error(
-                f"{key}.count",
-                f"could not place agent {agent_id!r} without overlap in {_PLACEMENT_TRIES} tries "
-                "(too many agents for the free space)",
-            )
-        placed.discs.append((start[0], start[1], body.radius_m))
-        goal = None
-        if with_goals:
-            goal = goals.find(rng, region, body.radius_m)
-            if goal is None:
-                raise p.error(f"{key}.goals", f"could not place a free goal for agent {agent_id!r}")
-            goals.discs.append((goal[0], goal[1], body.radius_m))
-        heading = float(rng.uniform(-math.pi, math.pi))
-        agents.append(
-            AgentSpec(
-                id=agent_id,
-                start=(start[0], start[1], heading),
-                goal=goal,
-                enable=enable,
-                body=body,
-                sensors=sensors,
-            )
-        )
-    return agents
-
-
-@dataclass
-class Placement:
-    """What a new disc must not overlap: the arena edge, obstacles, placed discs ``(x, y, r)``
-    and the area mover paths sweep. Used for random groups and for dynamic joiners."""
-
-    size: tuple[float, float]
-    obstacles: list[Obstacle]
-    discs: list[tuple[float, float, float]]
-    movers: list[MoverSpec]
-
-    def free(self, x: float, y: float, radius_m: float) -> bool:
-        w, h = self.size
-        if not (radius_m <= x <= w - radius_m and radius_m <= y <= h - radius_m):
-            return False
-        if any(_overlaps((x, y), radius_m, o) for o in self.obstacles):
-            return False
-        if any(math.hypot(x - dx, y - dy) < radius_m + dr for dx, dy, dr in self.discs):
-            return False
-        return not any(_on_mover_path((x, y), radius_m, m) for m in self.movers)
-
-    def find(
-        self, rng: np.random.Generator, region: tuple[float, ...], radius_m: float
-    ) -> tuple[float, float] | None:
-        """A free spot drawn uniformly in ``region`` (rejection sampling), or None."""
-        x0, y0, x1, y1 = region
-        for _ in range(_PLACEMENT_TRIES):
-            x = float(rng.uniform(x0, x1))
-            y = float(rng.uniform(y0, y1))
-            if self.free(x, y, radius_m):
-                return (x, y)
-        return None
-
-
-def _mover_segments(mover: MoverSpec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    path = list(mover.path)
-    if mover.loop == "cycle" and len(path) > 1:
-        path.append(path[0])
-    if len(path) == 1:
-        return [(path[0], path[0])]
-    return list(itertools.pairwise(path))
-
-
-def _on_mover_path(p: tuple[float, float], radius_m: float, mover: MoverSpec) -> bool:
-    """Whether a disc overlaps the area a mover sweeps (its path widened by its radius)."""
-    reach = radius_m + mover.radius_m
-    return any(_segment_distance(p, a, b) < reach for a, b in _mover_segments(mover))
+                f"{key}.goals", f"could not place a free goal for agent {exc.agent_id!r}"
+            ) from None
+        raise p.error(
+            f"{key}.count",
+            f"could not place agent {exc.agent_id!r} without overlap in {PLACEMENT_TRIES} tries "
+            "(too many agents for the free space)",
+        ) from None
 
 
 def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenario:
@@ -987,13 +643,14 @@ def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenar
             )
         seen_fields[spec.name] = i
 
+    scene = Scene(world.size_m, obstacles, movers)
     first_key: dict[str, str] = {}
     agent_items = p.array(doc.get("agents", []), "agents", "an array of tables")
     p.at_most(agent_items, "agents", limits.MAX_ITEMS)
     agents = [_agent(p, ctx, item, f"agents[{i}]", first_key) for i, item in enumerate(agent_items)]
     keys = [f"agents[{i}]" for i in range(len(agents))]
     warnings: dict[str, None] = {}  # ordered, once each (groups re-check the earlier agents)
-    _check_placement(p, world, obstacles, movers, agents, keys, warnings)
+    check_placement(scene, agents, keys, warnings=warnings, error=p.error)
 
     group_items = p.array(doc.get("groups", []), "groups", "an array of tables")
     placed = Placement(
@@ -1004,11 +661,11 @@ def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenar
     )
     for g, item in enumerate(group_items):
         key = f"groups[{g}]"
-        members = _group(p, ctx, item, key, first_key, placed)
+        members = _group(p, ctx, item, key, seen=first_key, placed=placed)
         agents.extend(members)
         keys.extend([key] * len(members))
         p.at_most(agents, key, limits.MAX_ITEMS, what="agents in all")
-        _check_placement(p, world, obstacles, movers, agents, keys, warnings)
+        check_placement(scene, agents, keys, warnings=warnings, error=p.error)
         placed.discs = [(a.start[0], a.start[1], a.body.radius_m) for a in agents]
 
     return Scenario(
@@ -1025,160 +682,3 @@ def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenar
         fields=fields,
         warnings=tuple(warnings),
     )
-
-
-def _check_placement(  # noqa: PLR0917 - internal helper
-    p: _Parser,
-    world: WorldSpec,
-    obstacles: tuple[Obstacle, ...],
-    movers: tuple[MoverSpec, ...],
-    agents: list[AgentSpec],
-    keys: list[str],
-    warnings: dict[str, None],
-) -> None:
-    """Starts and goals inside the arena and starts clear of each other (else ScenarioError);
-    a start overlapping an obstacle or a mover, a goal the body cannot stand on for an
-    obstacle, and two goals too near for both bodies, are added to ``warnings`` (one line
-    each).
-
-    ``keys[i]`` names where agent i came from (``agents[3]`` or ``groups[0]``), for messages.
-    A start on an obstacle is a warning, not an error: DESIGN.md's own schema example puts one
-    of its circle group's agents on its wall, and the physics lets a body that starts
-    overlapping leave (it only stops it going deeper, physics.py); two agents on one another
-    are an error.
-    """
-    w, h = world.size_m
-    arena = f"{_fmt(w)} x {_fmt(h)} m arena"
-    for i, agent in enumerate(agents):
-        key = keys[i]
-        where = f"{key}.start" if key.startswith("agents") else key
-        r = agent.body.radius_m
-        x, y, _ = agent.start
-        if not (r <= x <= w - r and r <= y <= h - r):
-            raise p.error(
-                where,
-                f"agent {agent.id!r} at ({_fmt(x)}, {_fmt(y)}) with radius {_fmt(r)} m is not "
-                f"inside the {arena}",
-            )
-        for k, obstacle in enumerate(obstacles):
-            if _overlaps((x, y), r, obstacle):
-                kind = obstacle.to_dict()["type"]
-                warning = p.error(where, f"agent {agent.id!r} overlaps obstacles[{k}] ({kind})")
-                warnings[str(warning)] = None
-        for k, mover in enumerate(movers):
-            mx, my = mover.path[0]
-            if math.hypot(x - mx, y - my) < r + mover.radius_m:
-                warning = p.error(where, f"agent {agent.id!r} overlaps movers[{k}] at its start")
-                warnings[str(warning)] = None
-        for j, other in enumerate(agents[:i]):
-            ox, oy, _ = other.start
-            if math.hypot(x - ox, y - oy) < r + other.body.radius_m:
-                where_j = keys[j]
-                raise p.error(where, f"agent {agent.id!r} overlaps agent {other.id!r} ({where_j})")
-        if agent.goal is not None:
-            gx, gy = agent.goal
-            if not (r <= gx <= w - r and r <= gy <= h - r):
-                raise p.error(
-                    f"{key}.goal" if key.startswith("agents") else key,
-                    f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} (radius {_fmt(r)} m) is "
-                    f"not inside the {arena}",
-                )
-            goal_key = f"{key}.goal" if key.startswith("agents") else key
-            for k, obstacle in enumerate(obstacles):
-                if _overlaps((gx, gy), r, obstacle):
-                    kind = obstacle.to_dict()["type"]
-                    warning = p.error(
-                        goal_key,
-                        f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} overlaps "
-                        f"obstacles[{k}] ({kind}): the body cannot stand there",
-                    )
-                    warnings[str(warning)] = None
-            for other in agents[:i]:
-                if other.goal is not None and math.dist(agent.goal, other.goal) < (
-                    r + other.body.radius_m
-                ):
-                    warning = p.error(
-                        goal_key,
-                        f"goal ({_fmt(gx)}, {_fmt(gy)}) of agent {agent.id!r} overlaps the goal "
-                        f"of agent {other.id!r}: both bodies cannot stand there at once",
-                    )
-                    warnings[str(warning)] = None
-
-
-# --------------------------------------------------------------------------------------------
-# Loading and built-ins
-# --------------------------------------------------------------------------------------------
-
-
-def _scenarios_dir() -> Traversable:
-    """Where the built-in scenario files live.
-
-    A wheel install ships the repository's ``scenarios/`` inside the package (hatchling
-    force-include -> ``zenfleet_world/scenarios``); an editable or source checkout does not, so
-    fall back to the repository's top-level ``scenarios/`` folder next to ``world/``.
-    """
-    packaged = importlib.resources.files("zenfleet_world") / "scenarios"
-    if packaged.is_dir():
-        return packaged
-    return Path(__file__).resolve().parents[2] / "scenarios"
-
-
-def _builtin_files() -> dict[str, Traversable]:
-    folder = _scenarios_dir()
-    if not folder.is_dir():
-        return {}
-    return {
-        entry.name.removesuffix(".toml"): entry
-        for entry in folder.iterdir()
-        if entry.name.endswith(".toml") and entry.is_file()
-    }
-
-
-def builtin_scenarios() -> list[tuple[str, str]]:
-    """``(name, description)`` of every built-in scenario, sorted by name."""
-    return [
-        (name, _parse_builtin(name, entry).description)
-        for name, entry in sorted(_builtin_files().items())
-    ]
-
-
-def _parse_builtin(name: str, entry: Traversable) -> Scenario:
-    return parse_scenario(entry.read_text(encoding="utf-8"), source=f"{name}.toml")
-
-
-def read_scenario(ref: str) -> tuple[str, str]:
-    """The TOML text of a built-in scenario by name, or of a scenario file by path, and the
-    source its messages name (ScenarioError if there is none to read).
-
-    A ref with a path separator or a ``.toml`` suffix, or naming an existing file, is a path;
-    otherwise it must be a built-in name.
-    """
-    builtins = _builtin_files()
-    looks_like_path = ref.endswith(".toml") or "/" in ref or "\\" in ref
-    if not looks_like_path and ref in builtins:
-        return builtins[ref].read_text(encoding="utf-8"), f"{ref}.toml"
-    path = Path(ref)
-    if not looks_like_path and not path.is_file():
-        names = ", ".join(sorted(builtins)) or "none"
-        raise ScenarioError(
-            f"unknown scenario {ref!r} (built-ins: {names}; or give a path to a .toml file)"
-        )
-    if not path.exists():
-        raise ScenarioError(f"{ref}: no such file")
-    if not path.is_file():
-        raise ScenarioError(f"{ref}: not a file")
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ScenarioError(f"{ref}: cannot read: {exc.strerror or exc}") from None
-    try:
-        return data.decode("utf-8"), ref
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{ref}: invalid TOML: not UTF-8 text ({exc.reason})") from None
-
-
-def load_scenario(ref: str, *, seed: int | None = None) -> Scenario:
-    """Load a built-in scenario by name, or a scenario file by path (:func:`read_scenario`;
-    ``seed``: see :func:`parse_scenario`)."""
-    text, source = read_scenario(ref)
-    return parse_scenario(text, source=source, seed=seed)
