@@ -279,15 +279,28 @@ class Reader:
             if key not in allowed:
                 fail(self.where, f"unknown {self._noun} {show(key)}")
 
+    # The typed reads below first try the value a well-formed message carries, with no path
+    # built and no call made; anything else takes the checker, which names the field.
+
     def integer(self, key: str, lo: int = 0, hi: int = MAX_COUNTER) -> int:
+        value = self._map.get(key)
+        if type(value) is int and lo <= value <= hi:
+            return value
         return integer(self.get(key), self.path(key), lo, hi)
 
     def number(
         self, key: str, lo: float = -MAX_FLOAT, hi: float = MAX_FLOAT, *, lo_open: bool = False
     ) -> float:
+        value = self._map.get(key)
+        # NaN fails both comparisons, and the bounds are finite, so ±inf fails them.
+        if type(value) is float and lo <= value <= hi and not (lo_open and value == lo):
+            return value
         return number(self.get(key), self.path(key), lo, hi, lo_open=lo_open)
 
     def boolean(self, key: str) -> bool:
+        value = self._map.get(key)
+        if type(value) is bool:
+            return value
         return boolean(self.get(key), self.path(key))
 
     def text(self, key: str, max_len: int = MAX_NAME_LEN, *, empty: bool = False) -> str:
@@ -300,9 +313,26 @@ class Reader:
         return ident(self.get(key), self.path(key))
 
     def vec2(self, key: str, bound: float = MAX_COORD) -> tuple[float, float]:
+        value = self._map.get(key)
+        if type(value) is list and len(value) == 2:
+            x, y = value
+            if type(x) is float and type(y) is float and -bound <= x <= bound >= y >= -bound:
+                return (x, y)
         return vec2(self.get(key), self.path(key), bound)
 
     def vec3(self, key: str, bound: float = MAX_COORD) -> tuple[float, float, float]:
+        value = self._map.get(key)
+        if type(value) is list and len(value) == 3:
+            x, y, z = value
+            if (
+                type(x) is float
+                and type(y) is float
+                and type(z) is float
+                and -bound <= x <= bound
+                and -bound <= y <= bound
+                and -bound <= z <= bound
+            ):
+                return (x, y, z)
         return vec3(self.get(key), self.path(key), bound)
 
     def numbers(
