@@ -18,6 +18,7 @@ ROOT: Final = "zenfleet"
 
 _ID_PATTERN: Final = re.compile(r"[A-Za-z0-9_-]{1,64}")
 _VERB_PATTERN: Final = re.compile(r"[a-z][a-z0-9_-]{0,31}")
+_CELL_INDEX: Final = re.compile(r"-?[0-9]{1,12}")
 
 WORLD_INFO: Final = f"{ROOT}/world/info"
 WORLD_STATE: Final = f"{ROOT}/world/state"
@@ -26,6 +27,7 @@ ALIVE_WORLD: Final = f"{ROOT}/alive/world"
 #: Wildcard subscriptions used by the world, monitors and operators.
 ALL_AGENT_WHEELS: Final = f"{ROOT}/agent/*/wheels"
 ALL_AGENT_STATES: Final = f"{ROOT}/agent/*/state"
+ALL_NEAR_STATES: Final = f"{ROOT}/near/**"
 ALL_AGENT_EVENTS: Final = f"{ROOT}/agent/*/events"
 ALL_ALIVE_AGENTS: Final = f"{ROOT}/alive/agent/*"
 ALL_ALIVE_OPERATORS: Final = f"{ROOT}/alive/operator/*"
@@ -93,6 +95,30 @@ def agent_log(agent_id: str) -> str:
 def agent_msg(agent_id: str, subject: str = "**") -> str:
     """``zenfleet/agent/<id>/msg/<subject>`` (agent-to-agent cooperation messages)."""
     return f"{ROOT}/agent/{validate_agent_id(agent_id)}/msg/{subject}"
+
+
+def near_state(cell: tuple[int, int], agent_id: str) -> str:
+    """``zenfleet/near/<i>/<j>/<id>``: an agent's :class:`NearState` in the cell ``(i, j)``
+    under it (:mod:`zenfleet_protocol.cells`)."""
+    return f"{ROOT}/near/{int(cell[0])}/{int(cell[1])}/{validate_agent_id(agent_id)}"
+
+
+def near_cell(cell: tuple[int, int]) -> str:
+    """``zenfleet/near/<i>/<j>/*``: every agent's near state in the cell ``(i, j)``."""
+    return f"{ROOT}/near/{int(cell[0])}/{int(cell[1])}/*"
+
+
+def parse_near_key(key: str) -> tuple[tuple[int, int], str]:
+    """The cell and the agent id of a ``zenfleet/near/<i>/<j>/<id>`` key."""
+    parts = str(key).split("/")
+    if (
+        len(parts) == 5
+        and parts[:2] == [ROOT, "near"]
+        and _CELL_INDEX.fullmatch(parts[2])
+        and _CELL_INDEX.fullmatch(parts[3])
+    ):
+        return (int(parts[2]), int(parts[3])), validate_agent_id(parts[4])
+    raise InvalidIdError(f"not a near-state key: {str(key)[:120]!r}")
 
 
 def world_ctl(verb: str) -> str:

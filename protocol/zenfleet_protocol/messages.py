@@ -52,11 +52,13 @@ __all__ = [
     "AgentState",
     "Arbitration",
     "BodyInfo",
+    "CommStats",
     "Command",
     "CommandReply",
     "Enables",
     "LogChunk",
     "LogRecord",
+    "NearState",
     "Payload",
     "Point",
     "Pose",
@@ -230,13 +232,17 @@ class SensorLayout:
 
 @dataclass(frozen=True, slots=True)
 class SlotInfo:
-    """One agent slot of the world: ``start`` pose, optional ``goal``, enables, body, sensors."""
+    """One agent slot of the world: ``start`` pose, optional ``goal``, enables, body, sensors,
+    and ``comm_radius`` (m, centre to centre): whose near states the agent hears (None: a
+    world that does not say; the agent then takes
+    :data:`zenfleet_protocol.cells.DEFAULT_RADIUS_M`)."""
 
     start: Pose
     goal: Point | None
     enable: Enables
     body: BodyInfo
     sensors: SensorLayout
+    comm_radius: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -245,6 +251,7 @@ class SlotInfo:
             "enable": self.enable.to_dict(),
             "body": self.body.to_dict(),
             "sensors": self.sensors.to_dict(),
+            "comm_radius": self.comm_radius,
         }
 
     @classmethod
@@ -256,6 +263,11 @@ class SlotInfo:
             enable=r.nested("enable", Enables.from_map),
             body=r.nested("body", BodyInfo.from_map),
             sensors=r.nested("sensors", SensorLayout.from_map),
+            comm_radius=(
+                r.number("comm_radius", 0.0, MAX_RANGE, lo_open=True)
+                if r.has("comm_radius")
+                else None
+            ),
         )
 
 
@@ -380,13 +392,37 @@ class WorldState(_Message):
 
 
 @dataclass(frozen=True, slots=True)
+class CommStats:
+    """What an agent heard of the others over Layer 6 for one tick: ``heard`` near states
+    received since the tick before, ``near`` of them within its radius (the neighbours its
+    controller got), over ``cells`` cell subscriptions (:mod:`zenfleet_protocol.cells`)."""
+
+    heard: int = 0
+    near: int = 0
+    cells: int = 0
+
+    def to_dict(self) -> dict[str, int]:
+        return {"heard": self.heard, "near": self.near, "cells": self.cells}
+
+    @classmethod
+    def from_map(cls, value: object, where: str = "comm") -> Self:
+        r = Reader(value, where)
+        return cls(
+            heard=r.integer("heard", 0, _v.MAX_COUNTER),
+            near=r.integer("near", 0, _v.MAX_COUNTER),
+            cells=r.integer("cells", 0, _v.MAX_COUNTER),
+        )
+
+
+@dataclass(frozen=True, slots=True)
 class AgentState(_Message):
     """``agent/<id>/state``, agent → all every tick (also its heartbeat).
 
     ``pose`` (x m, y m, phi rad) as last sensed; ``status`` one of :data:`STATUSES`; ``goal``
     (x m, y m) or None; ``arb`` the arbitration of this tick; ``wheels_ref`` the commanded
     (vR, vL) in m/s; ``controller`` the controller's name; ``layers`` the status of each
-    loaded user layer by name (free-form maps, Layer 5; empty when none is loaded).
+    loaded user layer by name (free-form maps, Layer 5; empty when none is loaded); ``comm``
+    what it heard of the others (None: an agent that does not listen to them).
     """
 
     _KIND: ClassVar[str] = "state"
@@ -402,6 +438,7 @@ class AgentState(_Message):
     wheels_ref: Wheels
     controller: str
     layers: dict[str, Any] = field(default_factory=dict)
+    comm: CommStats | None = None
 
     def _to_wire(self) -> dict[str, Any]:
         wire = {
@@ -418,6 +455,8 @@ class AgentState(_Message):
         }
         if self.layers:  # absent, not empty, for an agent without user layers
             wire["layers"] = self.layers
+        if self.comm is not None:
+            wire["comm"] = self.comm.to_dict()
         return wire
 
     @classmethod
@@ -434,6 +473,49 @@ class AgentState(_Message):
             wheels_ref=r.vec2("wheels_ref", MAX_WHEEL_SPEED),
             controller=r.text("controller"),
             layers=r.free_map("layers") if r.has("layers") else {},
+            comm=r.nested("comm", CommStats.from_map) if r.has("comm") else None,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class NearState(_Message):
+    """``near/<i>/<j>/<id>``, agent → the agents near it, every tick (Layer 6).
+
+    What another agent's controller needs of this one, and no more: the ``tick`` and time ``t``
+    of the sensor packet it answers, its ``pose`` (x m, y m, phi rad) then, its body
+    ``radius`` (m) and ``oa``, whether it avoids obstacles itself. ``(i, j)`` in the key is
+    the cell under ``pose`` (:mod:`zenfleet_protocol.cells`); the full state stays on
+    ``agent/<id>/state``.
+    """
+
+    _KIND: ClassVar[str] = "near"
+
+    tick: int
+    t: float
+    id: str
+    pose: Pose
+    radius: float
+    oa: bool
+
+    def _to_wire(self) -> dict[str, Any]:
+        return {
+            "tick": self.tick,
+            "t": self.t,
+            "id": self.id,
+            "pose": self.pose,
+            "radius": self.radius,
+            "oa": self.oa,
+        }
+
+    @classmethod
+    def _from_wire(cls, r: Reader) -> Self:
+        return cls(
+            tick=r.integer("tick"),
+            t=r.number("t", 0.0),
+            id=r.ident("id"),
+            pose=r.vec3("pose"),
+            radius=r.number("radius", 0.0, MAX_COORD, lo_open=True),
+            oa=r.boolean("oa"),
         )
 
 
@@ -510,7 +592,9 @@ class WorldInfo(_Message):
     (0, 10]); ``mode`` one of :data:`MODES`; ``obstacles`` as in the scenario (each with a
     ``type``); ``movers`` as in the scenario; ``fields`` the names sampled into
     ``SensorPacket.fields``; ``defaults`` the scenario's ``body`` and ``sensors`` defaults;
-    ``agents`` every slot by id; ``period_s`` the shortest wall time between two ticks (s, in
+    ``agents`` every slot by id; ``comm_cell`` the side (m) of the cells near states are
+    keyed by (:mod:`zenfleet_protocol.cells`; None: a world that does not say, the agent then
+    sizes them from its own radius); ``period_s`` the shortest wall time between two ticks (s, in
     (0, 1000]; the realtime period, lockstep's lower bound), or None (lockstep as fast as the
     agents answer, or a world that does not say): an agent never takes its sensors for lost
     before a few periods have passed (in lockstep, a few :data:`LOCKSTEP_RESEND_S`).
@@ -528,6 +612,7 @@ class WorldInfo(_Message):
     defaults: dict[str, Any] = field(default_factory=dict)
     agents: dict[str, SlotInfo] = field(default_factory=dict)
     period_s: float | None = None
+    comm_cell: float | None = None
 
     def _to_wire(self) -> dict[str, Any]:
         return {
@@ -536,6 +621,7 @@ class WorldInfo(_Message):
             "dt": self.dt,
             "mode": self.mode,
             "period_s": self.period_s,
+            "comm_cell": self.comm_cell,
             "obstacles": self.obstacles,
             "movers": self.movers,
             "fields": self.fields,
@@ -562,6 +648,9 @@ class WorldInfo(_Message):
             defaults=r.free_map("defaults") if r.has("defaults") else {},
             agents=agents,
             period_s=r.number("period_s", 0.0, 1000.0, lo_open=True) if r.has("period_s") else None,
+            comm_cell=(
+                r.number("comm_cell", 0.0, MAX_RANGE, lo_open=True) if r.has("comm_cell") else None
+            ),
         )
 
 

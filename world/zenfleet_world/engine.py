@@ -160,6 +160,7 @@ class WorldEngine:
             enable=EnableFlags(),
             body=body,
             sensors=self.scenario.sensors,
+            comm_radius_m=self.scenario.comm.radius_m,
         )
         self._specs.append(spec)
         self._rebuild()

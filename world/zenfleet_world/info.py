@@ -57,6 +57,7 @@ def _slot(agent: AgentSpec) -> SlotInfo:
         sensors=SensorLayout(
             angles=agent.sensors.angles_rad, range=agent.sensors.range_m, fov=agent.sensors.fov_rad
         ),
+        comm_radius=agent.comm_radius_m,
     )
 
 
@@ -77,6 +78,7 @@ def world_info(
         dt=scenario.world.dt_s,
         mode=mode,
         period_s=period_s,
+        comm_cell=scenario.comm_cell_m,
         obstacles=tuple(obstacle.to_dict() for obstacle in scenario.obstacles),
         movers=tuple(mover.to_dict() for mover in scenario.movers),
         fields=tuple(spec.name for spec in scenario.fields),

@@ -69,3 +69,29 @@ def test_ctl_verbs_parse_and_validate() -> None:
         keys.parse_ctl_verb("zenfleet/agent/a1/state")
     with pytest.raises(keys.InvalidIdError):
         keys.agent_ctl("a1", "Go To")
+
+
+@given(VALID_IDS, st.integers(-(10**9), 10**9), st.integers(-(10**9), 10**9))
+def test_near_keys_name_the_cell_and_round_trip(agent_id: str, i: int, j: int) -> None:
+    key = keys.near_state((i, j), agent_id)
+    assert key == f"zenfleet/near/{i}/{j}/{agent_id}"
+    assert keys.parse_near_key(key) == ((i, j), agent_id)
+    assert keys.near_cell((i, j)) == f"zenfleet/near/{i}/{j}/*"
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        "zenfleet/near/1/2",
+        "zenfleet/near/1/2/a1/x",
+        "zenfleet/near/1.5/2/a1",
+        "zenfleet/near/ 1/2/a1",
+        "zenfleet/near/1_000/2/a1",
+        "zenfleet/near/*/2/a1",
+        "zenfleet/near/1/2/a b",
+        "zenfleet/agent/a1/state",
+    ],
+)
+def test_parse_near_key_refuses_other_keys(key: str) -> None:
+    with pytest.raises(keys.InvalidIdError):
+        keys.parse_near_key(key)

@@ -184,9 +184,13 @@ def test_wire_keys_are_the_design_names() -> None:
         "v",
         *("name", "size", "dt", "mode", "obstacles", "movers", "fields", "defaults"),
         "agents",
-        "period_s",  # an extension (DESIGN §4: extend freely, never rename)
+        # extensions (fields are added, never renamed: docs/design.md)
+        *("period_s", "comm_cell"),
     }
-    assert set(info["agents"]["a1"]) == {"start", "goal", "enable", "body", "sensors"}
+    assert set(info["agents"]["a1"]) == {
+        *("start", "goal", "enable", "body", "sensors"),
+        "comm_radius",  # an extension
+    }
     assert set(info["agents"]["a1"]["body"]) == {"radius", "wheel_base", "max_wheel_speed"}
     assert set(info["agents"]["a1"]["sensors"]) == {"angles", "range", "fov"}
     assert info["agents"]["a2"]["goal"] is None

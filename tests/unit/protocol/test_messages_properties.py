@@ -21,8 +21,10 @@ from zenfleet_protocol.messages import (
     BodyInfo,
     Command,
     CommandReply,
+    CommStats,
     Enables,
     LogRecord,
+    NearState,
     ProtocolError,
     SensorLayout,
     SensorPacket,
@@ -92,7 +94,9 @@ layouts = st.builds(
     floats(1e-9, 1e4),
     floats(0.0, math.tau),
 )
-slots = st.builds(SlotInfo, poses, st.none() | points, enables, bodies, layouts)
+slots = st.builds(
+    SlotInfo, poses, st.none() | points, enables, bodies, layouts, st.none() | floats(1e-6, 1e4)
+)
 
 sensor_packets = st.builds(
     SensorPacket,
@@ -125,6 +129,16 @@ agent_states = st.builds(
     arb=arbitrations,
     wheels_ref=wheels,
     controller=names,
+    comm=st.none() | st.builds(CommStats, counters, counters, counters),
+)
+near_states = st.builds(
+    NearState,
+    tick=counters,
+    t=times,
+    id=ids,
+    pose=poses,
+    radius=floats(1e-6, 1e6),
+    oa=st.booleans(),
 )
 agent_events = st.builds(AgentEvent, counters, counters, times, names, free_maps)
 log_records = st.builds(LogRecord, counters, counters, times, names, free_maps)
@@ -140,6 +154,8 @@ world_infos = st.builds(
     fields=st.lists(names, max_size=2).map(tuple),
     defaults=free_maps,
     agents=st.dictionaries(ids, slots, max_size=2),
+    period_s=st.none() | floats(1e-6, 1000.0),
+    comm_cell=st.none() | floats(1e-6, 1e4),
 )
 replies = st.builds(
     CommandReply,
@@ -155,6 +171,7 @@ MESSAGES: list[tuple[Any, st.SearchStrategy[Any]]] = [
     (WheelCommand, wheel_commands),
     (WorldState, world_states),
     (AgentState, agent_states),
+    (NearState, near_states),
     (AgentEvent, agent_events),
     (LogRecord, log_records),
     (WorldInfo, world_infos),

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from zenfleet_protocol import limits
+from zenfleet_protocol.cells import DEFAULT_RADIUS_M, cell_size_for
 from zenfleet_world.info import wire_checked
 from zenfleet_world.scenario import (
     AgentSpec,
@@ -777,3 +778,57 @@ def test_a_scenario_whose_world_info_outgrows_a_message_is_an_error(
         ScenarioError, match=r"default.toml: its world info is \d+ bytes, more than the 1000"
     ):
         wire_checked(scenario)
+
+
+def test_communication_radius_defaults_and_overrides() -> None:
+    plain = parse_scenario(BASE, source="my.toml")
+    assert plain.comm.radius_m == DEFAULT_RADIUS_M and plain.comm.cell_m is None
+    assert plain.agents[0].comm_radius_m == DEFAULT_RADIUS_M
+    assert plain.comm_cell_m == cell_size_for(DEFAULT_RADIUS_M)
+    text = (
+        BASE.replace('id = "a1"', 'id = "a1"\ncomm = { radius = 12.0 }')
+        + """
+[[agents]]
+id = "a2"
+start = [3.0, 1.0, 0.0]
+[[groups]]
+pattern = "circle"
+count = 2
+center = [8.0, 3.0]
+radius = 1.0
+comm = { radius = 2.0 }
+[comm]
+radius = 3.0
+cell = 4.0
+"""
+    )
+    scenario = parse_scenario(text, source="my.toml")
+    radii = {a.id: a.comm_radius_m for a in scenario.agents}
+    assert radii == {"a1": 12.0, "a2": 3.0, "g0-1": 2.0, "g0-2": 2.0}
+    assert (scenario.comm.radius_m, scenario.comm_cell_m) == (3.0, 4.0)
+    # Without a cell size, the cells are sized for the largest radius.
+    sized = parse_scenario(text.replace("cell = 4.0\n", ""), source="my.toml")
+    assert sized.comm_cell_m == cell_size_for(12.0)
+
+
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        ("[comm]\nradius = 0.0\n", "my.toml: comm.radius: expected a number in (0, 10000], got 0"),
+        (
+            "[comm]\nrange = 3.0\n",
+            "my.toml: comm.range: unknown key (expected one of radius, cell)",
+        ),
+        ("[comm]\nradius = 100.0\ncell = 0.5\n", "my.toml: comm.cell: cells of 0.5 m for a radius"),
+        ("[comm]\nradius = true\n", "my.toml: comm.radius: expected a number, got boolean"),
+    ],
+)
+def test_bad_communication_settings_name_the_key(extra: str, expected: str) -> None:
+    assert error_of(BASE + extra).startswith(expected)
+
+
+def test_a_bad_per_agent_radius_names_the_agent_key() -> None:
+    text = BASE.replace('id = "a1"', 'id = "a1"\ncomm = { radius = -1.0 }')
+    assert error_of(text).startswith("my.toml: agents[0].comm.radius: expected a number in (0")
+    text = BASE.replace('id = "a1"', 'id = "a1"\ncomm = { cell = 1.0 }')
+    assert error_of(text) == "my.toml: agents[0].comm.cell: unknown key (expected one of radius)"

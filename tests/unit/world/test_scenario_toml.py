@@ -38,3 +38,25 @@ prefix = "q"
     again = parse_scenario(dump_scenario(scenario), source="odd.toml")
     assert again == scenario
     assert again.agents[0].sensors.angles_rad == scenario.sensors.angles_rad
+
+
+def test_communication_settings_round_trip() -> None:
+    text = """
+name = "comm"
+[world]
+size = [20.0, 20.0]
+[comm]
+radius = 7.5
+cell = 3.0
+[[agents]]
+id = "a1"
+start = [1.0, 1.0, 0.0]
+comm = { radius = 2.5 }
+[[groups]]
+pattern = "random"
+count = 3
+"""
+    scenario = parse_scenario(text, source="comm.toml")
+    again = parse_scenario(dump_scenario(scenario), source="comm.toml")
+    assert again == scenario
+    assert [a.comm_radius_m for a in again.agents] == [2.5, 7.5, 7.5, 7.5]

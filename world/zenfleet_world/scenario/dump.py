@@ -81,6 +81,7 @@ def _agent(agent: AgentSpec) -> list[str]:
         f"enable = {_value(agent.enable.to_dict())}",
         f"body = {_value(agent.body.to_dict())}",
         f"sensors = {_value(_sensors(agent.sensors))}",
+        f"comm = {_value({'radius': agent.comm_radius_m})}",
     ]
     return lines
 
@@ -101,7 +102,11 @@ def dump_scenario(scenario: Scenario) -> str:
         *(f"{k} = {_value(v)}" for k, v in scenario.body.to_dict().items()),
         "[sensors]",
         *(f"{k} = {_value(v)}" for k, v in _sensors(scenario.sensors).items()),
+        "[comm]",
+        f"radius = {_value(scenario.comm.radius_m)}",
     ]
+    if scenario.comm.cell_m is not None:
+        lines.append(f"cell = {_value(scenario.comm.cell_m)}")
     for obstacle in scenario.obstacles:
         lines.append("[[obstacles]]")
         lines += [f"{k} = {_value(v)}" for k, v in obstacle.to_dict().items()]

@@ -28,12 +28,14 @@ class PlacementError(Exception):
 
 @dataclass(frozen=True)
 class Members:
-    """The agents of one group: their ids, and the body, sensors and enables they share."""
+    """The agents of one group: their ids, and the body, sensors, enables and communication
+    radius (m) they share."""
 
     ids: tuple[str, ...]
     body: BodySpec
     sensors: SensorSpec
     enable: EnableFlags
+    comm_radius_m: float
 
     def agent(
         self, agent_id: str, start: tuple[float, float, float], goal: tuple[float, float] | None
@@ -45,6 +47,7 @@ class Members:
             enable=self.enable,
             body=self.body,
             sensors=self.sensors,
+            comm_radius_m=self.comm_radius_m,
         )
 
 

@@ -12,6 +12,7 @@ patterns, expanded into agents at load time, after the explicit agents) and ``[[
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import tomllib
@@ -24,6 +25,12 @@ from typing import Any, Final
 import numpy as np
 
 from zenfleet_protocol import limits
+from zenfleet_protocol.cells import (
+    DEFAULT_RADIUS_M,
+    MAX_CELLS,
+    CellGrid,
+    margins_for,
+)
 from zenfleet_world.polygons import self_crossing
 from zenfleet_world.scenario.groups import Members, PlacementError, circle_group, random_group
 from zenfleet_world.scenario.placement import (
@@ -38,6 +45,7 @@ from zenfleet_world.scenario.schema import (
     AgentSpec,
     BodySpec,
     CircleObstacle,
+    CommSpec,
     EnableFlags,
     FieldSource,
     FieldSpec,
@@ -83,13 +91,19 @@ _OBSTACLE_KEYS: Final[Mapping[str, tuple[str, ...]]] = {
     "segment": ("type", "start", "end"),
     "polygon": ("type", "points"),
 }
-_AGENT_KEYS: Final = ("id", "start", "goal", "enable", "body", "sensors")
+_AGENT_KEYS: Final = ("id", "start", "goal", "enable", "body", "sensors", "comm")
+_COMM_KEYS: Final = ("radius", "cell")
+_AGENT_COMM_KEYS: Final = ("radius",)
 _MOVER_KEYS: Final = ("radius", "path", "speed", "loop")
 _FIELD_KEYS: Final = ("name", "sources", "base")
 _SOURCE_KEYS: Final = ("center", "strength", "sigma")
 _GROUP_KEYS: Final[Mapping[str, tuple[str, ...]]] = {
-    "circle": ("pattern", "count", "center", "radius", "prefix", "enable", "body", "sensors"),
-    "random": ("pattern", "count", "region", "goals", "prefix", "enable", "body", "sensors"),
+    "circle": (
+        *("pattern", "count", "center", "radius", "prefix", "enable", "body", "sensors", "comm"),
+    ),
+    "random": (
+        *("pattern", "count", "region", "goals", "prefix", "enable", "body", "sensors", "comm"),
+    ),
 }
 _GROUP_REQUIRED: Final[Mapping[str, tuple[str, ...]]] = {
     "circle": ("count", "center", "radius"),
@@ -103,6 +117,7 @@ _TOP_KEYS: Final = (
     "world",
     "body",
     "sensors",
+    "comm",
     "obstacles",
     "movers",
     "agents",
@@ -392,6 +407,17 @@ class _Parser:
             )
         return PolygonObstacle(points=points)
 
+    def comm_radius(self, value: object, key: str) -> float:
+        return self.in_range(value, key, 0.0, limits.MAX_RANGE, low_open=True)
+
+    def comm(self, table: Mapping[str, Any]) -> CommSpec:
+        self.check_keys(table, "comm", _COMM_KEYS)
+        radius = self.comm_radius(table.get("radius", DEFAULT_RADIUS_M), "comm.radius")
+        cell = None
+        if "cell" in table:
+            cell = self.in_range(table["cell"], "comm.cell", 0.0, limits.MAX_RANGE, low_open=True)
+        return CommSpec(radius_m=radius, cell_m=cell)
+
     def enable(self, value: object, key: str) -> EnableFlags:
         table = self.table(value, key)
         self.check_keys(table, key, _ENABLE_KEYS)
@@ -467,6 +493,7 @@ class _Context:
 
     body_raw: Mapping[str, Any]
     sensor_table: Mapping[str, Any]
+    comm: CommSpec
 
 
 def _join(prefix: str, name: str) -> str:
@@ -492,10 +519,9 @@ def _merged(
     return merged, key_of
 
 
-def _platform(
-    p: _Parser, ctx: _Context, table: Mapping[str, Any], key: str
-) -> tuple[BodySpec, SensorSpec, EnableFlags]:
-    """Body, sensors and enables of an agent or group table (defaults merged with overrides)."""
+def _platform(p: _Parser, ctx: _Context, table: Mapping[str, Any], key: str) -> Members:
+    """Body, sensors, enables and communication radius of an agent or group table (defaults
+    merged with overrides), as members without ids yet."""
     body_override = p.table(table.get("body", {}), f"{key}.body")
     p.check_keys(body_override, f"{key}.body", _BODY_KEYS)
     body = p.body(*_merged(ctx.body_raw, body_override, f"{key}.body", "body"))
@@ -508,7 +534,12 @@ def _platform(
         base.pop("angles_deg", None)
     sensors = p.sensors(*_merged(base, sensor_override, f"{key}.sensors", "sensors"))
     enable = p.enable(table["enable"], f"{key}.enable") if "enable" in table else EnableFlags()
-    return body, sensors, enable
+    comm = p.table(table.get("comm", {}), f"{key}.comm")
+    p.check_keys(comm, f"{key}.comm", _AGENT_COMM_KEYS)
+    radius = ctx.comm.radius_m
+    if "radius" in comm:
+        radius = p.comm_radius(comm["radius"], f"{key}.comm.radius")
+    return Members((), body, sensors, enable, radius)
 
 
 def _check_id(p: _Parser, agent_id: str, key: str, first_key: dict[str, str]) -> None:
@@ -527,11 +558,8 @@ def _agent(
     _check_id(p, agent_id, f"{key}.id", first_key)
     first_key[agent_id] = key
     x, y, heading = p.vector(table["start"], f"{key}.start", "x, y, heading_rad")
-    body, sensors, enable = _platform(p, ctx, table, key)
     goal = p.point(table["goal"], f"{key}.goal") if "goal" in table else None
-    return AgentSpec(
-        id=agent_id, start=(x, y, heading), goal=goal, enable=enable, body=body, sensors=sensors
-    )
+    return _platform(p, ctx, table, key).agent(agent_id, (x, y, heading), goal)
 
 
 def _group(
@@ -548,12 +576,12 @@ def _group(
     count = p.integer(table["count"], f"{key}.count", 1, _MAX_GROUP)
     index = key[key.index("[") + 1 : key.index("]")]
     prefix = p.string(table.get("prefix", f"g{index}-"), f"{key}.prefix")
-    body, sensors, enable = _platform(p, ctx, table, key)
+    kit = _platform(p, ctx, table, key)
     ids = tuple(f"{prefix}{i + 1}" for i in range(count))
     for agent_id in ids:
         _check_id(p, agent_id, f"{key}.prefix", seen)
         seen[agent_id] = key
-    members = Members(ids, body, sensors, enable)
+    members = dataclasses.replace(kit, ids=ids)
     if pattern == "circle":
         center = p.point(table["center"], f"{key}.center")
         return circle_group(
@@ -621,7 +649,8 @@ def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenar
     sensor_table = p.table(doc.get("sensors", {}), "sensors")
     p.check_keys(sensor_table, "sensors", _SENSOR_KEYS)
     default_sensors = p.sensors(sensor_table, lambda k: f"sensors.{k}")
-    ctx = _Context(body_raw=body_raw, sensor_table=sensor_table)
+    comm = p.comm(p.table(doc.get("comm", {}), "comm"))
+    ctx = _Context(body_raw=body_raw, sensor_table=sensor_table, comm=comm)
 
     obstacle_items = p.array(doc.get("obstacles", []), "obstacles", "an array of tables")
     p.at_most(obstacle_items, "obstacles", limits.MAX_ITEMS)
@@ -668,7 +697,7 @@ def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenar
         check_placement(scene, agents, keys, warnings=warnings, error=p.error)
         placed.discs = [(a.start[0], a.start[1], a.body.radius_m) for a in agents]
 
-    return Scenario(
+    scenario = Scenario(
         name=name,
         description=description,
         seed=seed,
@@ -680,5 +709,24 @@ def parse_scenario(text: str, *, source: str, seed: int | None = None) -> Scenar
         source=source,
         movers=movers,
         fields=fields,
+        comm=comm,
         warnings=tuple(warnings),
     )
+    _check_cells(p, scenario)
+    return scenario
+
+
+def _check_cells(p: _Parser, scenario: Scenario) -> None:
+    """Refuse cells so small for the radii that an agent would listen to more than
+    :data:`~zenfleet_protocol.cells.MAX_CELLS` of them."""
+    radius = max([scenario.comm.radius_m, *(a.comm_radius_m for a in scenario.agents)])
+    speed = max([0.0, *(a.body.max_wheel_speed_mps for a in scenario.agents)])
+    _, exit_m = margins_for(speed, scenario.world.dt_s)
+    span = CellGrid(scenario.comm_cell_m).span(radius + exit_m)
+    if span > MAX_CELLS:
+        key = "comm.cell" if scenario.comm.cell_m is not None else "comm.radius"
+        raise p.error(
+            key,
+            f"cells of {fmt(scenario.comm_cell_m)} m for a radius of {fmt(radius)} m: an agent "
+            f"would listen to up to {span} cells, more than {MAX_CELLS} (larger cells)",
+        )

@@ -9,11 +9,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Final
 
+from zenfleet_protocol.cells import DEFAULT_RADIUS_M, cell_size_for
+
 __all__ = [
     "MOVER_LOOPS",
     "AgentSpec",
     "BodySpec",
     "CircleObstacle",
+    "CommSpec",
     "EnableFlags",
     "FieldSource",
     "FieldSpec",
@@ -201,6 +204,17 @@ class FieldSpec:
 
 
 @dataclass(frozen=True)
+class CommSpec:
+    """Layer 6 between agents: each hears the others within its communication radius
+    (``radius_m``, the default of every agent; centre to centre), over key expressions cut into
+    square cells of ``cell_m`` (m; None: sized from the largest radius, see
+    :func:`zenfleet_protocol.cells.cell_size_for`)."""
+
+    radius_m: float = DEFAULT_RADIUS_M
+    cell_m: float | None = None
+
+
+@dataclass(frozen=True)
 class AgentSpec:
     """One scenario slot, with the default body and sensors already merged with its overrides.
 
@@ -213,6 +227,8 @@ class AgentSpec:
     enable: EnableFlags
     body: BodySpec
     sensors: SensorSpec
+    #: Whose states it hears (m, centre to centre; :class:`CommSpec`).
+    comm_radius_m: float = DEFAULT_RADIUS_M
 
 
 @dataclass(frozen=True)
@@ -230,6 +246,15 @@ class Scenario:
     source: str = field(default="<string>")
     movers: tuple[MoverSpec, ...] = ()
     fields: tuple[FieldSpec, ...] = ()
+    comm: CommSpec = field(default_factory=CommSpec)
     #: What the loader accepted but a user should hear of (one line each, naming the file and
     #: the key): an agent that starts overlapping an obstacle or a mover, a goal on an obstacle.
     warnings: tuple[str, ...] = field(default=(), compare=False)
+
+    @property
+    def comm_cell_m(self) -> float:
+        """The side of the cells Layer 6 is cut into (m): the scenario's, else sized for the
+        largest communication radius of its agents."""
+        if self.comm.cell_m is not None:
+            return self.comm.cell_m
+        return cell_size_for(max([self.comm.radius_m, *(a.comm_radius_m for a in self.agents)]))
