@@ -16,6 +16,7 @@ from zenfleet_agent.controllers.registry import (
     DEFAULT_CONTROLLER,
     controller_names,
     make_controller,
+    uses_neighbours,
 )
 from zenfleet_agent.memory.store import DEFAULT_RETAIN, LogStoreError, Memory
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
@@ -165,6 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     control=control,
                     layers=layers,
                     next_seq=memory.next_seq,
+                    listens=uses_neighbours(args.controller),
                 )
                 for name, config in configs:
                     try:

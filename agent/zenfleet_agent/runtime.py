@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from zenfleet_agent.comms.commands import CommandError, Control
-from zenfleet_agent.comms.neighbours import NeighbourTable
+from zenfleet_agent.comms.neighbours import Listening, Neighbour, NeighbourTable
 from zenfleet_agent.controllers.contract import (
     Controller,
     ControlOutput,
@@ -61,7 +61,9 @@ from zenfleet_protocol.messages import (
     Arbitration,
     Command,
     CommandReply,
+    CommStats,
     LogRecord,
+    NearState,
     ProtocolError,
     SensorPacket,
     SlotInfo,
@@ -86,12 +88,14 @@ class Outputs:
 
     ``records`` (seq order, events included) go to memory in one transaction together with
     ``control`` and ``layers`` (the new control and user-layer snapshots, None when
-    unchanged); only then are ``wheels``, ``state``,
-    ``events`` and ``messages`` published, so nothing seen outside can be lost by a crash.
+    unchanged); only then are ``wheels``, ``state``, ``near`` (for the agents near this one,
+    with every answer to a sensor packet), ``events`` and ``messages`` published, so nothing
+    seen outside can be lost by a crash.
     """
 
     state: AgentState
     wheels: WheelCommand | None = None
+    near: NearState | None = None
     events: tuple[AgentEvent, ...] = ()
     records: tuple[LogRecord, ...] = ()
     messages: tuple[Outgoing, ...] = ()
@@ -155,8 +159,17 @@ class AgentRuntime:
     _outgoing: list[Outgoing] = field(default_factory=list)
     _controller_failed: bool = False
     _neighbours: NeighbourTable = field(default_factory=NeighbourTable)
+    #: Whom the agent hears (from the world's info), when its controller reads neighbours.
+    _listening: Listening | None = None
+    #: Near states heard since the last step, those of them that counted, cells listened to.
+    _comm: CommStats | None = None
+    _heard: int = 0
+    cells: int = 0
     _layer_snapshot: dict[str, Any] = field(default_factory=dict)
     _stack: LayerStack = field(init=False)
+
+    #: Whether the controller reads ``Observation.neighbours`` (the service then listens).
+    listens: bool = False
 
     def __post_init__(self) -> None:
         self._stack = LayerStack(
@@ -180,6 +193,12 @@ class AgentRuntime:
     @property
     def has_world(self) -> bool:
         return self._info is not None
+
+    @property
+    def listening(self) -> Listening | None:
+        """Whom this agent hears (None before world info, or when its controller does not read
+        the others' states: nothing to subscribe to)."""
+        return self._listening
 
     def restore(self, control: Control) -> None:
         """Resume from memory after a restart: the remembered goal, enables and settings win
@@ -215,6 +234,7 @@ class AgentRuntime:
         self._slot = _Slot(platform, controller, controller.initial_state())
         first_world = self._info is None and not self._seeded
         self._info = info
+        self._listening = Listening.from_info(info, self.agent_id) if self.listens else None
         if first_world:
             # The scenario's goal and enables are the starting point, unless a command given
             # before the world came already set them.
@@ -229,6 +249,7 @@ class AgentRuntime:
         """The world's liveliness token went away: stop now, and forget its info."""
         self._info = None
         self._slot = None
+        self._listening = None
         return self._stop("no-world")
 
     def on_shutdown(self) -> Outputs:
@@ -239,36 +260,50 @@ class AgentRuntime:
         """The newest broadcast state of a watched agent."""
         self._stack.on_peer_state(state, now_s)
 
-    def on_neighbour_state(self, state: AgentState) -> None:
-        """Another agent's broadcast state (Layer 6), for the controller's
-        ``Observation.neighbours``; this agent's own state is ignored."""
+    def on_neighbour_state(self, state: NearState) -> None:
+        """Another agent's near state (Layer 6), for the controller's
+        ``Observation.neighbours``; this agent's own is ignored."""
         if state.id != self.agent_id:
             self._neighbours.hear(state)
+            self._heard += 1
 
-    def missing_neighbours(self, tick: int) -> frozenset[str]:
-        """In a lockstep world: the other agents whose state of tick ``tick − 1`` should
-        have arrived but has not (see ``NeighbourTable.missing``); empty in realtime."""
-        info = self._info
-        if info is None or not self._lockstep:
+    def missing_neighbours(self, packet: SensorPacket) -> frozenset[str]:
+        """In a lockstep world: the other agents near this one whose state of the tick before
+        ``packet``'s should have arrived but has not (see ``NeighbourTable.missing``); empty in
+        realtime."""
+        info, listening = self._info, self._listening
+        if info is None or listening is None or not self._lockstep:
             return frozenset()
         # Until the states of tick 1 have been heard, "who broadcasts" is the world's slots.
-        slots = set(info.agents) - {self.agent_id} if tick <= 2 else ()
-        return self._neighbours.missing(tick, expected=slots)
+        slots = (
+            {i: s.start[:2] for i, s in info.agents.items() if i != self.agent_id}
+            if packet.tick <= 2
+            else None
+        )
+        near = listening.near(packet.pose[0], packet.pose[1])
+        return self._neighbours.missing(packet.tick, near=near, expected=slots)
 
     @property
     def _lockstep(self) -> bool:
         return self._info is not None and self._info.mode == "lockstep"
 
-    def _neighbour_radius(self, agent_id: str) -> float:
-        info = self._info
-        slot = info.agents.get(agent_id) if info is not None else None
-        if slot is not None:
-            return slot.body.radius
-        body = info.defaults.get("body") if info is not None else None
-        radius = body.get("radius") if isinstance(body, dict) else None
-        if isinstance(radius, float) and radius > 0.0:
-            return radius
-        return self._slot.platform.radius_m if self._slot is not None else 0.0
+    def _hear_neighbours(self, packet: SensorPacket) -> tuple[Neighbour, ...]:
+        """The neighbours at ``packet``'s tick, and the tick's :class:`CommStats`."""
+        listening = self._listening
+        if listening is None:
+            return ()
+        x, y, _ = packet.pose
+        neighbours = self._neighbours.at(
+            packet.tick,
+            packet.t,
+            lockstep=self._lockstep,
+            x_m=x,
+            y_m=y,
+            radius_m=listening.radius_m,
+        )
+        self._comm = CommStats(heard=self._heard, near=len(neighbours), cells=self.cells)
+        self._heard = 0
+        return neighbours
 
     def on_message(self, subject: str, data: dict[str, Any]) -> None:
         """An agent-to-agent message on ``msg/<subject>``: logged, then handed to every layer."""
@@ -379,7 +414,7 @@ class AgentRuntime:
                 self._last = answered.output
                 arrived_elsewhere = answered.status == "arrived" and answered.goal != self._goal
                 self._set_status("driving" if arrived_elsewhere else answered.status, arrival=False)
-            return self._outputs(self._state(), answered.wheels)
+            return self._outputs(self._state(), answered.wheels, near=self._near())
         ranges = np.asarray(packet.ranges, dtype=np.float64)
         ranges.setflags(write=False)  # layers and controller share it; neither may change it
         if ranges.shape != slot.platform.sensor_angles_rad.shape:
@@ -405,12 +440,7 @@ class AgentRuntime:
             goal=self._goal,
             goal_tolerance_m=control.goal_tolerance_m,
             enables=dataclasses.replace(control.enables, drive=drive),
-            neighbours=self._neighbours.at(
-                packet.tick,
-                packet.t,
-                lockstep=self._lockstep,
-                radius_of=self._neighbour_radius,
-            ),
+            neighbours=self._hear_neighbours(packet),
         )
         try:
             slot.controller_state, output = slot.controller.step(slot.controller_state, obs)
@@ -439,7 +469,7 @@ class AgentRuntime:
         wheels = WheelCommand(tick=packet.tick, wheels=output.wheels_ref_mps)
         self._answered = _Answer(packet, wheels, output, status, self._goal)
         self._heard_since = False
-        return self._outputs(state, wheels)
+        return self._outputs(state, wheels, near=self._near())
 
     def _start_over(self, slot: _Slot, from_tick: int) -> None:
         """Ticks went back: the world was reset to its start. The controller starts afresh
@@ -526,7 +556,23 @@ class AgentRuntime:
         wheels = WheelCommand(tick=self._tick, wheels=(0.0, 0.0))
         return self._outputs(self._state(), wheels)
 
-    def _outputs(self, state: AgentState, wheels: WheelCommand | None) -> Outputs:
+    def _near(self) -> NearState | None:
+        """This agent's near state of the tick answered (None: nobody listens to it here, as
+        its own controller does not read neighbours either)."""
+        if self._listening is None or self._slot is None:
+            return None
+        return NearState(
+            tick=self._tick,
+            t=self._t_s,
+            id=self.agent_id,
+            pose=self._pose,
+            radius=self._slot.platform.radius_m,
+            oa=self.control.enables.oa,
+        )
+
+    def _outputs(
+        self, state: AgentState, wheels: WheelCommand | None, *, near: NearState | None = None
+    ) -> Outputs:
         records, self._records = tuple(self._records), []
         events, self._events = tuple(self._events), []
         messages = tuple(self._outgoing)
@@ -538,7 +584,7 @@ class AgentRuntime:
             snapshot = self._stack.snapshot()
             if snapshot != self._layer_snapshot:
                 layers = self._layer_snapshot = snapshot
-        return Outputs(state, wheels, events, records, messages, control, layers)
+        return Outputs(state, wheels, near, events, records, messages, control, layers)
 
     def _set_control(self, control: Control) -> None:
         if control != self.control:
@@ -585,6 +631,7 @@ class AgentRuntime:
             wheels_ref=output.wheels_ref_mps if output is not None else (0.0, 0.0),
             controller=self.controller_name,
             layers=self._stack.status(),
+            comm=self._comm,
         )
 
 

@@ -16,9 +16,9 @@ import zenoh
 
 from agent_probe import ctl
 from fleet_harness import Fleet, Probe, wait_until, zenfleet
+from zenfleet.bench.runner import NearExchange, make_runtime
 from zenfleet.children import Child
-from zenfleet_agent.controllers.registry import DEFAULT_CONTROLLER, make_controller, uses_neighbours
-from zenfleet_agent.runtime import AgentRuntime
+from zenfleet_agent.controllers.registry import DEFAULT_CONTROLLER
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import (
@@ -48,21 +48,12 @@ def in_process(
     scenario = load_scenario(scenario_name)
     engine = WorldEngine(scenario)
     info = WorldInfo.decode(world_info(scenario, mode="lockstep").encode())
-    runtimes = {}
-    for agent_id in engine.agent_ids:
-        runtime = AgentRuntime(
-            agent_id=agent_id,
-            controller_name=DEFAULT_CONTROLLER,
-            make_controller=lambda p: make_controller(DEFAULT_CONTROLLER, p),
-        )
-        runtime.on_world_info(info)
-        runtimes[agent_id] = runtime
+    runtimes = {i: make_runtime(i, DEFAULT_CONTROLLER, info) for i in engine.agent_ids}
     states: dict[int, WorldState] = {}
     contacts: tuple[tuple[str, str], ...] = ()
-    # Layer 6 as over Zenoh: at tick k the agents that listen have heard every agent's state
-    # of tick k - 1, through its wire form (as zenfleet.bench.runner does).
-    heard: list[AgentState] = []
-    listeners = [runtimes[i] for i in engine.agent_ids if uses_neighbours(DEFAULT_CONTROLLER)]
+    # Layer 6 as over Zenoh, as zenfleet.bench.runner hands it over.
+    exchange = NearExchange()
+    listeners = {i: r for i, r in runtimes.items() if r.listening is not None}
     for _ in range(ticks + 1):
         for command in commands.get(engine.tick, ()):
             assert runtimes[command.agent_id].on_command(command.verb, command.payload).ok
@@ -74,18 +65,14 @@ def in_process(
             contacts=contacts,
         )
         readings = engine.sense()
-        for state in heard:
-            for runtime in listeners:
-                runtime.on_neighbour_state(state)
-        heard = []
+        exchange.deliver(listeners, {i: readings[i].pose[:2] for i in listeners})
         wheels = {}
         for agent_id, reading in readings.items():
             packet = sensor_packet(reading, tick=engine.tick, t_s=engine.t_s)
             out = runtimes[agent_id].on_sensors(SensorPacket.decode(packet.encode()), packet.t)
             assert out.wheels is not None
             wheels[agent_id] = WheelCommand.decode(out.wheels.encode()).wheels
-            if listeners:
-                heard.append(AgentState.decode(out.state.encode()))
+            exchange.publish(runtimes[agent_id], out.near)
         contacts = tuple(engine.step(wheels))
     return states
 

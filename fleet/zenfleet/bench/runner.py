@@ -28,14 +28,15 @@ import numpy.typing as npt
 from zenfleet_agent.controllers.contract import Controller, Platform
 from zenfleet_agent.controllers.registry import make_controller, uses_neighbours
 from zenfleet_agent.runtime import DEFAULT_GOAL_TOLERANCE_M, AgentRuntime
-from zenfleet_protocol.messages import AgentState, SensorPacket, WheelCommand, WorldInfo
+from zenfleet_protocol.cells import Cell
+from zenfleet_protocol.messages import NearState, SensorPacket, WheelCommand, WorldInfo
 from zenfleet_world.engine import WorldEngine
 from zenfleet_world.info import sensor_packet, world_info
 from zenfleet_world.scenario import Scenario
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["AgentTrace", "RunResult", "make_runtime", "run_in_process"]
+__all__ = ["AgentTrace", "NearExchange", "RunResult", "make_runtime", "run_in_process"]
 
 #: Statuses after which an agent with a goal is done for the purpose of ending a run early.
 TERMINAL = frozenset({"arrived", "blocked"})
@@ -103,9 +104,51 @@ def make_runtime(
         agent_id=agent_id,
         controller_name=controller,
         make_controller=factory or (lambda platform: make_controller(controller, platform)),
+        listens=uses_neighbours(controller),
     )
     runtime.on_world_info(info)
     return runtime
+
+
+@dataclass
+class NearExchange:
+    """Layer 6 between agents in one process, as over Zenoh: the near states one tick
+    publishes, each through its wire form, handed to every listening runtime from the cells
+    its coverage would hold (those within its radius and the entry margin of where it stood),
+    a superset of whom its radius then admits, as a subscriber's cells are."""
+
+    _cells: dict[Cell, list[NearState]] = field(default_factory=dict)
+    _all: list[NearState] = field(default_factory=list)
+
+    def publish(self, runtime: AgentRuntime, near: NearState | None) -> None:
+        listening = runtime.listening
+        if near is None or listening is None:
+            return
+        near = NearState.decode(near.encode())
+        self._all.append(near)
+        cell = listening.grid.cell_of(near.pose[0], near.pose[1])
+        self._cells.setdefault(cell, []).append(near)
+
+    def deliver(
+        self, listeners: dict[str, AgentRuntime], at: dict[str, tuple[float, float]]
+    ) -> None:
+        """Hand the tick's states to ``listeners`` (by id), each standing at ``at[id]``, and
+        start the next tick."""
+        for agent_id, runtime in listeners.items():
+            listening = runtime.listening
+            if listening is None:
+                continue
+            if listening.everything:
+                heard = self._all
+            else:
+                x, y = at[agent_id]
+                reach = listening.radius_m + listening.enter_m
+                cells = listening.grid.cells_within(x, y, reach)
+                heard = [s for cell in cells for s in self._cells.get(cell, ())]
+            for state in heard:
+                runtime.on_neighbour_state(state)
+        self._cells = {}
+        self._all = []
 
 
 def run_in_process(
@@ -140,17 +183,14 @@ def run_in_process(
     with_goal = [a.id for a in scenario.agents if a.goal is not None]
     mover_log: list[tuple[tuple[float, float, float], ...]] = []
     tick = 0
-    # Layer 6 as over Zenoh: at tick k every agent has heard the others' states of tick k-1
-    # (zenfleet_agent.comms.neighbours), each through its wire form.
-    heard: list[AgentState] = []
-    listeners = [runtimes[i] for i in ids if uses_neighbours(names[i])]
+    # Layer 6 as over Zenoh: at tick k every agent has heard the near states of tick k-1 of
+    # the cells around it (zenfleet_agent.comms.neighbours).
+    exchange = NearExchange()
+    listeners = {i: runtimes[i] for i in ids if runtimes[i].listening is not None}
     while tick < limit:
         mover_log.append(engine.movers())
         readings = engine.sense()
-        for state in heard:
-            for runtime in listeners:
-                runtime.on_neighbour_state(state)
-        heard = []
+        exchange.deliver(listeners, {i: readings[i].pose[:2] for i in listeners})
         commands: dict[str, tuple[float, float]] = {}
         for agent_id in ids:
             reading = readings[agent_id]
@@ -164,8 +204,7 @@ def run_in_process(
             a = out.state.arb
             arb_log[agent_id].append((a.A, a.B, a.dphi_oa, a.dphi_dtg, a.phi_ref, a.v_ref))
             status_log[agent_id].append(out.state.status)
-            if listeners:
-                heard.append(AgentState.decode(out.state.encode()))
+            exchange.publish(runtimes[agent_id], out.near)
         for agent_id, other in engine.step(commands):
             contacts[agent_id].append((tick, other))
         tick += 1

@@ -7,15 +7,15 @@ from typing import Any
 
 import pytest
 
-from message_fixtures import agent_state
+from message_fixtures import near_state
 from zenfleet_agent.controllers.contract import Controller, ControlOutput, Observation, stopped
 from zenfleet_agent.controllers.registry import make_controller
 from zenfleet_agent.runtime import AgentRuntime, Outputs, SlotError
 from zenfleet_protocol.messages import (
     LOCKSTEP_RESEND_S,
-    AgentState,
     BodyInfo,
     Enables,
+    NearState,
     SensorLayout,
     SensorPacket,
     SlotInfo,
@@ -159,32 +159,43 @@ class _Spy:
         return None, stopped("idle")
 
 
-def _neighbour_state(agent_id: str, tick: int, x: float, *, oa: bool = False) -> AgentState:
-    return agent_state(agent_id, tick, (x, 0.5, 0.0), oa=oa)
+def _neighbour_state(
+    agent_id: str, tick: int, x: float, *, oa: bool = False, radius_m: float = 0.2
+) -> NearState:
+    return near_state(agent_id, tick, (x, 0.5, 0.0), oa=oa, radius_m=radius_m)
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_broadcast_states_of_the_others_reach_the_controller_as_neighbours(mode: str) -> None:
     spy = _Spy()
-    runtime = AgentRuntime(agent_id="a1", controller_name="spy", make_controller=lambda p: spy)
-    info = _info()
-    slot_m1 = dataclasses.replace(
-        info.agents["a1"], body=BodyInfo(radius=0.35, wheel_base=0.3, max_wheel_speed=0.5)
+    runtime = AgentRuntime(
+        agent_id="a1", controller_name="spy", make_controller=lambda p: spy, listens=True
     )
+    info = _info()
     runtime.on_world_info(
-        dataclasses.replace(info, mode=mode, agents={**info.agents, "m1": slot_m1})
+        dataclasses.replace(info, mode=mode, agents={**info.agents, "m1": info.agents["a1"]})
     )
     for tick, x in [(3, 2.0), (4, 2.02)]:
-        runtime.on_neighbour_state(_neighbour_state("m1", tick, x))
+        runtime.on_neighbour_state(_neighbour_state("m1", tick, x, radius_m=0.35))
         runtime.on_neighbour_state(_neighbour_state("a1", tick, 9.0))  # its own: ignored
     runtime.on_neighbour_state(_neighbour_state("j9", 4, 4.0, oa=True))  # a joiner: no slot
-    runtime.on_sensors(_packet(5), now_s=0.0)
+    runtime.on_neighbour_state(_neighbour_state("far", 4, 7.0))  # beyond the 5 m radius
+    out = runtime.on_sensors(_packet(5), now_s=0.0)
     neighbours = {n.id: n for n in spy.seen[-1].neighbours}
     assert set(neighbours) == {"m1", "j9"}
     m1, j9 = neighbours["m1"], neighbours["j9"]
-    assert (m1.radius_m, m1.yields) == (0.35, False)
+    assert (m1.radius_m, m1.yields) == (0.35, False)  # the radius its state carries
     assert m1.vx_mps == pytest.approx(0.4) and m1.x_m == pytest.approx(2.02 + 0.4 * 0.05)
-    assert (j9.radius_m, j9.yields, j9.vx_mps) == (0.2, True, 0.0)  # its own radius
+    assert (j9.radius_m, j9.yields, j9.vx_mps) == (0.2, True, 0.0)
+    # What it heard is in its state: four states of others since the last step, two of them
+    # neighbours.
+    assert out.state.comm is not None
+    assert (out.state.comm.heard, out.state.comm.near) == (4, 2)
+    assert out.near is not None and (out.near.id, out.near.tick, out.near.pose) == (
+        "a1",
+        5,
+        (1.0, 1.0, 0.0),
+    )
     runtime.on_sensors(_packet(7), now_s=0.1)
     # Two ticks later nobody broadcast tick 6: lockstep hears nobody, realtime extrapolates.
     later = spy.seen[-1].neighbours
@@ -193,18 +204,21 @@ def test_broadcast_states_of_the_others_reach_the_controller_as_neighbours(mode:
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_lockstep_names_the_neighbours_whose_last_state_is_late(mode: str) -> None:
-    runtime = AgentRuntime(agent_id="a1", controller_name="spy", make_controller=lambda p: _Spy())
+    runtime = AgentRuntime(
+        agent_id="a1", controller_name="spy", make_controller=lambda p: _Spy(), listens=True
+    )
     info = _info()
-    slots = {**info.agents, "m1": info.agents["a1"], "m2": info.agents["a1"]}
+    far = dataclasses.replace(info.agents["a1"], start=(60.0, 1.0, 0.0))
+    slots = {**info.agents, "m1": info.agents["a1"], "m2": info.agents["a1"], "m3": far}
     runtime.on_world_info(dataclasses.replace(info, mode=mode, agents=slots))
     lockstep = mode == "lockstep"
-    # Tick 1: every other slot should have sent tick 0.
-    assert runtime.missing_neighbours(1) == ({"m1", "m2"} if lockstep else frozenset())
+    # Tick 1: every other slot within reach should have sent tick 0 (m3 is 59 m away).
+    assert runtime.missing_neighbours(_packet(1)) == ({"m1", "m2"} if lockstep else frozenset())
     runtime.on_neighbour_state(_neighbour_state("m1", 0, 1.0))
     runtime.on_neighbour_state(_neighbour_state("m2", 0, 2.0))
-    assert runtime.missing_neighbours(1) == frozenset()
+    assert runtime.missing_neighbours(_packet(1)) == frozenset()
     runtime.on_neighbour_state(_neighbour_state("m1", 1, 1.0))
-    assert runtime.missing_neighbours(2) == ({"m2"} if lockstep else frozenset())
+    assert runtime.missing_neighbours(_packet(2)) == ({"m2"} if lockstep else frozenset())
 
 
 @pytest.mark.parametrize(
