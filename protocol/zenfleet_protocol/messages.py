@@ -66,6 +66,7 @@ __all__ = [
     "SensorLayout",
     "SensorPacket",
     "SlotInfo",
+    "TickTiming",
     "WheelCommand",
     "Wheels",
     "WorldInfo",
@@ -355,12 +356,61 @@ def _contact(value: object, where: str) -> tuple[str, str]:
 
 
 @dataclass(frozen=True, slots=True)
+class TickTiming:
+    """How well a world keeps time (``zenfleet_world.timing`` defines each figure): its
+    real-time factor over the last few seconds (``rtf``) and since its clock started
+    (``rtf_total``), None before two steps; the ``ticks`` stepped, the ``late_ticks`` among
+    them, and the agent-ticks stepped on a ``fresh_commands``, a ``stale_commands`` or no
+    (``missing_commands``) wheel command."""
+
+    rtf: float | None = None
+    rtf_total: float | None = None
+    ticks: int = 0
+    late_ticks: int = 0
+    fresh_commands: int = 0
+    stale_commands: int = 0
+    missing_commands: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "rtf": self.rtf,
+            "rtf_total": self.rtf_total,
+            "ticks": self.ticks,
+            "late_ticks": self.late_ticks,
+            "fresh_commands": self.fresh_commands,
+            "stale_commands": self.stale_commands,
+            "missing_commands": self.missing_commands,
+        }
+
+    @classmethod
+    def from_map(cls, value: object, where: str = "timing") -> Self:
+        r = Reader(value, where)
+
+        def factor(key: str) -> float | None:
+            return r.number(key, 0.0, MAX_COORD) if r.has(key) else None
+
+        def count(key: str) -> int:
+            return r.integer(key, 0, _v.MAX_COUNTER)
+
+        return cls(
+            rtf=factor("rtf"),
+            rtf_total=factor("rtf_total"),
+            ticks=count("ticks"),
+            late_ticks=count("late_ticks"),
+            fresh_commands=count("fresh_commands"),
+            stale_commands=count("stale_commands"),
+            missing_commands=count("missing_commands"),
+        )
+
+
+@dataclass(frozen=True, slots=True)
 class WorldState(_Message):
     """``world/state``, world → all every tick.
 
     ``agents`` maps ids to poses (x m, y m, phi rad); ``movers`` are (x m, y m, radius m);
     ``contacts`` are (agent id, other) where other is an agent id or a label such as
-    ``"wall"``, ``"obstacle:3"`` or ``"mover:0"`` (at most 80 characters).
+    ``"wall"``, ``"obstacle:3"`` or ``"mover:0"`` (at most 80 characters); ``timing`` how well
+    the world keeps time (None: a world that does not say).
     """
 
     _KIND: ClassVar[str] = "world.state"
@@ -370,15 +420,19 @@ class WorldState(_Message):
     agents: dict[str, Pose]
     movers: tuple[tuple[float, float, float], ...] = ()
     contacts: tuple[tuple[str, str], ...] = ()
+    timing: TickTiming | None = None
 
     def _to_wire(self) -> dict[str, Any]:
-        return {
+        wire = {
             "tick": self.tick,
             "t": self.t,
             "agents": self.agents,
             "movers": self.movers,
             "contacts": self.contacts,
         }
+        if self.timing is not None:
+            wire["timing"] = self.timing.to_dict()
+        return wire
 
     @classmethod
     def _from_wire(cls, r: Reader) -> Self:
@@ -388,6 +442,7 @@ class WorldState(_Message):
             agents={_v.ident(k, where): _v.vec3(v, where) for k, v, where in r.entries("agents")},
             movers=r.items("movers", _mover) if r.has("movers") else (),
             contacts=r.items("contacts", _contact) if r.has("contacts") else (),
+            timing=r.nested("timing", TickTiming.from_map) if r.has("timing") else None,
         )
 
 

@@ -78,6 +78,13 @@ def build_parser() -> argparse.ArgumentParser:
         "liveliness token has not come within S seconds (default 10)",
     )
     parser.add_argument(
+        "--wait-for-agents",
+        type=positive(),
+        metavar="S",
+        help="realtime: hold the clock at tick 0 until every scenario slot's agent is live, at "
+        "most S seconds (default: start at once)",
+    )
+    parser.add_argument(
         "--ticks", type=positive(int), metavar="N", help="stop after N ticks (default: never)"
     )
     parser.add_argument(
@@ -112,6 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             join_timeout_s=args.join_timeout,
             join_grace_s=args.join_grace,
             max_ticks=int(args.ticks) if args.ticks else None,
+            wait_for_agents_s=args.wait_for_agents,
         )
 
         def run(session: zenoh.Session, stop: StopFlag) -> None:

@@ -8,7 +8,9 @@ integrates k → k+1 with each live agent's command.
 - **realtime**: ticks at a fixed rate; (2) comes at the start of the period and (3) at its
   end, so a command that answers packet k in time drives tick k; a command that arrived more
   than ``command_timeout_s`` (and 1.5 periods) ago counts as wheels 0 (the world-side half of
-  "a robot that loses its commands stops").
+  "a robot that loses its commands stops"). With ``wait_for_agents_s`` the clock holds at tick
+  0 (its packets sent every period, as in a pause) until every scenario slot's agent is live
+  and has its info, or that long, so times measure driving, not booting.
 - **lockstep**: starts at tick 0 once every scenario slot has joined — its liveliness token
   is up and it asked ``world/info?id=<ID>`` (so it holds the info before its first packet) —
   or fails after ``join_timeout_s`` naming who is missing; then for each tick waits until
@@ -26,6 +28,11 @@ stays where it stopped, as an obstacle, until an agent with that id rejoins and 
 Callbacks only store samples in inboxes; all decoding and work happens in the loop. Bad wheel
 samples go through :class:`~zenfleet_world.admission.WheelGate`: rejected, counted, logged
 once per sender; the body keeps its last valid command (then the watchdog).
+
+Overload is never silent (:mod:`zenfleet_world.timing`): the world measures its real-time
+factor, its late ticks and, per agent, the ticks stepped without a fresh command; it warns
+(rate-limited) when it falls behind, and carries the figures in every world state
+(``timing``) and in its status.
 """
 
 from __future__ import annotations
@@ -50,6 +57,7 @@ from zenfleet_protocol.process import RuntimeFailure, StopFlag
 from zenfleet_world.admission import Accepted, Rejected, WheelGate
 from zenfleet_world.engine import NoFreeSpotError, WorldEngine
 from zenfleet_world.info import sensor_packet, world_info
+from zenfleet_world.timing import WorldTiming
 
 __all__ = ["CTL_VERBS", "WorldOptions", "run_world", "world_info"]
 
@@ -74,7 +82,9 @@ class WorldOptions:
     ``join_grace_s``: how long a joiner placed by its ``world/info?id=`` query has to show its
     liveliness token before its body is withdrawn; ``max_ticks``: stop (exit 0) after
     integrating this many ticks and publishing the state of tick ``max_ticks``; ``None`` = run
-    until stopped.
+    until stopped; ``wait_for_agents_s``: realtime, hold the clock at tick 0 until every
+    scenario slot's agent is live and asked for its info, at most this long (None: start at
+    once).
     """
 
     mode: str = "realtime"
@@ -84,6 +94,7 @@ class WorldOptions:
     join_timeout_s: float = 60.0
     join_grace_s: float = 10.0
     max_ticks: int | None = None
+    wait_for_agents_s: float | None = None
 
     @property
     def period_s(self) -> float | None:
@@ -143,6 +154,9 @@ class _World:
         self.unplaced: set[str] = set()
         self.commands: dict[str, _Command] = {}
         self.paused = False
+        self.timing = WorldTiming(options.period_s)
+        #: When the tick being published was due (realtime), for the late-tick count.
+        self.due_s: float | None = None
         self.last_contacts: list[tuple[str, str]] = []
         self.info_payload = b""
         self._refresh_info()
@@ -238,6 +252,10 @@ class _World:
             )
             if isinstance(verdict, Accepted):
                 if verdict.agent_id in self.live:
+                    answers_now = verdict.command.tick == self.engine.tick
+                    previous = self.commands.get(verdict.agent_id)
+                    if answers_now and (previous is None or previous.tick != self.engine.tick):
+                        self.timing.answered(arrived_s=arrived_s)
                     self.commands[verdict.agent_id] = _Command(
                         verdict.command.wheels, verdict.command.tick, arrived_s
                     )
@@ -292,6 +310,7 @@ class _World:
             self.engine.reset()
             self.commands.clear()
             self.gate.reset()
+            self.timing.restart()
             self.last_contacts = []
             log.info("reset to tick 0")
         elif verb != "status":
@@ -314,6 +333,7 @@ class _World:
             "ready": sorted(self.ready),
             "bodies": list(self.engine.agent_ids),
             "rejected": self.gate.total + sum(self.other_rejections.values()),
+            **self.timing.report().to_dict(),
         }
 
     def withdraw_unjoined(self) -> None:
@@ -352,6 +372,7 @@ class _World:
     def publish(self) -> None:
         engine = self.engine
         readings = engine.sense()
+        self.timing.sent(now_s=self.clock(), due_s=self.due_s)
         for agent_id in sorted(self.live):
             reading = readings[agent_id]
             pub = self.sensor_pubs.get(agent_id)
@@ -368,12 +389,26 @@ class _World:
                 agents=engine.poses(),
                 movers=engine.movers(),
                 contacts=tuple(self.last_contacts),
+                timing=self.timing.summary(),
             ).encode()
         )
 
     def step(self, wheels: dict[str, tuple[float, float]]) -> None:
+        """Integrate the tick with ``wheels`` (the live agents' commands in force), and count
+        who drove it on a fresh command."""
+        tick = self.engine.tick
+        fresh = {a for a in wheels if self.commands[a].tick == tick}
+        stale = set(wheels) - fresh
+        missing = (self.live & self.ready) - set(wheels)  # joined, so expected to answer
         frozen = set(self.engine.agent_ids) - self.live
         self.last_contacts = self.engine.step(wheels, frozen=frozen)
+        now = self.clock()
+        self.timing.stepped(
+            now_s=now, sim_t_s=self.engine.t_s, fresh=len(fresh), stale=stale, missing=missing
+        )
+        warning = self.timing.warning(now_s=now, realtime=not self.lockstep)
+        if warning is not None:
+            log.warning("%s", warning)
 
     def done(self) -> bool:
         limit = self.options.max_ticks
@@ -392,9 +427,14 @@ class _World:
         # came before a stall, polled after it, is as old as the stall.
         watchdog_s = self.options.watchdog_s
         next_tick_s = self.clock()
+        wait_s = self.options.wait_for_agents_s
+        hold_until = None if wait_s is None else next_tick_s + wait_s
         while not self.done():
             self.poll()
             tick = self.engine.tick
+            if hold_until is not None and not self.holding(hold_until):
+                hold_until = None
+            self.due_s = None if self.paused or hold_until is not None else next_tick_s
             self.publish()
             next_tick_s += period_s
             delay = next_tick_s - self.clock()
@@ -409,8 +449,8 @@ class _World:
             if self.stop.is_set():
                 return
             self.poll()
-            if self.paused or self.engine.tick != tick:  # paused, or reset: publish afresh
-                continue
+            if self.paused or hold_until is not None or self.engine.tick != tick:
+                continue  # paused, holding, or reset: publish afresh
             now = self.clock()
             self.step(
                 {
@@ -419,6 +459,23 @@ class _World:
                     if agent_id in self.live and now - cmd.received_s <= watchdog_s
                 }
             )
+
+    def holding(self, until_s: float) -> bool:
+        """Whether a realtime clock still holds at tick 0: until every scenario slot's agent
+        is live and asked for its info, or ``until_s``."""
+        missing = sorted({a.id for a in self.engine.scenario.agents} - (self.live & self.ready))
+        if not missing:
+            log.info("all %d slots live: the clock starts", len(self.engine.scenario.agents))
+            return False
+        if self.clock() >= until_s:
+            log.warning(
+                "the clock starts without %d agents not live after %g s: %s",
+                len(missing),
+                self.options.wait_for_agents_s,
+                ", ".join(missing[:8]) + (" …" if len(missing) > 8 else ""),
+            )
+            return False
+        return True
 
     # ---- lockstep ---------------------------------------------------------------------------
 

@@ -29,6 +29,7 @@ from zenfleet_protocol.messages import (
     SensorLayout,
     SensorPacket,
     SlotInfo,
+    TickTiming,
     WheelCommand,
     WorldInfo,
     WorldState,
@@ -116,6 +117,17 @@ world_states = st.builds(
     agents=st.dictionaries(ids, poses, max_size=4),
     movers=st.lists(st.tuples(coords, coords, floats(0.0, 1e6)), max_size=3).map(tuple),
     contacts=st.lists(st.tuples(ids, labels), max_size=3).map(tuple),
+    timing=st.none()
+    | st.builds(
+        TickTiming,
+        st.none() | floats(0.0, 1e6),
+        st.none() | floats(0.0, 1e6),
+        counters,
+        counters,
+        counters,
+        counters,
+        counters,
+    ),
 )
 agent_states = st.builds(
     AgentState,
