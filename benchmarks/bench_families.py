@@ -1,5 +1,5 @@
 """The controller benchmark of issue 8: every family and the paper scenarios, every
-controller, side by side in one run; writes the bench JSON (DESIGN §6) and prints summaries.
+controller, side by side in one run; writes the bench JSON (docs/design.md §6) and prints summaries.
 
     .venv/bin/python benchmarks/bench_families.py --out benchmarks/results/families.json
 

@@ -164,6 +164,7 @@ class AgentRuntime:
     #: Near states heard since the last step, those of them that counted, cells listened to.
     _comm: CommStats | None = None
     _heard: int = 0
+    _run: int = 0  # the world's run of the packet last stepped on
     cells: int = 0
     _layer_snapshot: dict[str, Any] = field(default_factory=dict)
     _stack: LayerStack = field(init=False)
@@ -281,7 +282,7 @@ class AgentRuntime:
             else None
         )
         near = listening.near(packet.pose[0], packet.pose[1])
-        return self._neighbours.missing(packet.tick, near=near, expected=slots)
+        return self._neighbours.missing(packet.tick, run=packet.run, near=near, expected=slots)
 
     @property
     def _lockstep(self) -> bool:
@@ -296,6 +297,7 @@ class AgentRuntime:
         neighbours = self._neighbours.at(
             packet.tick,
             packet.t,
+            run=packet.run,
             lockstep=self._lockstep,
             x_m=x,
             y_m=y,
@@ -425,6 +427,7 @@ class AgentRuntime:
         self._last_packet_s = now_s
         before = self._tick
         self._tick, self._t_s, self._pose = packet.tick, packet.t, packet.pose
+        self._run = packet.run
         if packet.tick < before:
             self._start_over(slot, before)
         control = self.control
@@ -562,6 +565,7 @@ class AgentRuntime:
         if self._listening is None or self._slot is None:
             return None
         return NearState(
+            run=self._run,
             tick=self._tick,
             t=self._t_s,
             id=self.agent_id,

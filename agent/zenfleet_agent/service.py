@@ -324,7 +324,7 @@ class AgentService:
                 replies = self.take_commands()
                 self.take_messages(now)
                 self.take_near_states()
-                out = self.step(payload, now)
+                out = self.step(payload, now, answering=bool(replies))
                 if out is not None:
                     self.commit(out)  # durable first: nothing published below is lost by a crash
                     self.publish(out)
@@ -363,8 +363,10 @@ class AgentService:
         self.waker.last_pass_s = time.monotonic()
         return payload
 
-    def step(self, payload: bytes | None, now: float) -> Outputs | None:
-        """The runtime's answer to a packet, or its heartbeat (None: nothing to send)."""
+    def step(self, payload: bytes | None, now: float, *, answering: bool) -> Outputs | None:
+        """The runtime's answer to a packet, or its heartbeat (None: nothing to send). With
+        commands to answer there is always an answer: their records are committed with it,
+        before the acks go out."""
         runtime = self.runtime
         out: Outputs | None = None
         if payload is not None and runtime.has_world:
@@ -379,7 +381,7 @@ class AgentService:
                 x, y, _ = packet.pose
                 self.cells.follow(x, y)
                 runtime.cells = self.cells.count
-        if out is None and now - self.last_heartbeat_s >= self.timing.heartbeat_s:
+        if out is None and (answering or now - self.last_heartbeat_s >= self.timing.heartbeat_s):
             out = runtime.on_idle(now)
         return out
 
@@ -451,6 +453,8 @@ class AgentService:
                 self.runtime.on_peer_state(state, now)
 
     def take_near_states(self) -> None:
+        """Hand the runtime every near state received (in any order: two cells' channels may
+        hand one agent's states over out of order, and the runtime's table does not care)."""
         for key, payload in self.cells.drain():
             try:
                 _, sender = keys.parse_near_key(key)
@@ -491,17 +495,18 @@ class AgentService:
             raise RuntimeFailure(f"memory {self.memory.path}: cannot write: {exc}") from None
 
     def publish(self, out: Outputs) -> None:
-        # The states before the wheels: the world's next packet follows from the wheels, so
-        # through one router every agent hears this tick's near state before that packet
-        # (lockstep neighbours, zenfleet_agent.comms.neighbours).
+        # The states and events before the wheels: the world's next packet (and world state)
+        # follows from the wheels, so through one router every agent hears this tick's near
+        # state before that packet (lockstep neighbours, zenfleet_agent.comms.neighbours), and
+        # a launcher hears this tick's events before the next world state (zenfleet.progress).
         self.state_pub.put(out.state.encode())
         listening = self.runtime.listening
         if out.near is not None and listening is not None:
             self.cells.publish(out.near, listening.grid.cell_of(out.near.pose[0], out.near.pose[1]))
-        if out.wheels is not None:
-            self.wheels_pub.put(out.wheels.encode())
         for event in out.events:
             self.events_pub.put(event.encode())
+        if out.wheels is not None:
+            self.wheels_pub.put(out.wheels.encode())
         for message in out.messages:
             try:
                 key = keys.agent_msg(message.to, message.subject)

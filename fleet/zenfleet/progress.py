@@ -1,16 +1,23 @@
 """Pure bookkeeping of a fleet run for ``zenfleet up``: who arrived, when, and who touched what.
 
-What the summary says is a function of the run's ticks, not of the order in which the world's
-and the agents' streams happen to arrive. A world state is held until it can be *folded*:
-once every agent that has sent a state has sent its state of that tick, or a later world
-state has come (in lockstep the world makes tick k + 1 only from every agent's wheels of k,
-and each agent sends its state before its wheels), or it has waited ``hold_s``. The run ends
-at the first folded tick at which every goal is reached, or whose time reaches ``end_t_s``;
-poses, paths and contacts are those of that tick, each agent's status its newest as of it.
-So two lockstep runs of one scenario give the same summary. States an agent sends before its
-first sensor packet (``no-world``, tick 0) do not count as its state of a tick. A world whose
-ticks go back (restarted or reset) starts the bookkeeping over: the summary is of the run
-since then, and says how many times that happened (``world_restarts``).
+It reads the world's states (poses, contacts, its timing) and the agents' events (status
+changes, arrivals, goals given), never the agents' per-tick states: the events say everything
+the summary needs at a small fraction of the traffic, so the launcher stays cheap at a
+hundred agents.
+
+What the summary says is a function of the run's ticks, not of the order in which the streams
+happen to arrive. A world state is held until it can be *folded*: once a later world state has
+come (an agent publishes a tick's events before its wheels, and a lockstep world makes tick
+k + 1 only from every agent's wheels of k, so every event of tick k is in by then), or it has
+waited ``hold_s``. The run ends at the first folded tick at which every goal is reached, or
+whose time reaches ``end_t_s``; poses, paths and contacts are those of that tick, each agent's
+status its newest as of it. So two lockstep runs of one scenario give the same summary. A
+world whose ticks go back (restarted or reset) starts the bookkeeping over: the summary is of
+the run since then, and says how many times that happened (``world_restarts``).
+
+An agent's goal is its scenario's until a ``goto`` (a ``command`` event) or a resume from its
+memory (``resumed``) changes it, which needs a new arrival; an arrival reported for another
+goal (a user layer's) counts for that goal.
 """
 
 from __future__ import annotations
@@ -20,46 +27,48 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
-from zenfleet_protocol.messages import AgentState, WorldState
+from zenfleet_protocol.messages import AgentEvent, TickTiming, WorldState
 
-#: At most this many of an agent's states are kept to read its status as of the folded tick
-#: (those after it, and the newest one up to it: a bound only if folding stalls).
-RECENT_STATES = 65_536
+#: At most this many of an agent's status changes are kept to read its status as of the
+#: folded tick (those after it, and the newest one up to it: a bound only if folding stalls).
+RECENT_STATUSES = 65_536
+#: The status of an agent whose first status change has not come yet.
+WAITING = "waiting"
+
+Point = tuple[float, float]
 
 
 @dataclass(slots=True)
 class AgentProgress:
-    """One agent's progress. ``state`` is its newest state (the live display); ``pose``,
-    ``path_m`` and ``contact_ticks`` are as of the last folded world tick; ``arrived_tick``
-    and ``arrived_t_s`` are of its first ``arrived`` state for its current goal."""
+    """One agent's progress. ``status`` is its newest (the live display); ``pose``, ``path_m``
+    and ``contact_ticks`` are as of the last folded world tick, ``live_pose`` as of the newest
+    world state; ``arrived_tick`` and ``arrived_t_s`` are of its first arrival at its current
+    goal."""
 
     agent_id: str
-    goal: tuple[float, float] | None
-    state: AgentState | None = None
+    goal: Point | None
+    status: str = WAITING
     arrived_tick: int | None = None
     arrived_t_s: float | None = None
     contact_ticks: int = 0
     path_m: float = 0.0
     pose: tuple[float, float, float] | None = None
-    _recent: deque[AgentState] = field(default_factory=lambda: deque(maxlen=RECENT_STATES))
-
-    @property
-    def status(self) -> str:
-        return self.state.status if self.state is not None else "waiting"
+    live_pose: tuple[float, float, float] | None = None
+    _statuses: deque[tuple[int, str]] = field(default_factory=lambda: deque(maxlen=RECENT_STATUSES))
 
     def status_at(self, tick: int) -> str:
-        """The status of its newest state of ``tick`` or before ("waiting" if none)."""
-        for state in reversed(self._recent):
-            if state.tick <= tick:
-                return state.status
-        return "waiting"
+        """Its status as of ``tick`` ("waiting" before its first status change)."""
+        for at, status in reversed(self._statuses):
+            if at <= tick:
+                return status
+        return WAITING
 
     @property
     def distance_to_goal_m(self) -> float | None:
-        """From its newest state's pose (the live display)."""
-        if self.state is None or self.goal is None:
+        """From its pose in the newest world state (the live display)."""
+        if self.live_pose is None or self.goal is None:
             return None
-        x, y, _ = self.state.pose
+        x, y, _ = self.live_pose
         return math.hypot(self.goal[0] - x, self.goal[1] - y)
 
     def arrived_by(self, tick: int) -> bool:
@@ -68,6 +77,42 @@ class AgentProgress:
     def succeeded_by(self, tick: int) -> bool:
         """No contact, and its goal (if it has one) reached by ``tick``."""
         return self.contact_ticks == 0 and (self.goal is None or self.arrived_by(tick))
+
+    def on_event(self, event: AgentEvent) -> None:
+        data = event.data
+        if event.kind == "status" and isinstance(data.get("to"), str):
+            self.status = data["to"]
+            self._statuses.append((event.tick, self.status))
+        elif event.kind == "goal_reached":
+            goal = _point(data.get("goal"))
+            if goal is not None and goal != self.goal:
+                self._new_goal(goal)
+            if self.arrived_tick is None:
+                self.arrived_tick, self.arrived_t_s = event.tick, event.t
+        elif event.kind == "command" and data.get("verb") == "goto" and data.get("ok") is True:
+            args = data.get("args")
+            goal = _point([args.get("x"), args.get("y")]) if isinstance(args, dict) else None
+            if goal is not None and goal != self.goal:
+                self._new_goal(goal)
+        elif event.kind == "resumed":
+            goal = _point(data.get("goal"))
+            if goal is not None and goal != self.goal:
+                self._new_goal(goal)
+
+    def _new_goal(self, goal: Point) -> None:
+        self.goal = goal
+        self.arrived_tick = self.arrived_t_s = None
+
+    def fold(self, tick: int) -> None:
+        """Keep the newest status up to ``tick``, and the later ones."""
+        statuses = self._statuses
+        while len(statuses) > 1 and statuses[1][0] <= tick:
+            statuses.popleft()
+
+    def restart(self) -> None:
+        self.arrived_tick = self.arrived_t_s = self.pose = None
+        self.contact_ticks, self.path_m = 0, 0.0
+        self._statuses.clear()
 
     def to_dict(self, tick: int) -> dict[str, Any]:
         """The summary's object for this agent as of the folded ``tick``."""
@@ -93,13 +138,26 @@ class AgentProgress:
         }
 
 
+def _point(value: object) -> Point | None:
+    """``[x, y]`` of finite numbers as a point, else None (an event's data is free-form)."""
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        return None
+    x, y = value
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in (x, y)):
+        return None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return None
+    return (float(x), float(y))
+
+
 @dataclass(slots=True)
 class FleetProgress:
-    """Folds agent states and world states into per-agent progress (see the module docstring).
+    """Folds world states and agent events into per-agent progress (see the module docstring).
 
     ``tick`` / ``t_s`` are those of the last folded world state (-1 / 0 before the first);
     ``ended`` says why folding stopped: ``"goals"`` (every agent with a goal reached it, and at
     least one has one) or ``"duration"`` (``t_s`` reached ``end_t_s``); None while running.
+    ``timing`` is the newest world state's (how well the world keeps time).
     """
 
     agents: dict[str, AgentProgress]
@@ -110,34 +168,22 @@ class FleetProgress:
     world_states: int = 0
     world_restarts: int = 0
     ended: str | None = None
+    timing: TickTiming | None = None
     _pending: deque[tuple[float, WorldState]] = field(default_factory=deque)
     _contact_pairs: set[tuple[str, str]] = field(default_factory=set)
     _last_xy: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @classmethod
     def for_goals(
-        cls, goals: dict[str, tuple[float, float] | None], *, end_t_s: float = math.inf
+        cls, goals: dict[str, Point | None], *, end_t_s: float = math.inf
     ) -> FleetProgress:
         agents = {agent_id: AgentProgress(agent_id, goal) for agent_id, goal in goals.items()}
         return cls(agents, end_t_s=end_t_s)
 
-    def on_agent_state(self, state: AgentState) -> None:
-        progress = self.agents.get(state.id)
-        if progress is None:
-            return
-        progress.state = state
-        progress._recent.append(state)
-        if state.goal is not None and state.goal != progress.goal:
-            # A new goal (an operator's goto) needs a new arrival. A state without one (an
-            # agent before its world info, a layer letting go) keeps the goal it had.
-            progress.goal = state.goal
-            progress.arrived_tick = progress.arrived_t_s = None
-        if (
-            state.status == "arrived"
-            and progress.goal is not None
-            and progress.arrived_tick is None
-        ):
-            progress.arrived_tick, progress.arrived_t_s = state.tick, state.t
+    def on_agent_event(self, agent_id: str, event: AgentEvent) -> None:
+        progress = self.agents.get(agent_id)
+        if progress is not None:
+            progress.on_event(event)
 
     def on_world_state(self, world: WorldState, now_s: float) -> None:
         """Hold ``world`` (received at ``now_s``, any monotonic clock) until it can be folded;
@@ -148,6 +194,12 @@ class FleetProgress:
         elif world.tick == newest:
             return
         self._pending.append((now_s, world))
+        if world.timing is not None:
+            self.timing = world.timing
+        for agent_id, pose in world.agents.items():
+            progress = self.agents.get(agent_id)
+            if progress is not None:
+                progress.live_pose = pose
 
     def _restart(self) -> None:
         self.world_restarts += 1
@@ -156,16 +208,13 @@ class FleetProgress:
         self._contact_pairs.clear()
         self._last_xy.clear()
         for p in self.agents.values():
-            p.arrived_tick = p.arrived_t_s = p.pose = None
-            p.contact_ticks, p.path_m = 0, 0.0
-            p._recent.clear()
+            p.restart()
 
     def advance(self, now_s: float) -> None:
         """Fold every held world state that can be folded, in tick order, until the run ends."""
         while self._pending and self.ended is None:
             received_s, world = self._pending[0]
-            later = len(self._pending) > 1
-            if not (later or self._states_reached(world.tick) or now_s - received_s >= self.hold_s):
+            if len(self._pending) == 1 and now_s - received_s < self.hold_s:
                 return
             self._pending.popleft()
             self._fold(world)
@@ -174,14 +223,6 @@ class FleetProgress:
             elif world.t >= self.end_t_s:
                 self.ended = "duration"
 
-    def _states_reached(self, tick: int) -> bool:
-        heard = [
-            p.state.tick
-            for p in self.agents.values()
-            if p.state is not None and p.state.status != "no-world"
-        ]
-        return bool(heard) and min(heard) >= tick
-
     def _goals_reached(self, tick: int) -> bool:
         with_goal = [p for p in self.agents.values() if p.goal is not None]
         return bool(with_goal) and all(p.arrived_by(tick) for p in with_goal)
@@ -189,9 +230,8 @@ class FleetProgress:
     def _fold(self, world: WorldState) -> None:
         self.tick, self.t_s = world.tick, world.t
         self.world_states += 1
-        for p in self.agents.values():  # keep the newest state up to this tick, and later ones
-            while len(p._recent) > 1 and p._recent[1].tick <= world.tick:
-                p._recent.popleft()
+        for p in self.agents.values():
+            p.fold(world.tick)
         for agent_id, pose in world.agents.items():
             progress = self.agents.get(agent_id)
             if progress is None:
@@ -210,6 +250,13 @@ class FleetProgress:
     @property
     def contact_pairs(self) -> list[tuple[str, str]]:
         return sorted(self._contact_pairs)
+
+    def counts(self) -> dict[str, int]:
+        """How many agents are in each status now (the live display of a large fleet)."""
+        counts: dict[str, int] = {}
+        for p in self.agents.values():
+            counts[p.status] = counts.get(p.status, 0) + 1
+        return dict(sorted(counts.items()))
 
     def summary(self) -> dict[str, Any]:
         """As of the last folded tick: ``success`` is every agent's (no contact, and its goal,

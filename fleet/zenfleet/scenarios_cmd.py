@@ -15,7 +15,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="List the built-in scenarios.",
         epilog="Listing opens no Zenoh session: the bus flags are accepted and unused.",
     )
-    # DESIGN §6: every process takes the bus flags; listing opens no session, so they are
+    # docs/design.md §6: every process takes the bus flags; listing opens no session, so they are
     # accepted but have nothing to act on.
     add_bus_arguments(parser)
     parser.parse_args(argv)

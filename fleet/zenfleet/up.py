@@ -1,9 +1,15 @@
 """``zenfleet up``: router, world and one OS process per agent on this machine, watched live.
 
 The launcher is itself a Zenoh client: it waits on liveliness (world, then every agent) rather
-than on sleeps, follows ``world/state`` and every agent's ``state``, and ends when every started
-agent reached its goal, at ``--duration`` (simulated seconds), when a child dies, or on
-Ctrl-C/SIGTERM. It always stops every child and says why.
+than on sleeps, follows ``world/state`` and every agent's ``events`` (never the agents'
+per-tick states: zenfleet.progress), and ends when every started agent reached its goal, at
+``--duration`` (simulated seconds), when a child dies, or on Ctrl-C/SIGTERM. It always stops
+every child and says why. In realtime the world's clock holds at tick 0 until every agent is
+live (at most ``AGENTS_GRACE_S``), so arrival times measure driving, not booting.
+
+``--agents N`` beyond the scenario's slots adds agents ``x1``… placed and given goals the way
+a random group is (``zenfleet_world.scenario.groups.with_extra_agents``); the scenario run is
+then written to ``OUT/scenario.toml``.
 """
 
 from __future__ import annotations
@@ -28,10 +34,16 @@ from rich.table import Table
 
 from zenfleet.children import ChildGroup, wait_for_port
 from zenfleet.progress import FleetProgress
-from zenfleet_protocol import keys
+from zenfleet_protocol import keys, limits
 from zenfleet_protocol.bus import DEFAULT_ENDPOINT, BusError, BusOptions, open_session
 from zenfleet_protocol.channels import Inbox
-from zenfleet_protocol.messages import AgentState, ProtocolError, WorldState
+from zenfleet_protocol.messages import (
+    AgentEvent,
+    CommandReply,
+    ProtocolError,
+    TickTiming,
+    WorldState,
+)
 from zenfleet_protocol.process import (
     EXIT_FAILURE,
     EXIT_OK,
@@ -47,6 +59,8 @@ from zenfleet_protocol.process import (
 from zenfleet_world.cli import MAX_RATE_HZ, MIN_RATE_HZ
 from zenfleet_world.info import wire_checked
 from zenfleet_world.scenario import Scenario, ScenarioError, load_scenario
+from zenfleet_world.scenario.dump import dump_scenario
+from zenfleet_world.scenario.groups import PlacementError, with_extra_agents
 
 PROG = "zenfleet up"
 #: The summary's ``outcome`` of a run that ended at its goals (see also :func:`_timed_out`).
@@ -57,6 +71,12 @@ MONITOR_NAME = "up"
 _RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
 STARTUP_TIMEOUT_S = 30.0
 WORLD_SILENCE_TIMEOUT_S = 5.0
+#: Realtime: the world's clock starts at the latest this long after the world came up.
+AGENTS_GRACE_S = 120.0
+#: The live table shows every agent up to this many, else the counts and the furthest.
+TABLE_ROWS = 20
+#: The live display is redrawn at most this often (s): a rich table costs milliseconds.
+REDRAW_S = 0.5
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,7 +86,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--scenario", default="default", metavar="NAME|FILE")
     parser.add_argument(
-        "--agents", type=positive(int), metavar="N", help="start only the first N scenario slots"
+        "--agents",
+        type=positive(int),
+        metavar="N",
+        help="start the first N scenario slots; beyond the slots, add agents x1… at free spots "
+        "with random goals (seeded by the scenario)",
     )
     parser.add_argument(
         "--duration",
@@ -107,8 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--require-success",
         action="store_true",
         help="exit 1 unless every agent with a goal reached it and no agent touched anything "
-        "(by default a run "
-        "that ends at its goals or at --duration exits 0, DESIGN §6)",
+        "(by default a run that ends at its goals or at --duration exits 0)",
     )
     parser.add_argument(
         "--rerun",
@@ -123,6 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
 @dataclass(frozen=True, slots=True)
 class Plan:
     scenario: Scenario
+    #: What the world loads: the scenario as given, or the file written with the extra agents.
+    scenario_ref: str
     agent_ids: tuple[str, ...]
     duration_s: float
     out: Path
@@ -136,12 +161,11 @@ def _plan(args: argparse.Namespace) -> Plan:
         raise UsageError(str(exc)) from None
     for warning in scenario.warnings:
         warn(PROG, warning)
+    given = len(scenario.agents)
+    count = args.agents if args.agents is not None else given
+    if count > given:
+        scenario = _with_extra_agents(scenario, count - given, f"--agents {count}")
     slots = tuple(agent.id for agent in scenario.agents)
-    count = args.agents if args.agents is not None else len(slots)
-    if count > len(slots):
-        raise UsageError(
-            f"--agents {count}: scenario {scenario.name!r} has only {len(slots)} agent slots"
-        )
     if count == 0:
         raise UsageError(f"scenario {scenario.name!r} has no agents")
     if args.lockstep and count < len(slots):
@@ -162,8 +186,14 @@ def _plan(args: argparse.Namespace) -> Plan:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out {out}: {exc.strerror or exc}") from None
+    ref = str(Path(args.scenario).resolve()) if Path(args.scenario).is_file() else args.scenario
+    if count > given:
+        written = out / "scenario.toml"
+        written.write_text(dump_scenario(scenario))
+        ref = str(written.resolve())
     return Plan(
         scenario=scenario,
+        scenario_ref=ref,
         agent_ids=slots[:count],
         duration_s=args.duration or scenario.world.duration_s,
         out=out,
@@ -171,9 +201,42 @@ def _plan(args: argparse.Namespace) -> Plan:
     )
 
 
-def _table(rows: list[dict[str, Any]], plan: Plan, t_s: float) -> Table:
+#: Random placement jams near half the arena covered by discs: beyond, refuse at once.
+MAX_COVER = 0.5
+
+
+def _with_extra_agents(scenario: Scenario, count: int, flag: str) -> Scenario:
+    total = len(scenario.agents) + count
+    if total > limits.MAX_ITEMS:
+        raise UsageError(f"{flag}: at most {limits.MAX_ITEMS} agents")
+    w, h = scenario.world.size_m
+    cover = sum(math.pi * a.body.radius_m**2 for a in scenario.agents)
+    cover += count * math.pi * scenario.body.radius_m**2
+    if cover > MAX_COVER * w * h:
+        raise UsageError(
+            f"{flag}: {total} bodies would cover {100 * cover / (w * h):.0f} % of the "
+            f"{w:g} x {h:g} m arena of scenario {scenario.name!r}; random placement stops "
+            f"near {100 * MAX_COVER:.0f} % (fewer agents, or a larger arena)"
+        )
+    try:
+        return wire_checked(with_extra_agents(scenario, count))
+    except PlacementError as exc:
+        w, h = scenario.world.size_m
+        raise UsageError(
+            f"{flag}: no free {exc.what} for agent {exc.agent_id!r} in the {w:g} x {h:g} m "
+            f"arena of scenario {scenario.name!r} (fewer agents, or a larger arena)"
+        ) from None
+    except ScenarioError as exc:
+        raise UsageError(f"{flag}: {exc}") from None
+
+
+def _table(
+    rows: list[dict[str, Any]], plan: Plan, t_s: float, *, caption: str | None = None
+) -> Table:
     """The fleet table of ``rows`` (the summary's per-agent objects, or :func:`_live_rows`)."""
-    table = Table(title=f"{plan.scenario.name}  t = {t_s:6.2f} s / {plan.duration_s:g} s")
+    table = Table(
+        title=f"{plan.scenario.name}  t = {t_s:6.2f} s / {plan.duration_s:g} s", caption=caption
+    )
     for column in ("agent", "status", "x", "y", "heading", "to goal", "contacts", "arrived at"):
         table.add_column(column, justify="left" if column in ("agent", "status") else "right")
     for row in rows:
@@ -192,26 +255,55 @@ def _table(rows: list[dict[str, Any]], plan: Plan, t_s: float) -> Table:
 
 
 def _live_rows(progress: FleetProgress) -> list[dict[str, Any]]:
-    """What the live table shows: each agent's newest state, the contacts folded so far."""
+    """What the live table shows: each agent's newest status and pose, the contacts folded so
+    far; beyond :data:`TABLE_ROWS` agents, only the furthest from their goals of those not
+    arrived."""
+    agents = list(progress.agents.values())
+    if len(agents) > TABLE_ROWS:
+        agents = [p for p in agents if p.status != "arrived"]
+        agents.sort(key=lambda p: -(p.distance_to_goal_m or 0.0))
+        agents = agents[:TABLE_ROWS]
     return [
         {
             "id": p.agent_id,
             "status": p.status,
-            "pose": p.state.pose if p.state is not None else None,
+            "pose": p.live_pose,
             "distance_to_goal_m": p.distance_to_goal_m,
             "contacts": p.contact_ticks,
             "time_s": p.arrived_t_s,
         }
-        for p in progress.agents.values()
+        for p in agents
     ]
+
+
+def _live_caption(progress: FleetProgress) -> str:
+    """Below the live table: how many agents are in each status, and how well the world keeps
+    time."""
+    counts = ", ".join(f"{n} {status}" for status, n in progress.counts().items())
+    return f"{counts}\n{timing_line(progress.timing)}"
+
+
+def timing_line(timing: TickTiming | None) -> str:
+    """``real-time factor 0.99 · late ticks 0 of 240 · commands not fresh 0.1 %``."""
+    if timing is None:
+        return "world timing: not reported yet"
+    rtf = "-" if timing.rtf is None else f"{timing.rtf:.2f}"
+    driven = timing.fresh_commands + timing.stale_commands + timing.missing_commands
+    not_fresh = timing.stale_commands + timing.missing_commands
+    share = f"{100.0 * not_fresh / driven:.1f} %" if driven else "-"
+    return (
+        f"real-time factor {rtf} · late ticks {timing.late_ticks} of {timing.ticks} · "
+        f"commands not fresh {share}"
+    )
 
 
 class _Watch:
     """The launcher's own subscriptions, handed over to its loop through inboxes."""
 
     def __init__(self, session: zenoh.Session) -> None:
+        self.session = session
         self.alive: Inbox[tuple[str, zenoh.SampleKind]] = Inbox(4096)
-        self.states: Inbox[bytes] = Inbox(8192)
+        self.events: Inbox[tuple[str, bytes]] = Inbox(65536)
         # Deep: every world state folds into the summary's paths and contacts (a lockstep
         # world ticks as fast as its agents answer).
         self.world: Inbox[bytes] = Inbox(8192)
@@ -222,7 +314,8 @@ class _Watch:
                 history=True,
             ),
             session.declare_subscriber(
-                keys.ALL_AGENT_STATES, lambda s: self.states.put(s.payload.to_bytes())
+                keys.ALL_AGENT_EVENTS,
+                lambda s: self.events.put((str(s.key_expr), s.payload.to_bytes())),
             ),
             session.declare_subscriber(
                 keys.WORLD_STATE, lambda s: self.world.put(s.payload.to_bytes())
@@ -236,6 +329,18 @@ class _Watch:
                 self.live.add(key)
             else:
                 self.live.discard(key)
+
+    def world_status(self, timeout_s: float = 2.0) -> dict[str, Any] | None:
+        """The world's status (``world/@ctl/status``), None if it does not answer."""
+        for reply in self.session.get(keys.world_ctl("status"), timeout=timeout_s):
+            if reply.ok is None:
+                continue
+            try:
+                ack = CommandReply.decode(reply.ok.payload.to_bytes())
+            except ProtocolError:
+                continue
+            return ack.data if ack.ok else None
+        return None
 
     def close(self) -> None:
         for sub in self._subs:
@@ -323,9 +428,6 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         router_args += ["--connect", endpoint]
     if args.zenoh_config:
         router_args += ["--zenoh-config", args.zenoh_config]
-    scenario_ref = (
-        str(Path(args.scenario).resolve()) if Path(args.scenario).is_file() else args.scenario
-    )
     progress = FleetProgress.for_goals(
         {a.id: a.goal for a in plan.scenario.agents if a.id in plan.agent_ids},
         end_t_s=plan.duration_s,
@@ -349,11 +451,13 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         recording = _start_monitor(
             plan, args.rerun, bus, group=group, watch=watch, stop=stop, console=console
         )
-        world_args = ["world", "--scenario", scenario_ref, *bus]
+        world_args = ["world", "--scenario", plan.scenario_ref, *bus]
         if args.rate:
             world_args += ["--rate", str(args.rate)]
         if args.lockstep:
             world_args.append("--lockstep")
+        else:
+            world_args += ["--wait-for-agents", str(AGENTS_GRACE_S)]
         group.start("world", world_args)
         _wait_live(watch, {keys.ALIVE_WORLD}, group, stop, "the world")
         for agent_id in plan.agent_ids:
@@ -380,12 +484,18 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         except RuntimeFailure as exc:
             failure = str(exc)
             outcome = f"failed: {failure}"
+        world_status = watch.world_status()
         if args.rerun != "off":
             _stop_fleet_before_monitor(group)
     end = progress.summary()
-    summary = end | {"outcome": outcome, "scenario": plan.scenario.name}
+    summary = end | {
+        "outcome": outcome,
+        "scenario": plan.scenario.name,
+        "world": _world_summary(world_status, progress.timing),
+    }
     (plan.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    console.print(_table(end["agents"], plan, end["t_s"]))  # as of the end tick
+    rows = end["agents"] if len(end["agents"]) <= TABLE_ROWS else _not_arrived(end["agents"])
+    console.print(_table(rows, plan, end["t_s"], caption=timing_line(progress.timing)))
     console.print(
         f"{PROG}: {outcome} ({_verdict(summary)}); summary in {plan.out / 'summary.json'}"
     )
@@ -396,13 +506,37 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         )
     if failure is not None:
         raise RuntimeFailure(failure)
-    # DESIGN §6: up ends when every goal is reached or at --duration, prints a summary and
+    # docs/design.md §6: up ends when every goal is reached or at --duration, prints a summary and
     # exits 0; stopped early (a signal) it exits 1. --require-success makes a run whose
     # summary is not a success (a goal missed, a contact) exit 1 too.
     ended = outcome in {GOALS_REACHED, _timed_out(plan.duration_s)}
     if not ended or (args.require_success and not summary["success"]):
         return EXIT_FAILURE
     return EXIT_OK
+
+
+def _not_arrived(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The summary rows of the agents with a goal they did not reach, furthest first."""
+    missed = [r for r in rows if r["goal"] is not None and r["time_s"] is None]
+    return sorted(missed, key=lambda r: -(r["distance_to_goal_m"] or 0.0))[:TABLE_ROWS]
+
+
+#: The world status's time keeping figures the summary keeps (zenfleet_world.timing).
+_WORLD_FIGURES = (
+    *("rtf", "rtf_total", "ticks", "late_ticks"),
+    *("fresh_commands", "stale_commands", "missing_commands"),
+    *("latency_p50_s", "latency_p99_s", "not_fresh"),
+)
+
+
+def _world_summary(
+    status: dict[str, Any] | None, timing: TickTiming | None
+) -> dict[str, Any] | None:
+    """What the summary says of the world's time keeping: its final status's figures (with the
+    loop latency and the per-agent counts), else those of its last state."""
+    if status is not None and "ticks" in status:
+        return {k: status[k] for k in _WORLD_FIGURES if k in status}
+    return timing.to_dict() if timing is not None else None
 
 
 def _verdict(summary: dict[str, Any]) -> str:
@@ -444,6 +578,7 @@ def _follow(
     )
     last_world_s = time.monotonic()
     last_status: dict[str, str] = {}
+    drawn_s = -math.inf
     try:
         if live_display is not None:
             live_display.start()
@@ -451,23 +586,29 @@ def _follow(
             if stop.is_set():
                 return f"stopped: {stop.reason}"
             _check_children(group)
-            watch.states.wait(0.1)
-            # The world's stream first: every state sent before a world state drained here is
-            # then drained too (progress.py folds a world tick once the states of it are in).
+            watch.world.wait(0.1)
+            # The world's stream first: every event sent before a world state drained here is
+            # then drained too (progress.py folds a world tick once the next one is in).
             for payload in watch.world.drain():
                 try:
                     progress.on_world_state(WorldState.decode(payload), time.monotonic())
                 except ProtocolError:
                     continue
                 last_world_s = time.monotonic()
-            for payload in watch.states.drain():
+            for key, payload in watch.events.drain():
                 try:
-                    progress.on_agent_state(AgentState.decode(payload))
-                except ProtocolError:
+                    agent_id = keys.parse_agent_key(key).agent_id
+                    progress.on_agent_event(agent_id, AgentEvent.decode(payload))
+                except (keys.InvalidIdError, ProtocolError):
                     continue
             progress.advance(time.monotonic())
             if live_display is not None:
-                live_display.update(_table(_live_rows(progress), plan, progress.t_s), refresh=True)
+                if time.monotonic() - drawn_s >= REDRAW_S:
+                    drawn_s = time.monotonic()
+                    table = _table(
+                        _live_rows(progress), plan, progress.t_s, caption=_live_caption(progress)
+                    )
+                    live_display.update(table, refresh=True)
             else:
                 for p in progress.agents.values():
                     if last_status.get(p.agent_id) != p.status:

@@ -177,6 +177,7 @@ class _Follower:
         self.world_alive = False
         self.info_wanted_since: float | None = clock()
         self.last_tick, self.last_t = 0, 0.0
+        self.logged_tick: int | None = None
         self.goals_logged = -1
         self.fleet = FleetView()
         self.silence = SilenceWatch(self.fleet)
@@ -305,6 +306,8 @@ class _Follower:
             self.log_world_state(state, arrived)
 
     def log_world_state(self, state: WorldState, arrived: float) -> None:
+        if state.tick == self.logged_tick:
+            return  # a paused world, or a clock waiting for its agents, sends its tick again
         model, recorder = self.model, self.recorder
         if state.tick < self.last_tick:
             self.series.reset()  # ticks started over: a new world
@@ -320,6 +323,7 @@ class _Follower:
             self.goals_logged = model.goals_version
             recorder.log_goals(state.tick, state.t, *model.goals())
         self.last_tick, self.last_t = state.tick, state.t
+        self.logged_tick = state.tick
         self.stats.logged["world_state"] += 1
         if len(self.stats.world_ticks) < MAX_LATENCY_RECORDS:
             self.stats.world_ticks.append((state.tick, arrived, self.clock()))

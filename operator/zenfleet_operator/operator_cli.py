@@ -1,4 +1,4 @@
-"""``zenfleet operator``: the interactive console, or one-shot verbs for scripts (DESIGN §6).
+"""``zenfleet operator``: the interactive console, or one-shot verbs for scripts.
 
 ``zenfleet operator [--connect EP …] [VERB …]``: without a VERB the full-screen console starts;
 with one, the verb runs once and the exit code says how it went: 0 only when every addressed

@@ -1,7 +1,7 @@
 """The operator's log store: every agent's Layer-4 records in one SQLite file.
 
 Table ``records(agent, seq, tick, t, kind, data)`` with primary key ``(agent, seq)``
-(contract, DESIGN §6); ``data`` is the record's free-form map as JSON text, so any SQLite
+(contract, docs/design.md §6); ``data`` is the record's free-form map as JSON text, so any SQLite
 tool can read it. Inserts ignore rows already present, so adding the same records twice is a
 no-op (idempotent); each :meth:`LogStore.add` is one transaction, so an interrupted collection
 leaves every earlier chunk complete and nothing half-written (resumable from

@@ -86,18 +86,20 @@ class CellGrid:
         return math.hypot(dx, dy)
 
     def span(self, reach_m: float) -> int:
-        """The most cells a disc of radius ``reach_m`` can touch (its bounding box's)."""
-        across = math.floor(2.0 * reach_m / self.cell_m) + 2
+        """The most cells :meth:`cells_within` gives for ``reach_m`` (its bounding box's)."""
+        across = math.floor(2.0 * (reach_m * (1.0 + 1e-9) + 1e-9) / self.cell_m) + 2
         return across * across
 
     def cells_within(self, x_m: float, y_m: float, reach_m: float) -> Iterator[Cell]:
-        """Every cell with a point within ``reach_m`` of ``(x_m, y_m)``."""
+        """Every cell with a point within ``reach_m`` of ``(x_m, y_m)`` (a hair more: a point
+        on a border, rounded, may fall in the cell beside, and more cells is always safe)."""
         side = self.cell_m
-        i0, i1 = math.floor((x_m - reach_m) / side), math.floor((x_m + reach_m) / side)
-        j0, j1 = math.floor((y_m - reach_m) / side), math.floor((y_m + reach_m) / side)
+        reach = reach_m * (1.0 + 1e-9) + 1e-9
+        i0, i1 = math.floor((x_m - reach) / side) - 1, math.floor((x_m + reach) / side) + 1
+        j0, j1 = math.floor((y_m - reach) / side) - 1, math.floor((y_m + reach) / side) + 1
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
-                if self.distance_m((i, j), x_m, y_m) <= reach_m:
+                if self.distance_m((i, j), x_m, y_m) <= reach:
                     yield (i, j)
 
 

@@ -1,4 +1,4 @@
-"""Key expressions of DESIGN §3 (contract): builders and parsers.
+"""Key expressions of docs/design.md §3 (contract): builders and parsers.
 
 Every key lives under the root ``zenfleet``. Parallel runs are isolated by Zenoh's own
 ``namespace`` option (see :mod:`zenfleet_protocol.bus`), which is transparent here: keys are

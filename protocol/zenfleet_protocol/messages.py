@@ -1,4 +1,4 @@
-"""Messages of DESIGN §4 (contract): frozen dataclasses with a msgpack codec and validation.
+"""Messages of docs/design.md §4 (contract): frozen dataclasses with a msgpack codec and validation.
 
 Every message is a msgpack map carrying the schema version ``v``; units are SI (m, s, m/s) and
 angles are radians. ``encode()`` packs a message as it is; ``decode()`` checks everything a peer
@@ -282,7 +282,10 @@ class SensorPacket(_Message):
     ``pose`` (x m, y m, phi rad) and ``wheels`` (vR, vL m/s) are the body's true state;
     ``ranges[i]`` (m) is the distance from sensor ``i`` to the nearest echo in its cone,
     exactly the sensor's range when nothing is seen, 0 when touching; ``contact`` is true while
-    the body touches something; ``fields`` maps environmental field names to sampled values.
+    the body touches something; ``fields`` maps environmental field names to sampled values;
+    ``run`` names the world's run the tick belongs to: it grows when the world is reset (or
+    restarted), so two runs' ticks of one number are never confused (0: a world that does not
+    say).
     """
 
     _KIND: ClassVar[str] = "sensors"
@@ -294,9 +297,10 @@ class SensorPacket(_Message):
     ranges: tuple[float, ...]
     contact: bool
     fields: dict[str, float] = field(default_factory=dict)
+    run: int = 0
 
     def _to_wire(self) -> dict[str, Any]:
-        return {
+        wire = {
             "tick": self.tick,
             "t": self.t,
             "pose": self.pose,
@@ -305,6 +309,9 @@ class SensorPacket(_Message):
             "contact": self.contact,
             "fields": self.fields,
         }
+        if self.run:
+            wire["run"] = self.run
+        return wire
 
     @classmethod
     def _from_wire(cls, r: Reader) -> Self:
@@ -322,6 +329,7 @@ class SensorPacket(_Message):
             ranges=r.numbers("ranges", MAX_RANGES, 0.0, MAX_RANGE),
             contact=r.boolean("contact"),
             fields=fields,
+            run=r.integer("run") if r.has("run") else 0,
         )
 
 
@@ -538,9 +546,9 @@ class NearState(_Message):
 
     What another agent's controller needs of this one, and no more: the ``tick`` and time ``t``
     of the sensor packet it answers, its ``pose`` (x m, y m, phi rad) then, its body
-    ``radius`` (m) and ``oa``, whether it avoids obstacles itself. ``(i, j)`` in the key is
-    the cell under ``pose`` (:mod:`zenfleet_protocol.cells`); the full state stays on
-    ``agent/<id>/state``.
+    ``radius`` (m) and ``oa``, whether it avoids obstacles itself; ``run`` is the sensor
+    packet's (the world's run the tick belongs to). ``(i, j)`` in the key is the cell under
+    ``pose`` (:mod:`zenfleet_protocol.cells`); the full state stays on ``agent/<id>/state``.
     """
 
     _KIND: ClassVar[str] = "near"
@@ -551,9 +559,11 @@ class NearState(_Message):
     pose: Pose
     radius: float
     oa: bool
+    run: int = 0
 
     def _to_wire(self) -> dict[str, Any]:
         return {
+            "run": self.run,
             "tick": self.tick,
             "t": self.t,
             "id": self.id,
@@ -571,6 +581,7 @@ class NearState(_Message):
             pose=r.vec3("pose"),
             radius=r.number("radius", 0.0, MAX_COORD, lo_open=True),
             oa=r.boolean("oa"),
+            run=r.integer("run") if r.has("run") else 0,
         )
 
 

@@ -1,7 +1,8 @@
 """What every zenfleet program shares: one-line CLI errors, exit codes and stop signals.
 
-Exit codes (DESIGN §6, contract): 0 ok, 1 runtime failure, 2 usage or input error. Errors are
-printed as a single line ``zenfleet <verb>: error: <reason>`` on stderr, never a traceback.
+Exit codes (contract, docs/design.md §6): 0 ok, 1 runtime failure, 2 usage or input error.
+Errors are printed as a single line ``zenfleet <verb>: error: <reason>`` on stderr, never a
+traceback.
 """
 
 from __future__ import annotations

@@ -103,10 +103,17 @@ def test_a_bad_endpoint_is_a_usage_error() -> None:
     assert "127.0.0.1:7447" in _one_line_error(result.stderr)
 
 
-def test_up_refuses_more_agents_than_slots() -> None:
-    result = zenfleet("up", "--agents", "99")
+@pytest.mark.parametrize(
+    ("count", "reason"),
+    [("400", "400 bodies would cover 84 % of the 10 x 6 m arena"), ("5000", "at most 4096")],
+)
+def test_up_refuses_more_agents_than_the_arena_holds_before_starting_anything(
+    count: str, reason: str, tmp_path: Path
+) -> None:
+    result = zenfleet("up", "--agents", count, "--out", str(tmp_path / "out"))
     assert result.returncode == 2
-    assert "99" in _one_line_error(result.stderr)
+    assert reason in _one_line_error(result.stderr)
+    assert not (tmp_path / "out" / "logs").exists()
 
 
 def test_scenarios_lists_the_default() -> None:

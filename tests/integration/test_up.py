@@ -41,7 +41,7 @@ def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
 def test_up_ends_at_the_duration_and_says_so(
     tmp_path: Path, extra: tuple[str, ...], code: int
 ) -> None:
-    # DESIGN §6: up "ends when every goal is reached or at --duration, prints a summary,
+    # docs/design.md §6: up "ends when every goal is reached or at --duration, prints a summary,
     # exit 0"; --require-success makes a run whose goals were not all reached exit 1.
     out = tmp_path / "run"
     result = run_up(out, "--duration", "1", "--rerun", "off", *extra, timeout_s=120)
@@ -133,7 +133,12 @@ def test_up_lockstep_runs_are_identical(tmp_path: Path) -> None:
         summaries.append(summary)
     first, second = summaries
     # The whole summary, to the bit: the end tick, every pose, path and time (the launcher
-    # folds a world tick only once the agents' states of it are in, zenfleet.progress).
+    # folds a world tick only once its events are in, zenfleet.progress) — all but how fast
+    # the world ran, which is wall time.
+    for summary in summaries:
+        world = summary.pop("world")
+        assert world["rtf"] > 0.0 and world["late_ticks"] == 0
+        assert world["missing_commands"] == 0 and world["not_fresh"] == {}
     assert first == second
 
 
@@ -177,3 +182,18 @@ def test_up_lockstep_needs_every_slot() -> None:
     result = zenfleet("up", "--lockstep", "--agents", "2")
     assert result.returncode == 2
     assert "--lockstep" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_up_agents_beyond_the_slots_adds_placed_agents_with_goals(tmp_path: Path) -> None:
+    out = tmp_path / "big"
+    result = run_up(out, "--agents", "9", "--duration", "3", "--rerun", "off", timeout_s=180)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "9 agents live" in result.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    rows = {row["id"]: row for row in summary["agents"]}
+    assert set(rows) == {"a1", "a2", "a3", *(f"x{i}" for i in range(1, 7))}
+    assert all(row["goal"] is not None and row["pose"] is not None for row in rows.values())
+    # The run's scenario is written out: loading it checks that no two starts overlap.
+    written = load_scenario(str(out / "scenario.toml"))
+    assert [a.id for a in written.agents] == list(rows)
+    assert summary["world"]["ticks"] > 0

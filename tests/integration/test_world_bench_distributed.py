@@ -64,7 +64,7 @@ def test_bench_cli_distributed_json_equals_in_process_json(tmp_path: Path) -> No
 
 
 def test_distributed_run_joins_the_router_and_namespace_it_is_given(fleet: Fleet) -> None:
-    # DESIGN §6: every process takes the bus flags; bench --distributed hands them on, each
+    # docs/design.md §6: every process takes the bus flags; bench --distributed hands them on, each
     # run in a fresh namespace of its own under the one given (nothing else mixes into it).
     fleet.start_router()
     probe = fleet.open_probe()

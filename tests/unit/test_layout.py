@@ -1,4 +1,4 @@
-"""The layout of DESIGN §1: source roots hold uniquely named packages, never a root package.
+"""The layout of docs/design.md §1: source roots hold uniquely named packages, never a root package.
 
 A top-level ``operator/__init__.py`` would shadow the standard library's ``operator`` module
 (from the repo root even ``import numpy`` then fails), so this test fails if any root folder

@@ -31,8 +31,9 @@ def wire_checked(scenario: Scenario) -> Scenario:
     return scenario
 
 
-def sensor_packet(reading: BodyReading, *, tick: int, t_s: float) -> SensorPacket:
-    """``zenfleet/agent/<id>/sensors`` of tick ``tick`` (at ``t_s``) from a body's reading."""
+def sensor_packet(reading: BodyReading, *, tick: int, t_s: float, run: int = 0) -> SensorPacket:
+    """``zenfleet/agent/<id>/sensors`` of tick ``tick`` (at ``t_s``, of the world's ``run``)
+    from a body's reading."""
     return SensorPacket(
         tick=tick,
         t=t_s,
@@ -41,6 +42,7 @@ def sensor_packet(reading: BodyReading, *, tick: int, t_s: float) -> SensorPacke
         ranges=reading.ranges,
         contact=reading.contact,
         fields=reading.fields,
+        run=run,
     )
 
 

@@ -154,6 +154,9 @@ class _World:
         self.unplaced: set[str] = set()
         self.commands: dict[str, _Command] = {}
         self.paused = False
+        # The run the ticks belong to (SensorPacket.run): from the wall clock, so a restarted
+        # world's runs come after its predecessor's; one more at each reset.
+        self.run = time.time_ns() // 1_000_000
         self.timing = WorldTiming(options.period_s)
         #: When the tick being published was due (realtime), for the late-tick count.
         self.due_s: float | None = None
@@ -308,6 +311,7 @@ class _World:
             self.paused = False
         elif verb == "reset":
             self.engine.reset()
+            self.run += 1
             self.commands.clear()
             self.gate.reset()
             self.timing.restart()
@@ -381,7 +385,8 @@ class _World:
                     keys.agent_sensors(agent_id), congestion_control=zenoh.CongestionControl.DROP
                 )
                 self.sensor_pubs[agent_id] = pub
-            pub.put(sensor_packet(reading, tick=engine.tick, t_s=engine.t_s).encode())
+            packet = sensor_packet(reading, tick=engine.tick, t_s=engine.t_s, run=self.run)
+            pub.put(packet.encode())
         self.state_pub.put(
             WorldState(
                 tick=engine.tick,

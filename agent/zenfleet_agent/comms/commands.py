@@ -33,7 +33,7 @@ class Setting:
     doc: str
 
 
-#: The whitelist of ``set``: name → setting (DESIGN §4 ``set {name, value}``).
+#: The whitelist of ``set``: name → setting (docs/design.md §4 ``set {name, value}``).
 SETTINGS: Final[dict[str, Setting]] = {
     "goal_tolerance": Setting(
         "goal_tolerance_m", float, 0.01, 10.0, "m", "distance at which the goal counts as reached"

@@ -89,10 +89,14 @@ def non_yielding_movers(
 
 @dataclass
 class NeighbourTable:
-    """The recent broadcast states of the other agents, by id (bounded in size).
+    """The recent near states of the other agents, by id (bounded in size).
 
-    ``max_agents`` bounds how many ids are remembered (a flood of made-up ids cannot grow it
-    without limit: the id heard longest ago is forgotten first).
+    Each agent's states are kept by tick, for one run of the world (``NearState.run``): a
+    state of a later run replaces them (the world was reset, or restarted), one of an earlier
+    run is ignored. So the order in which states arrive never matters: two cells'
+    subscriptions may hand one agent's states over out of order. ``max_agents`` bounds how
+    many ids are remembered (a flood of made-up ids cannot grow it without limit: the id heard
+    longest ago is forgotten first).
     """
 
     max_age_s: float = 0.5
@@ -100,15 +104,16 @@ class NeighbourTable:
     _states: dict[str, list[NearState]] = field(default_factory=dict)
 
     def hear(self, state: NearState) -> None:
-        """Remember ``state`` (a duplicate is ignored). A tick before the newest kept one
-        means the world was reset (an agent's states arrive in the order it sent them): that
-        agent's kept states are of a run that is gone, even those of the same ticks."""
+        """Remember ``state`` (a duplicate of a tick already kept is ignored)."""
         kept = self._states.pop(state.id, None)
         if kept is None:
             kept = []
             if len(self._states) >= self.max_agents:
                 del self._states[next(iter(self._states))]
-        if kept and state.tick < kept[-1].tick:
+        if kept and state.run != kept[0].run:
+            if state.run < kept[0].run:
+                self._states[state.id] = kept  # of a run that is gone
+                return
             kept = []
         if all(s.tick != state.tick for s in kept):
             kept.append(state)
@@ -123,67 +128,97 @@ class NeighbourTable:
     def forget(self, agent_id: str) -> None:
         self._states.pop(agent_id, None)
 
+    def _of_run(self, run: int) -> list[tuple[str, list[NearState]]]:
+        """The agents heard in ``run``; those heard only in an earlier run are forgotten."""
+        gone = [i for i, kept in self._states.items() if kept[0].run < run]
+        for agent_id in gone:
+            del self._states[agent_id]
+        return [(i, kept) for i, kept in self._states.items() if kept[0].run == run]
+
     def missing(
-        self, tick: int, *, near: Near, expected: Mapping[str, tuple[float, float]] | None = None
+        self,
+        tick: int,
+        *,
+        run: int,
+        near: Near,
+        expected: Mapping[str, tuple[float, float]] | None = None,
     ) -> frozenset[str]:
-        """Who should have broadcast tick ``tick − 1`` by now but has not been heard for it:
-        every agent heard for tick ``tick − 2`` within ``near``'s reach, and those of
+        """Who should have sent tick ``tick − 1`` of ``run`` by now but has not been heard
+        for it: every agent heard for tick ``tick − 2`` within ``near``'s reach, and those of
         ``expected`` (ids and where they stand: the world's slots, before the first states)
         within it. Lockstep waits for these a moment (the agent service), so a late state
         cannot change the run; one further away could not count at ``tick``."""
+        heard = self._of_run(run)
         heard_before = {
             i
-            for i, kept in self._states.items()
+            for i, kept in heard
             for s in kept
             if s.tick == tick - 2 and near.reaches(s.pose[0], s.pose[1])
         }
         for agent_id, (x, y) in (expected or {}).items():
             if near.reaches(x, y):
                 heard_before.add(agent_id)
-        heard_now = {i for i, kept in self._states.items() if any(s.tick == tick - 1 for s in kept)}
+        heard_now = {i for i, kept in heard if any(s.tick == tick - 1 for s in kept)}
         return frozenset(heard_before - heard_now)
 
     def at(
-        self, tick: int, t_s: float, *, lockstep: bool, x_m: float, y_m: float, radius_m: float
+        self,
+        tick: int,
+        t_s: float,
+        *,
+        run: int,
+        lockstep: bool,
+        x_m: float,
+        y_m: float,
+        radius_m: float,
     ) -> tuple[Neighbour, ...]:
-        """The neighbours at ``tick`` (world time ``t_s``) of an agent at ``(x_m, y_m)`` with
-        communication radius ``radius_m``, sorted by id: the order (and so every sum a
-        controller makes over them) does not depend on the order the states arrived in, which
-        differs between the in-process and the distributed run."""
+        """The neighbours at ``tick`` of ``run`` (world time ``t_s``) of an agent at
+        ``(x_m, y_m)`` with communication radius ``radius_m``, sorted by id: the order (and so
+        every sum a controller makes over them) does not depend on the order the states
+        arrived in, which differs between the in-process and the distributed run."""
         out = []
         stale = []
-        for agent_id, kept in self._states.items():
+        for agent_id, kept in self._of_run(run):
             if abs(kept[-1].tick - tick) > _STALE_TICKS:
                 stale.append(agent_id)
                 continue
-            newest = None
-            for s in reversed(kept):
-                if s.tick < tick:
-                    newest = s
-                    break
-            if newest is None:
-                continue
-            age = t_s - newest.t
-            if (lockstep and newest.tick != tick - 1) or not 0.0 <= age <= self.max_age_s:
-                continue
-            if math.hypot(newest.pose[0] - x_m, newest.pose[1] - y_m) > radius_m:
-                continue
-            vx = vy = 0.0
-            for s in kept:
-                if s.tick == newest.tick - 1 and s.tick >= FIRST_VELOCITY_TICK:
-                    span = newest.t - s.t
-                    if 0.0 < span <= self.max_age_s:
-                        vx = (newest.pose[0] - s.pose[0]) / span
-                        vy = (newest.pose[1] - s.pose[1]) / span
-                    break
-            x = newest.pose[0] + vx * age
-            y = newest.pose[1] + vy * age
-            if not all(math.isfinite(v) for v in (x, y, vx, vy)):
-                continue
-            out.append(Neighbour(agent_id, x, y, vx, vy, newest.radius, newest.oa))
+            neighbour = self._neighbour(kept, tick, t_s, lockstep=lockstep)
+            if (
+                neighbour is not None
+                and math.hypot(neighbour[1].pose[0] - x_m, neighbour[1].pose[1] - y_m) <= radius_m
+            ):
+                out.append(neighbour[0])
         for agent_id in stale:
             del self._states[agent_id]
         return tuple(sorted(out, key=lambda n: n.id))
+
+    def _neighbour(
+        self, kept: list[NearState], tick: int, t_s: float, *, lockstep: bool
+    ) -> tuple[Neighbour, NearState] | None:
+        """The neighbour one agent's kept states make at ``tick``, and the state it is from."""
+        newest = None
+        for s in reversed(kept):
+            if s.tick < tick:
+                newest = s
+                break
+        if newest is None:
+            return None
+        age = t_s - newest.t
+        if (lockstep and newest.tick != tick - 1) or not 0.0 <= age <= self.max_age_s:
+            return None
+        vx = vy = 0.0
+        for s in kept:
+            if s.tick == newest.tick - 1 and s.tick >= FIRST_VELOCITY_TICK:
+                span = newest.t - s.t
+                if 0.0 < span <= self.max_age_s:
+                    vx = (newest.pose[0] - s.pose[0]) / span
+                    vy = (newest.pose[1] - s.pose[1]) / span
+                break
+        x = newest.pose[0] + vx * age
+        y = newest.pose[1] + vy * age
+        if not all(math.isfinite(v) for v in (x, y, vx, vy)):
+            return None
+        return Neighbour(newest.id, x, y, vx, vy, newest.radius, newest.oa), newest
 
 
 @dataclass(frozen=True, slots=True)

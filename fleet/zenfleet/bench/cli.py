@@ -4,7 +4,7 @@
                    [--distributed] [--json FILE] [--plots DIR]
 
 Every (case, seed, controller) is one :func:`~zenfleet.bench.runner.run_in_process` run; the
-JSON (DESIGN §6) is ``{runs: [{scenario, seed, controller, mode, ticks, agents: [...]}]}``
+JSON (docs/design.md §6) is ``{runs: [{scenario, seed, controller, mode, ticks, agents: [...]}]}``
 with the metrics of :mod:`zenfleet.bench.metrics` per agent, plus a ``summary`` list (one
 entry per case and controller, robots only — movers are the scenery). ``--plots DIR`` draws
 the first seed of every case and controller, and a summary table.
@@ -95,7 +95,7 @@ def build_parser() -> OneLineParser:
         help="run each case over real processes (router, world --lockstep, one per agent); "
         "reproduces the in-process run bit for bit",
     )
-    add_bus_arguments(parser)  # DESIGN §6: every process takes them (the epilog says how)
+    add_bus_arguments(parser)  # docs/design.md §6: every process takes them (the epilog says how)
     return parser
 
 

@@ -1,4 +1,4 @@
-"""Per-agent metrics of a run (DESIGN §6 JSON, extended).
+"""Per-agent metrics of a run (docs/design.md §6 JSON, extended).
 
 For every agent: ``success`` (within the goal tolerance at some tick, zero contacts, before
 the run's end), ``contacts`` (contact events it was part of), ``time_s`` (first tick within

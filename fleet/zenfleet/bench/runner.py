@@ -1,6 +1,6 @@
 """The in-process bench runner: world engine and agent runtimes wired without Zenoh.
 
-Per tick k, exactly the code path of a distributed lockstep run (DESIGN §2):
+Per tick k, exactly the code path of a distributed lockstep run (docs/design.md §2):
 
 1. ``engine.sense()``;
 2. each agent's ``SensorPacket(tick, t, pose, wheels, ranges, contact, fields)``, built by

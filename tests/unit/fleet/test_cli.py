@@ -42,7 +42,7 @@ def test_scenarios_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
 
 @pytest.mark.parametrize("verb", sorted(cli.VERBS))
 def test_every_verb_takes_the_four_bus_flags(verb: str, capsys: pytest.CaptureFixture[str]) -> None:
-    # DESIGN §6: "Every process takes --connect EP (repeatable), --listen EP, --zenoh-config
+    # docs/design.md §6: "Every process takes --connect EP (repeatable), --listen EP, --zenoh-config
     # FILE.json5, --namespace NS".
     assert cli.main([verb, "--help"]) == 0
     out = capsys.readouterr().out

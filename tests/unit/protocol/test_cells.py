@@ -37,7 +37,7 @@ def test_cells_within_holds_every_point_within_the_reach_and_no_cell_beyond(
     if math.hypot(px - x, py - y) <= reach:
         assert grid.cell_of(px, py) in cells
     for cell in cells:
-        assert grid.distance_m(cell, x, y) <= reach
+        assert grid.distance_m(cell, x, y) <= reach * (1 + 1e-9) + 1e-9
 
 
 def test_a_coverage_adds_ahead_keeps_within_the_exit_margin_and_drops_beyond() -> None:

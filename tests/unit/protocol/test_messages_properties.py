@@ -108,6 +108,7 @@ sensor_packets = st.builds(
     ranges=st.lists(floats(0.0, 1e4), max_size=24).map(tuple),
     contact=st.booleans(),
     fields=st.dictionaries(names, st.floats(allow_nan=False, allow_infinity=False), max_size=3),
+    run=counters,
 )
 wheel_commands = st.builds(WheelCommand, counters, wheels)
 world_states = st.builds(
@@ -151,6 +152,7 @@ near_states = st.builds(
     pose=poses,
     radius=floats(1e-6, 1e6),
     oa=st.booleans(),
+    run=counters,
 )
 agent_events = st.builds(AgentEvent, counters, counters, times, names, free_maps)
 log_records = st.builds(LogRecord, counters, counters, times, names, free_maps)

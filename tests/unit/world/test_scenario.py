@@ -526,7 +526,7 @@ def warnings_of(text: str) -> tuple[str, ...]:
 def test_a_start_on_an_obstacle_or_a_mover_loads_with_a_warning(
     extra: str, start: str, expected: str
 ) -> None:
-    # DESIGN.md's own schema example puts an agent of its circle group on its wall; the
+    # a scenario may well put an agent of a circle group on a wall; the
     # physics lets a body that starts overlapping leave, so this is a warning, not an error.
     text = BASE.replace("start = [1.0, 1.0, 0.0]", f"start = {start}", 1) + extra
     assert warnings_of(text) == (expected,)
@@ -553,8 +553,8 @@ def test_a_group_warns_once_per_agent_on_an_obstacle() -> None:
     )
 
 
-#: The schema example of DESIGN.md §5, verbatim: every key of the schema.
-DESIGN_EXAMPLE = """
+#: A scenario that uses every key of the schema.
+EVERY_KEY = """
 name = "paper-stationary"
 description = "One agent crosses past four stationary obstacles (paper, Fig. 6)"
 seed = 0
@@ -618,17 +618,17 @@ sources = [{ center = [6.0, 4.0], strength = 1.0, sigma = 1.5 }]
 """
 
 
-def test_the_design_schema_example_loads_with_its_two_warnings() -> None:
-    scenario = parse_scenario(DESIGN_EXAMPLE, source="design.toml")
+def test_a_scenario_with_every_key_loads_with_its_two_warnings() -> None:
+    scenario = parse_scenario(EVERY_KEY, source="every-key.toml")
     assert [a.id for a in scenario.agents] == ["a1", *[f"c{i}" for i in range(1, 9)]]
     assert [o.to_dict()["type"] for o in scenario.obstacles] == ["circle", "segment", "polygon"]
     assert len(scenario.movers) == 1 and [f.name for f in scenario.fields] == ["radiation"]
     # Its circle group's seventh agent, at (6, 1), stands on its wall from (6, 0) to (6, 3),
     # which is where the third one, at (6, 7), is sent.
     assert scenario.warnings == (
-        "design.toml: groups[0]: goal (6, 1) of agent 'c3' overlaps obstacles[1] (segment): "
+        "every-key.toml: groups[0]: goal (6, 1) of agent 'c3' overlaps obstacles[1] (segment): "
         "the body cannot stand there",
-        "design.toml: groups[0]: agent 'c7' overlaps obstacles[1] (segment)",
+        "every-key.toml: groups[0]: agent 'c7' overlaps obstacles[1] (segment)",
     )
 
 

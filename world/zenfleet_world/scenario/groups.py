@@ -6,15 +6,25 @@ Pure: every random draw comes from the generator passed in.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from zenfleet_world.scenario.placement import Placement
-from zenfleet_world.scenario.schema import AgentSpec, BodySpec, EnableFlags, SensorSpec
+from zenfleet_world.scenario.schema import AgentSpec, BodySpec, EnableFlags, Scenario, SensorSpec
 
-__all__ = ["Members", "PlacementError", "circle_group", "random_group"]
+__all__ = [
+    "EXTRA_PREFIX",
+    "Members",
+    "PlacementError",
+    "circle_group",
+    "goal_placement",
+    "random_group",
+    "with_extra_agents",
+]
 
 
 class PlacementError(Exception):
@@ -51,6 +61,12 @@ class Members:
         )
 
 
+def goal_placement(placed: Placement) -> Placement:
+    """Where goals may go: clear of ``placed``'s obstacles and mover paths (not of its bodies:
+    a goal may lie where another agent starts)."""
+    return Placement(placed.size, list(placed.obstacles), [], list(placed.movers))
+
+
 def circle_group(
     members: Members, *, center: tuple[float, float], radius_m: float
 ) -> list[AgentSpec]:
@@ -72,12 +88,12 @@ def random_group(
     rng: np.random.Generator,
     region: tuple[float, float, float, float],
     placed: Placement,
-    with_goals: bool,
+    goals: Placement | None = None,
 ) -> list[AgentSpec]:
     """Starts drawn uniformly in ``region`` clear of ``placed`` (each start is added to it),
-    goals (if ``with_goals``) clear of the obstacles, the mover paths and each other, and
-    headings uniform in [−π, π); PlacementError names the first agent without room."""
-    goals = Placement(placed.size, list(placed.obstacles), [], list(placed.movers))
+    goals (unless ``goals`` is None: none) clear of what ``goals`` holds (each goal is added
+    to it), and headings uniform in [−π, π); PlacementError names the first agent without
+    room."""
     radius = members.body.radius_m
     agents = []
     for agent_id in members.ids:
@@ -86,7 +102,7 @@ def random_group(
             raise PlacementError(agent_id, "start")
         placed.discs.append((start[0], start[1], radius))
         goal = None
-        if with_goals:
+        if goals is not None:
             goal = goals.find(rng, region, radius)
             if goal is None:
                 raise PlacementError(agent_id, "goal")
@@ -94,3 +110,38 @@ def random_group(
         heading = float(rng.uniform(-math.pi, math.pi))
         agents.append(members.agent(agent_id, (start[0], start[1], heading), goal))
     return agents
+
+
+#: The ids :func:`with_extra_agents` gives, before their number.
+EXTRA_PREFIX = "x"
+
+
+def with_extra_agents(scenario: Scenario, count: int) -> Scenario:
+    """``scenario`` with ``count`` more agents, ``x1``… (numbers already taken are skipped),
+    each with the scenario's default body, sensors and communication radius: starts clear of
+    every body, obstacle and mover path, goals clear of the obstacles, the mover paths and
+    every other goal, both drawn as a random group's from a generator seeded by the
+    scenario's seed. PlacementError names the first agent without room."""
+    taken = {agent.id for agent in scenario.agents}
+    ids: list[str] = []
+    number = 1
+    while len(ids) < count:
+        agent_id = f"{EXTRA_PREFIX}{number}"
+        if agent_id not in taken:
+            ids.append(agent_id)
+        number += 1
+    members = Members(
+        tuple(ids), scenario.body, scenario.sensors, EnableFlags(), scenario.comm.radius_m
+    )
+    w, h = scenario.world.size_m
+    placed = Placement(
+        (w, h),
+        list(scenario.obstacles),
+        [(a.start[0], a.start[1], a.body.radius_m) for a in scenario.agents],
+        list(scenario.movers),
+    )
+    goals = goal_placement(placed)
+    goals.discs = [(a.goal[0], a.goal[1], a.body.radius_m) for a in scenario.agents if a.goal]
+    rng = np.random.default_rng([scenario.seed, zlib.crc32(b"extra agents")])
+    extra = random_group(members, rng=rng, region=(0.0, 0.0, w, h), placed=placed, goals=goals)
+    return dataclasses.replace(scenario, agents=(*scenario.agents, *extra))

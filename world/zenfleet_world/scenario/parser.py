@@ -32,7 +32,13 @@ from zenfleet_protocol.cells import (
     margins_for,
 )
 from zenfleet_world.polygons import self_crossing
-from zenfleet_world.scenario.groups import Members, PlacementError, circle_group, random_group
+from zenfleet_world.scenario.groups import (
+    Members,
+    PlacementError,
+    circle_group,
+    goal_placement,
+    random_group,
+)
 from zenfleet_world.scenario.placement import (
     PLACEMENT_TRIES,
     Placement,
@@ -597,7 +603,8 @@ def _group(
     with_goals = p.boolean(table.get("goals", True), f"{key}.goals")
     rng = np.random.default_rng([p.seed, zlib.crc32(key.encode())])
     try:
-        return random_group(members, rng=rng, region=region, placed=placed, with_goals=with_goals)
+        goals = goal_placement(placed) if with_goals else None
+        return random_group(members, rng=rng, region=region, placed=placed, goals=goals)
     except PlacementError as exc:
         if exc.what == "goal":
             raise p.error(

@@ -23,12 +23,15 @@ from zenfleet_protocol.messages import NearState, WorldInfo
 DT = 0.05
 #: Where the observing agent stands, and how far it hears: every test neighbour is in reach
 #: unless a test says otherwise.
-HERE = {"x_m": 0.0, "y_m": 1.0, "radius_m": 100.0}
+HERE = {"run": 0, "x_m": 0.0, "y_m": 1.0, "radius_m": 100.0}
 
 
-def state(agent_id: str, tick: int, x: float, *, oa: bool = False, y: float = 1.0) -> NearState:
+def state(
+    agent_id: str, tick: int, x: float, *, oa: bool = False, y: float = 1.0, run: int = 0
+) -> NearState:
     radius = {"m1": 0.2, "m2": 0.3}.get(agent_id, 0.1)
-    return near_state(agent_id, tick, (x, y, 0.0), oa=oa, radius_m=radius, dt_s=DT)
+    near = near_state(agent_id, tick, (x, y, 0.0), oa=oa, radius_m=radius, dt_s=DT)
+    return dataclasses.replace(near, run=run)
 
 
 def test_lockstep_uses_exactly_the_state_of_the_tick_before_and_its_predecessor() -> None:
@@ -72,17 +75,32 @@ def test_duplicates_are_ignored_and_only_a_few_states_per_agent_are_kept() -> No
 
 
 @pytest.mark.parametrize("before", [range(500, 504), range(3)], ids=["late", "early"])
-def test_after_a_world_reset_the_states_from_tick_0_on_count_again(before: range) -> None:
+def test_after_a_world_reset_the_states_of_the_new_run_count(before: range) -> None:
     # Reset early, the old run's ticks are the new run's: its states there were not the
     # same (here the old run's mover was at x = 5), and the new ones must replace them.
     table = NeighbourTable()
     for tick in before:
-        table.hear(state("m1", tick, 5.0))
+        table.hear(state("m1", tick, 5.0, run=7))
     for tick, x in [(0, 1.0), (1, 1.0), (2, 1.02)]:  # the world went back to its start
-        table.hear(state("m1", tick, x))
-    (n,) = table.at(3, 3 * DT, lockstep=True, **HERE)
+        table.hear(state("m1", tick, x, run=8))
+    table.hear(state("m1", before[-1], 5.0, run=7))  # late, of the run that is gone: ignored
+    (n,) = table.at(3, 3 * DT, lockstep=True, **{**HERE, "run": 8})
     assert n.x_m == pytest.approx(1.02 + 0.4 * DT) and n.vx_mps == pytest.approx(0.4)
-    assert table.missing(3, near=Near(0.0, 1.0, 100.0)) == frozenset()  # heard for tick 2
+    assert table.missing(3, run=8, near=Near(0.0, 1.0, 100.0)) == frozenset()
+    assert table.at(3, 3 * DT, lockstep=True, **{**HERE, "run": 7}) == ()  # the run before
+
+
+def test_the_order_states_arrive_in_does_not_matter() -> None:
+    # Two cells' subscriptions may hand one agent's states over out of order.
+    states = [state("m1", tick, 1.0 + 0.02 * tick) for tick in range(3, 7)]
+    heard = []
+    for order in (states, states[::-1], [states[2], states[0], states[3], states[1]]):
+        table = NeighbourTable()
+        for s in order:
+            table.hear(s)
+        heard.append(table.at(6, 6 * DT, lockstep=True, **HERE))
+    assert heard[0] == heard[1] == heard[2] and len(heard[0]) == 1
+    assert heard[0][0].vx_mps == pytest.approx(0.4)
 
 
 def test_the_table_is_bounded_forgetting_the_agent_heard_longest_ago() -> None:
@@ -102,11 +120,13 @@ def test_missing_names_who_was_heard_the_tick_before_but_not_for_the_last_tick()
     table.hear(state("m1", 3, 1.0))
     table.hear(state("m2", 3, 2.0))
     table.hear(state("m1", 4, 1.1))
-    assert table.missing(5, near=near) == {"m2"}  # m1 sent tick 4, m2 only tick 3
-    assert table.missing(5, near=near, expected={"s9": (3.0, 1.0)}) == {"m2", "s9"}
+    assert table.missing(5, run=0, near=near) == {"m2"}  # m1 sent tick 4, m2 only tick 3
+    assert table.missing(5, run=0, near=near, expected={"s9": (3.0, 1.0)}) == {"m2", "s9"}
     table.hear(state("m2", 4, 2.0))
-    assert table.missing(5, near=near) == frozenset()
-    assert table.missing(7, near=near) == frozenset()  # nobody heard for tick 5: nobody to wait
+    assert table.missing(5, run=0, near=near) == frozenset()
+    assert (
+        table.missing(7, run=0, near=near) == frozenset()
+    )  # nobody heard for tick 5: nobody to wait
 
 
 def test_missing_waits_only_for_those_that_could_count() -> None:
@@ -116,9 +136,9 @@ def test_missing_waits_only_for_those_that_could_count() -> None:
     table.hear(state("m1", 3, 1.0))
     table.hear(state("m2", 3, 6.0))
     near = Near(0.0, 1.0, 5.05)
-    assert table.missing(5, near=near) == {"m1"}
+    assert table.missing(5, run=0, near=near) == {"m1"}
     far_slot = {"s1": (0.5, 1.0), "s2": (9.0, 1.0)}
-    assert table.missing(5, near=near, expected=far_slot) == {"m1", "s1"}
+    assert table.missing(5, run=0, near=near, expected=far_slot) == {"m1", "s1"}
 
 
 def test_the_neighbours_come_sorted_by_id_whatever_order_their_states_arrived_in() -> None:
@@ -173,9 +193,9 @@ def test_only_states_within_the_radius_of_the_observer_count() -> None:
     table = NeighbourTable()
     for agent_id, x in [("in", 4.0), ("edge", 5.0), ("out", 5.001)]:
         table.hear(state(agent_id, 4, x, y=0.0))
-    heard = table.at(5, 5 * DT, lockstep=True, x_m=0.0, y_m=0.0, radius_m=5.0)
+    heard = table.at(5, 5 * DT, run=0, lockstep=True, x_m=0.0, y_m=0.0, radius_m=5.0)
     assert [n.id for n in heard] == ["edge", "in"]  # centre to centre, the edge included
-    moved = table.at(5, 5 * DT, lockstep=True, x_m=1.0, y_m=0.0, radius_m=5.0)
+    moved = table.at(5, 5 * DT, run=0, lockstep=True, x_m=1.0, y_m=0.0, radius_m=5.0)
     assert [n.id for n in moved] == ["edge", "in", "out"]
 
 

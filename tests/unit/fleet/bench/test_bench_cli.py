@@ -1,4 +1,4 @@
-"""``zenfleet bench``: JSON of DESIGN §6, plots, and one-line errors for bad input."""
+"""``zenfleet bench``: JSON of docs/design.md §6, plots, and one-line errors for bad input."""
 
 from __future__ import annotations
 
