@@ -39,8 +39,8 @@ Cell = tuple[int, int]
 
 #: An agent's communication radius when its scenario sets none (m, centre to centre): what the
 #: default controller reads of its neighbours reaches 4 m (giving way), and a state is up to
-#: half a second old when it is extrapolated to the tick, so 5 m keeps a margin.
-DEFAULT_RADIUS_M = 5.0
+#: half a second old when it is extrapolated to the tick (0.25 m at 0.5 m/s).
+DEFAULT_RADIUS_M = 4.5
 #: The smallest cell side the default sizing picks (m): finer cells trim only a little of
 #: the states an agent hears beyond its radius, and cost subscriptions.
 MIN_CELL_M = 2.5
@@ -57,9 +57,16 @@ def cell_size_for(radius_m: float) -> float:
 
 def margins_for(max_speed_mps: float, dt_s: float) -> tuple[float, float]:
     """``(enter_m, exit_m)`` of :class:`Coverage` for bodies as fast as ``max_speed_mps`` at a
-    tick of ``dt_s``: a cell is subscribed at least 20 ticks (and 1 m) before anyone in it can
-    come within the radius, and dropped half as far again beyond."""
-    enter = max(1.0, 20.0 * max_speed_mps * dt_s)
+    tick of ``dt_s``: 0.5 m, and at least five ticks of the fastest body, in; half as far
+    again out.
+
+    Why enough: the coverage is redone each time the agent moved a tenth of ``enter_m``, so it
+    holds every cell within its radius plus nine tenths of ``enter_m``; an agent that could
+    count at the next tick is within the radius plus a tick's travel (the lockstep wait also
+    looks two ticks back: four ticks' travel of the two); and a newly added cell is needed
+    only after the agent moved nine tenths of ``enter_m`` more — at 0.5 m/s, a second,
+    while a subscription takes milliseconds to reach the router."""
+    enter = max(0.5, 5.0 * max_speed_mps * dt_s)
     return enter, 1.5 * enter
 
 

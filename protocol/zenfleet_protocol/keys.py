@@ -40,11 +40,16 @@ class InvalidIdError(ValueError):
     """An agent id, operator name or verb that cannot be part of a key."""
 
 
+def is_agent_id(text: str) -> bool:
+    """Whether ``text`` is a valid agent id (``[A-Za-z0-9_-]{1,64}``)."""
+    return _ID_PATTERN.fullmatch(text) is not None
+
+
 def validate_agent_id(agent_id: object) -> str:
     """Return ``agent_id`` if it matches ``[A-Za-z0-9_-]{1,64}``, else raise InvalidIdError."""
     if not isinstance(agent_id, str):
         raise InvalidIdError(f"agent id must be a string, got {type(agent_id).__name__}")
-    if _ID_PATTERN.fullmatch(agent_id) is None:
+    if not is_agent_id(agent_id):
         raise InvalidIdError(f"invalid agent id {agent_id[:80]!r}: use 1 to 64 of A-Z a-z 0-9 _ -")
     return agent_id
 

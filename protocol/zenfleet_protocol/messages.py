@@ -38,7 +38,7 @@ from zenfleet_protocol._validate import (
     ProtocolError,
     Reader,
 )
-from zenfleet_protocol.keys import InvalidIdError, validate_verb
+from zenfleet_protocol.keys import InvalidIdError, is_agent_id, validate_verb
 
 __all__ = [
     "GRIPPER_ACTIONS",
@@ -116,6 +116,11 @@ class _Message:
     @classmethod
     def decode(cls, payload: Payload) -> Self:
         """Decode and validate ``payload``; raise :class:`ProtocolError` on any defect."""
+        return cls._read(payload)
+
+    @classmethod
+    def _read(cls, payload: Payload) -> Self:
+        """The full reader: every field checked, a defect named in the error."""
         return _v.guarded(cls._KIND, lambda: cls._from_wire(_v.open_message(payload, cls._KIND)))
 
 
@@ -583,6 +588,59 @@ class NearState(_Message):
             oa=r.boolean("oa"),
             run=r.integer("run") if r.has("run") else 0,
         )
+
+    @classmethod
+    def decode(cls, payload: Payload) -> Self:
+        """Decode and validate ``payload`` (ProtocolError on any defect). An agent hears a
+        dozen of these a tick, so a well-formed one is read in one pass; anything else takes
+        the full reader, which names the defect."""
+        return cls._well_formed(payload) or cls._read(payload)
+
+    @classmethod
+    def _well_formed(cls, payload: Payload) -> Self | None:
+        """The message of a payload whose every field has the type and range a valid message
+        carries (the value the full reader gives), else None."""
+        if type(payload) is not bytes or not 0 < len(payload) <= _NEAR_MAX_BYTES:
+            return None
+        try:
+            wire = _v.unpack(payload, cls._KIND)
+        except ProtocolError:
+            return None
+        if type(wire) is not dict or wire.get("v") != SCHEMA_VERSION:
+            return None
+        tick, t, ident, pose = wire.get("tick"), wire.get("t"), wire.get("id"), wire.get("pose")
+        radius, oa, run = wire.get("radius"), wire.get("oa"), wire.get("run", 0)
+        if not (
+            type(tick) is int
+            and type(run) is int
+            and 0 <= tick <= _v.MAX_COUNTER
+            and 0 <= run <= _v.MAX_COUNTER
+            and type(t) is float
+            and 0.0 <= t <= _v.MAX_FLOAT
+            and type(radius) is float
+            and 0.0 < radius <= MAX_COORD
+            and type(oa) is bool
+            and type(ident) is str
+            and is_agent_id(ident)
+            and type(pose) is list
+            and len(pose) == 3
+        ):
+            return None
+        x, y, phi = pose
+        if not (
+            type(x) is float
+            and type(y) is float
+            and type(phi) is float
+            and -MAX_COORD <= x <= MAX_COORD
+            and -MAX_COORD <= y <= MAX_COORD
+            and -MAX_COORD <= phi <= MAX_COORD
+        ):
+            return None
+        return cls(tick=tick, t=t, id=ident, pose=(x, y, phi), radius=radius, oa=oa, run=run)
+
+
+#: A near state is ~90 bytes: a larger payload takes the full reader (and its limits).
+_NEAR_MAX_BYTES = 1024
 
 
 @dataclass(frozen=True, slots=True)

@@ -179,7 +179,7 @@ def test_broadcast_states_of_the_others_reach_the_controller_as_neighbours(mode:
         runtime.on_neighbour_state(_neighbour_state("m1", tick, x, radius_m=0.35))
         runtime.on_neighbour_state(_neighbour_state("a1", tick, 9.0))  # its own: ignored
     runtime.on_neighbour_state(_neighbour_state("j9", 4, 4.0, oa=True))  # a joiner: no slot
-    runtime.on_neighbour_state(_neighbour_state("far", 4, 7.0))  # beyond the 5 m radius
+    runtime.on_neighbour_state(_neighbour_state("far", 4, 7.0))  # beyond the default radius (4.5 m)
     out = runtime.on_sensors(_packet(5), now_s=0.0)
     neighbours = {n.id: n for n in spy.seen[-1].neighbours}
     assert set(neighbours) == {"m1", "j9"}

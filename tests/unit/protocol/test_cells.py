@@ -9,7 +9,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from zenfleet_protocol.cells import CellGrid, Coverage, cell_size_for, margins_for
+from zenfleet_protocol.cells import (
+    DEFAULT_RADIUS_M,
+    CellGrid,
+    Coverage,
+    cell_size_for,
+    margins_for,
+)
 
 coords = st.floats(-1e3, 1e3, allow_nan=False)
 
@@ -86,20 +92,20 @@ def test_an_agent_moving_a_tick_at_a_time_always_holds_the_cells_within_its_reac
     # 0.025 m a tick: 0.5 m/s at 20 Hz. What a neighbour within the radius plus the margin
     # publishes on is subscribed at every tick (the cells that matter come long before).
     enter, exit_m = margins_for(0.5, 0.05)
-    grid = CellGrid(cell_size_for(5.0))
-    coverage = Coverage(grid, radius_m=5.0, enter_m=enter, exit_m=exit_m)
+    grid = CellGrid(cell_size_for(DEFAULT_RADIUS_M))
+    coverage = Coverage(grid, radius_m=DEFAULT_RADIUS_M, enter_m=enter, exit_m=exit_m)
     x = y = 0.0
     coverage.update(x, y)
     for dx, dy in steps:
         x, y = x + dx, y + dy
         coverage.update(x, y)
         for ox, oy in others:
-            if math.hypot(ox - x, oy - y) <= 5.0 + 0.9 * enter:
+            if math.hypot(ox - x, oy - y) <= DEFAULT_RADIUS_M + 0.9 * enter:
                 assert grid.cell_of(ox, oy) in coverage.cells
 
 
 def test_the_default_sizes() -> None:
-    assert cell_size_for(5.0) == 2.5
+    assert cell_size_for(DEFAULT_RADIUS_M) == 2.5
     assert cell_size_for(20.0) == 10.0
-    assert margins_for(0.5, 0.05) == (1.0, 1.5)
-    assert margins_for(10.0, 0.05) == (10.0, 15.0)
+    assert margins_for(0.5, 0.05) == (0.5, 0.75)
+    assert margins_for(10.0, 0.05) == (2.5, 3.75)

@@ -350,3 +350,21 @@ def test_mutated_messages_raise_protocol_error_or_decode_validly(data: st.DataOb
     else:
         assert type(decoded) is cls
         assert cls.decode(decoded.encode()) == decoded
+
+
+@given(near_states, st.data())
+def test_a_near_state_read_in_one_pass_equals_the_full_reader(
+    message: NearState, data: st.DataObject
+) -> None:
+    payload = message.encode()
+    assert NearState._well_formed(payload) == NearState._read(payload) == message
+    # A mutated one: the fast path gives the full reader's value, or leaves it to the reader.
+    wire = msgpack.unpackb(payload)
+    key = data.draw(st.sampled_from(sorted(wire)))
+    wire[key] = data.draw(
+        st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text())
+    )
+    mutated = msgpack.packb(wire)
+    fast = NearState._well_formed(mutated)
+    if fast is not None:
+        assert fast == NearState._read(mutated)
