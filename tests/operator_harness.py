@@ -36,11 +36,11 @@ def start_fleet(
     *,
     agent_args: dict[str, Sequence[str]] | None = None,
 ) -> None:
-    """Router, world (default scenario) and one process per agent; return once all are live."""
+    """Router, world (the lanes scenario: free straight lanes) and one process per agent; return once all are live."""
     fleet.start_router()
     probe = fleet.open_probe()
     world_alive = probe.watch_liveliness(keys.ALIVE_WORLD)
-    fleet.start_world("default", "--rate", RATE)
+    fleet.start_world("lanes", "--rate", RATE)
     wait_until(
         world_alive,
         lambda s: any(x.kind == zenoh.SampleKind.PUT for x in s),

@@ -24,7 +24,7 @@ def _world_up(samples: list[zenoh.Sample]) -> bool:
 
 
 def test_three_agents_reach_their_goals_with_zero_contacts(fleet: Fleet) -> None:
-    scenario = load_scenario("default")
+    scenario = load_scenario("lanes")
     goals = {a.id: a.goal for a in scenario.agents}
     assert len(goals) == 3
     fleet.start_router()
@@ -34,7 +34,7 @@ def test_three_agents_reach_their_goals_with_zero_contacts(fleet: Fleet) -> None
     states = probe.watch(keys.ALL_AGENT_STATES)
     world_states = probe.watch(keys.WORLD_STATE)
 
-    fleet.start_world("default", "--rate", RATE)
+    fleet.start_world("lanes", "--rate", RATE)
     wait_until(world_alive, _world_up, timeout_s=30, what="the world's liveliness token")
     for agent_id in goals:
         fleet.start_agent(agent_id)

@@ -19,8 +19,11 @@ pytestmark = pytest.mark.integration
 
 
 def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
+    # What `make run` shows, at its own rate: the default scenario's obstacles and crossings
+    # need each agent's answer in time, which a world ticking faster than real time does not
+    # wait for (--lockstep does).
     out = tmp_path / "run"
-    result = run_up(out, "--rate", "60", timeout_s=180)
+    result = run_up(out, timeout_s=180)
     assert result.returncode == 0, result.stdout + result.stderr
     summary = json.loads((out / "summary.json").read_text())
     ids = {a.id for a in load_scenario("default").agents}

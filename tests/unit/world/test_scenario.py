@@ -44,12 +44,10 @@ def error_of(text: str) -> str:
     return message
 
 
-def test_default_scenario_loads() -> None:
-    scenario = load_scenario("default")
-    assert scenario.name == "default"
+def test_the_lanes_scenario_keeps_every_lane_free() -> None:
+    scenario = load_scenario("lanes")
+    assert scenario.name == "lanes"
     assert scenario.world.size_m == (10.0, 6.0)
-    assert scenario.world.dt_s == 0.05
-    assert scenario.world.duration_s == 60.0
     assert [a.id for a in scenario.agents] == ["a1", "a2", "a3"]
     for agent, lane in zip(scenario.agents, (1.5, 3.0, 4.5), strict=True):
         assert agent.start == (1.0, lane, 0.0)
@@ -60,6 +58,39 @@ def test_default_scenario_loads() -> None:
         for agent in scenario.agents:
             gap = abs(obstacle.center[1] - agent.start[1]) - obstacle.radius_m - agent.body.radius_m
             assert gap >= 0.3 - 1e-12
+    assert ("lanes", scenario.description) in builtin_scenarios()
+
+
+def _clearance_of_line(
+    start: tuple[float, float], goal: tuple[float, float], center: tuple[float, float]
+) -> float:
+    """Distance from ``center`` to the segment start-goal (m)."""
+    sx, sy = start
+    dx, dy = goal[0] - sx, goal[1] - sy
+    u = max(0.0, min(1.0, ((center[0] - sx) * dx + (center[1] - sy) * dy) / (dx * dx + dy * dy)))
+    return math.hypot(sx + u * dx - center[0], sy + u * dy - center[1])
+
+
+def test_the_default_scenario_puts_an_obstacle_on_every_straight_line() -> None:
+    scenario = load_scenario("default")
+    assert scenario.name == "default"
+    assert scenario.world.duration_s <= 60.0
+    assert [a.id for a in scenario.agents] == ["a1", "a2", "a3"]
+    assert len(scenario.movers) == 1
+    for agent in scenario.agents:
+        assert agent.goal is not None
+        blocked = [
+            o
+            for o in scenario.obstacles
+            if isinstance(o, CircleObstacle)
+            and _clearance_of_line(agent.start[:2], agent.goal, o.center)
+            < o.radius_m + agent.body.radius_m
+        ]
+        assert blocked, f"{agent.id} has a free straight line to its goal"
+    # Agents cross: a1 and a2 swap sides in y, a3 drives against both in x.
+    a1, a2, a3 = scenario.agents
+    assert (a1.start[1] - a2.start[1]) * (a1.goal[1] - a2.goal[1]) < 0
+    assert a3.start[0] > a3.goal[0] and a1.start[0] < a1.goal[0]
     assert ("default", scenario.description) in builtin_scenarios()
     assert builtin_scenarios() == sorted(builtin_scenarios())
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -35,8 +36,16 @@ def test_the_paper_scenario_succeeds_with_zero_contacts(name: str) -> None:
 def test_the_default_scenario_reaches_every_goal_with_zero_contacts() -> None:
     result = run_in_process(load_scenario("default"), controller="paper")
     metrics = agent_metrics(result, shortest=_no_shortest)
-    assert len(metrics) == 3
-    assert all(m.success and m.contacts == 0 for m in metrics)
+    robots = [m for m in metrics if m.role == "robot"]
+    assert len(robots) == 3
+    assert all(m.success and m.contacts == 0 for m in robots), robots
+    # Well under the scenario's minute (measured 24.4 s in-process).
+    assert max(m.time_s or math.inf for m in robots) < 40.0
+    # Obstacle avoidance is what gets them there: a plain go-to-goal controller gets none.
+    plain = agent_metrics(
+        run_in_process(load_scenario("default"), controller="gotogoal"), shortest=_no_shortest
+    )
+    assert not any(m.success for m in plain if m.role == "robot")
 
 
 @pytest.mark.parametrize(
