@@ -36,7 +36,8 @@ def start_fleet(
     *,
     agent_args: dict[str, Sequence[str]] | None = None,
 ) -> None:
-    """Router, world (the lanes scenario: free straight lanes) and one process per agent; return once all are live."""
+    """Router, world (the lanes scenario: free straight lanes) and one process per agent;
+    return once all are live."""
     fleet.start_router()
     probe = fleet.open_probe()
     world_alive = probe.watch_liveliness(keys.ALIVE_WORLD)

@@ -32,6 +32,7 @@ from zenfleet_protocol.process import (
     RuntimeFailure,
     StopFlag,
     UsageError,
+    examples,
     positive,
     run_cli,
 )
@@ -48,7 +49,14 @@ def within_setting(name: str) -> Callable[[str], float]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=PROG, description="Run one agent (robot) of the fleet.")
+    parser = OneLineParser(
+        prog=PROG,
+        description="Run one agent (robot) of the fleet.",
+        epilog=examples(
+            "zenfleet agent --id a1",
+            "zenfleet agent --id a2 --controller apf --log-dir out/memory",
+        ),
+    )
     parser.add_argument(
         # Checked after parsing, so that an unknown option is reported before a missing --id.
         "--id",

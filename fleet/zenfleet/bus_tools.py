@@ -28,6 +28,7 @@ from zenfleet_protocol.process import (
     RuntimeFailure,
     StopFlag,
     UsageError,
+    examples,
     positive,
     run_cli,
 )
@@ -38,17 +39,19 @@ Arrival = tuple[float, str, bytes, bool | None]
 INBOX_SIZE: Final = 100_000
 ALIVE_PREFIX: Final = f"{keys.ROOT}/alive/"
 
-ECHO_EXAMPLES: Final = """examples:
-  zenfleet echo zenfleet/world/state --count 1
-  zenfleet echo 'zenfleet/agent/*/events'            every agent's events as they happen
-  zenfleet echo 'zenfleet/agent/a1/state' --json     one JSON object per line, for jq
-  zenfleet echo 'zenfleet/alive/**'                  who joins and leaves
-  zenfleet echo zenfleet/world/info                  the world's arena, obstacles and slots"""
+ECHO_EXAMPLES: Final = examples(
+    "zenfleet echo zenfleet/world/state --count 1",
+    "zenfleet echo 'zenfleet/agent/*/events'            every agent's events as they happen",
+    "zenfleet echo 'zenfleet/agent/a1/state' --json     one JSON object per line, for jq",
+    "zenfleet echo 'zenfleet/alive/**'                  who joins and leaves",
+    "zenfleet echo zenfleet/world/info                  the world's arena, obstacles and slots",
+)
 
-HZ_EXAMPLES: Final = """examples:
-  zenfleet hz zenfleet/world/state                   the world's tick rate and its jitter
-  zenfleet hz 'zenfleet/agent/*/state' --duration 5  every agent's states together
-  zenfleet hz 'zenfleet/agent/a1/sensors' --json     one JSON report per line"""
+HZ_EXAMPLES: Final = examples(
+    "zenfleet hz zenfleet/world/state                   the world's tick rate and its jitter",
+    "zenfleet hz 'zenfleet/agent/*/state' --duration 5  every agent's states together",
+    "zenfleet hz 'zenfleet/agent/a1/sensors' --json     one JSON report per line",
+)
 
 
 def _key_expr(text: str) -> str:
@@ -76,7 +79,6 @@ def build_echo_parser() -> OneLineParser:
         description="Print every message on KEYEXPR, decoded as the protocol defines it, one "
         "line each (an undecodable payload: one line saying why, with its first bytes).",
         epilog=ECHO_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _common(parser)
     parser.add_argument(
@@ -91,7 +93,6 @@ def build_hz_parser() -> OneLineParser:
         description="Measure the messages on KEYEXPR: rate, inter-arrival jitter and bytes per "
         "second over a sliding window, reported every --every seconds and at the end.",
         epilog=HZ_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _common(parser)
     parser.add_argument(

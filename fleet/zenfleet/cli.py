@@ -5,15 +5,13 @@ Only verbs that work are registered.
 
 from __future__ import annotations
 
-import contextlib
 import difflib
-import os
 import sys
 from collections.abc import Callable, Sequence
 from importlib.metadata import PackageNotFoundError, version
 
 from zenfleet.children import die_with_parent
-from zenfleet_protocol.process import EXIT_OK, EXIT_USAGE
+from zenfleet_protocol.process import EXIT_OK, EXIT_USAGE, reader_gone
 
 Main = Callable[[Sequence[str]], int]
 
@@ -159,9 +157,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = _dispatch(args)
         sys.stdout.flush()  # here, not at exit: a reader gone away is caught below
     except BrokenPipeError:
-        # Whoever read the output went away (`| head`): not this program's failure. Stdout
-        # goes to /dev/null so that the interpreter's last flush does not raise again.
-        with contextlib.suppress(OSError, ValueError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        reader_gone()
         return EXIT_OK
     return code

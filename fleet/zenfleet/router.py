@@ -13,13 +13,27 @@ from collections.abc import Sequence
 import zenoh
 
 from zenfleet_protocol.bus import BusConfigError, BusOptions, add_bus_arguments, make_config, serve
-from zenfleet_protocol.process import EXIT_OK, OneLineParser, StopFlag, UsageError, run_cli
+from zenfleet_protocol.process import (
+    EXIT_OK,
+    OneLineParser,
+    StopFlag,
+    UsageError,
+    examples,
+    run_cli,
+)
 
 PROG = "zenfleet router"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=PROG, description="Run a Zenoh router for the fleet.")
+    parser = OneLineParser(
+        prog=PROG,
+        description="Run a Zenoh router for the fleet.",
+        epilog=examples(
+            "zenfleet router                            listens on tcp/127.0.0.1:7447",
+            "zenfleet router --listen tcp/0.0.0.0:7447  reachable from other machines",
+        ),
+    )
     add_bus_arguments(parser)
     return parser
 

@@ -34,6 +34,8 @@ from rich.table import Table
 
 from zenfleet.children import ChildGroup, wait_for_port
 from zenfleet.progress import FleetProgress
+from zenfleet_agent.controllers import DEFAULT_CONTROLLER, controller_names
+from zenfleet_operator.viewer import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT, port_number
 from zenfleet_protocol import keys, limits
 from zenfleet_protocol.bus import DEFAULT_ENDPOINT, BusError, BusOptions, open_session
 from zenfleet_protocol.channels import Inbox
@@ -51,6 +53,7 @@ from zenfleet_protocol.process import (
     RuntimeFailure,
     StopFlag,
     UsageError,
+    examples,
     positive,
     run_cli,
     stop_on_signals,
@@ -69,6 +72,7 @@ RERUN_MODES = ("save", "serve", "spawn", "off")
 MONITOR_NAME = "up"
 # The Rerun viewer installed next to this Python (the rerun-sdk wheel ships it).
 _RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
+_ZENFLEET = shutil.which("zenfleet", path=str(Path(sys.executable).parent)) or "zenfleet"
 STARTUP_TIMEOUT_S = 30.0
 WORLD_SILENCE_TIMEOUT_S = 5.0
 #: Realtime: the world's clock starts at the latest this long after the world came up.
@@ -83,8 +87,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog=PROG,
         description="Start router, world and one process per agent; watch them reach their goals.",
+        epilog=examples(
+            "zenfleet up                                    the default scenario, watched live",
+            "zenfleet up --scenario circle8 --lockstep      reproducible to the bit",
+            "zenfleet up --scenario my.toml --duration 30 --out out/try",
+            "zenfleet up --rerun serve --web-port 9190 --grpc-port 9976",
+        ),
     )
-    parser.add_argument("--scenario", default="default", metavar="NAME|FILE")
+    parser.add_argument(
+        "--scenario",
+        default="default",
+        metavar="NAME|FILE",
+        help="a built-in scenario (zenfleet scenarios lists them) or a TOML file "
+        "(default: default)",
+    )
     parser.add_argument(
         "--agents",
         type=positive(int),
@@ -102,7 +118,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, metavar="DIR", help="output folder (default out/up-<scenario>-<time>)"
     )
     parser.add_argument(
-        "--controller", default=None, help="controller of every agent (agent default)"
+        "--controller",
+        default=None,
+        choices=controller_names(),
+        metavar="NAME",
+        help=f"controller of every agent: {', '.join(controller_names())} "
+        f"(default {DEFAULT_CONTROLLER})",
     )
     parser.add_argument(
         "--rate",
@@ -140,6 +161,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="Rerun monitor: save OUT/fleet.rrd (default), serve a web viewer on 127.0.0.1, "
         "spawn the native viewer, or off",
     )
+    parser.add_argument(
+        "--web-port",
+        type=port_number,
+        metavar="PORT",
+        help=f"with --rerun serve: the web viewer's port (default {DEFAULT_WEB_PORT})",
+    )
+    parser.add_argument(
+        "--grpc-port",
+        type=port_number,
+        metavar="PORT",
+        help=f"with --rerun serve: the gRPC server's port (default {DEFAULT_GRPC_PORT})",
+    )
     return parser
 
 
@@ -154,7 +187,18 @@ class Plan:
     endpoint: str
 
 
+def _check_ports(args: argparse.Namespace) -> None:
+    given = [f"--{n}-port" for n in ("web", "grpc") if getattr(args, f"{n}_port") is not None]
+    if given and args.rerun != "serve":
+        verb = "needs" if len(given) == 1 else "need"
+        raise UsageError(f"{' and '.join(given)} {verb} --rerun serve (got --rerun {args.rerun})")
+    web = args.web_port or DEFAULT_WEB_PORT
+    if web == (args.grpc_port or DEFAULT_GRPC_PORT):
+        raise UsageError(f"--web-port and --grpc-port must differ (both {web})")
+
+
 def _plan(args: argparse.Namespace) -> Plan:
+    _check_ports(args)
     try:
         scenario = wire_checked(load_scenario(args.scenario))
     except ScenarioError as exc:
@@ -380,6 +424,7 @@ def _start_monitor(
     mode: str,
     bus: list[str],
     *,
+    ports: list[str],
     group: ChildGroup,
     watch: _Watch,
     stop: StopFlag,
@@ -391,7 +436,7 @@ def _start_monitor(
     """
     if mode == "off":
         return None
-    args = ["monitor", *bus, "--name", MONITOR_NAME]
+    args = ["monitor", *bus, "--name", MONITOR_NAME, *ports]
     recording = plan.out / "fleet.rrd"
     if mode == "save":
         args += ["--save", str(recording)]
@@ -400,10 +445,7 @@ def _start_monitor(
     monitor = group.start("monitor", args)
     _wait_live(watch, {keys.alive_monitor(MONITOR_NAME)}, group, stop, "the Rerun monitor")
     if mode == "save":
-        console.print(
-            f"{PROG}: recording the run to {recording} (open it with: {_RERUN} {recording})",
-            soft_wrap=True,  # a path to copy: never wrapped
-        )
+        console.print(f"{PROG}: recording the run to {recording}", soft_wrap=True)
         return recording
     for line in monitor.log_path.read_text(errors="replace").splitlines():
         if "web viewer at" in line or "native viewer" in line:
@@ -448,8 +490,21 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
             raise RuntimeFailure(str(exc)) from None
         watch = _Watch(session)
         stack.callback(watch.close)
+        ports = [
+            arg
+            for flag, value in (("--web-port", args.web_port), ("--grpc-port", args.grpc_port))
+            if value is not None
+            for arg in (flag, str(value))
+        ]
         recording = _start_monitor(
-            plan, args.rerun, bus, group=group, watch=watch, stop=stop, console=console
+            plan,
+            args.rerun,
+            bus,
+            ports=ports,
+            group=group,
+            watch=watch,
+            stop=stop,
+            console=console,
         )
         world_args = ["world", "--scenario", plan.scenario_ref, *bus]
         if args.rate:
@@ -500,10 +555,8 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
         f"{PROG}: {outcome} ({_verdict(summary)}); summary in {plan.out / 'summary.json'}"
     )
     if recording is not None:
-        console.print(
-            f"{PROG}: recording in {recording}; replay it with: {_RERUN} {recording}",
-            soft_wrap=True,
-        )
+        for line in replay_hints(recording):
+            console.print(f"{PROG}: {line}", soft_wrap=True)  # commands to copy: never wrapped
     if failure is not None:
         raise RuntimeFailure(failure)
     # docs/design.md §6: up ends when every goal is reached or at --duration, prints a summary and
@@ -513,6 +566,15 @@ def _run(plan: Plan, args: argparse.Namespace, console: Console) -> int:
     if not ended or (args.require_success and not summary["success"]):
         return EXIT_FAILURE
     return EXIT_OK
+
+
+def replay_hints(recording: Path) -> list[str]:
+    """How to look at ``recording``: in a browser (works without a display), and natively."""
+    return [
+        f"recording in {recording}",
+        f"view it in a browser (no display needed): {_ZENFLEET} monitor --view {recording}",
+        f"or with a display: {_RERUN} {recording}",
+    ]
 
 
 def _not_arrived(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -3,11 +3,13 @@ kind of batched array from :mod:`zenfleet_operator.monitor_model`.
 
 Entities (the fleet is a few batched entities, one instance per agent, whatever its size):
 
-* ``map`` — a static y-flip so the 2D view shows y up; under it ``map/arena``,
-  ``map/obstacles/discs`` and ``map/obstacles/outlines`` (static), and per world tick
-  ``map/agents`` (points coloured by status, labelled), ``map/headings`` (arrows),
-  ``map/movers``, ``map/trail`` (one segment per agent every few ticks, shown over a time range),
-  ``map/rays`` (optional), ``map/goals`` (when they change);
+* ``map`` — a static y-flip so the 2D view shows y up; under it ``map/arena``, ``map/grid``,
+  ``map/scale``, ``map/obstacles/discs`` and ``map/obstacles/outlines`` (static), and per world
+  tick ``map/agents`` (points in each agent's colour, labelled while the fleet is small),
+  ``map/status`` (rings in the colour of each agent's status, unless driving),
+  ``map/headings`` (arrows), ``map/movers``, ``map/trail`` (one segment per agent every few
+  ticks, shown over a time range), ``map/rays`` (optional), ``map/goals`` (crosses, when they
+  change);
 * ``series/<quantity>`` — one scalar per agent per tick (A², B², Δφ_OA, Δφ_DTG, φ_ref, v_ref,
   wheel references, measured speed), each line named by agent id;
 * ``events/<agent id>`` and ``events/monitor`` — text logs.
@@ -29,7 +31,6 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
-from urllib.parse import quote
 
 import numpy as np
 import rerun as rr
@@ -38,6 +39,7 @@ import rerun.blueprint as rrb
 from zenfleet_operator.monitor_model import (
     QUANTITIES,
     SPEED,
+    Colors,
     FleetIndex,
     Floats,
     MapFrame,
@@ -45,6 +47,17 @@ from zenfleet_operator.monitor_model import (
     SeriesRows,
     StaticScene,
     agent_colors,
+    goal_crosses,
+    grid,
+    labels_shown,
+)
+from zenfleet_operator.viewer import (
+    DEFAULT_GRPC_PORT,
+    DEFAULT_SPAWN_PORT,
+    DEFAULT_WEB_PORT,
+    client_host,
+    grpc_url,
+    web_viewer_url,
 )
 
 APPLICATION_ID: Final = "zenfleet"
@@ -52,8 +65,9 @@ TRAIL_SECONDS: Final = 20.0
 SERIES_NAMES: Final = {**QUANTITIES, SPEED: "speed (m/s)"}
 _OBSTACLE_COLOR: Final = (120, 120, 120, 255)
 _ARENA_COLOR: Final = (200, 200, 200, 255)
-_MOVER_COLOR: Final = (255, 120, 0, 255)
-_GOAL_COLOR: Final = (40, 200, 80, 200)
+_MOVER_COLOR: Final = (225, 225, 235, 255)  # light grey: apart from every agent's colour
+_GRID_COLOR: Final = (60, 62, 72, 255)
+_SCALE_COLOR: Final = (170, 170, 180, 255)
 _RAY_HIT: Final = (255, 80, 80, 200)
 _RAY_FREE: Final = (200, 200, 200, 60)
 VIEWER_GRACE_S: Final = 1.5
@@ -76,9 +90,9 @@ class SinkOptions:
     serve: bool = False
     spawn: bool = False
     bind: str = "127.0.0.1"
-    grpc_port: int = 9876
-    web_port: int = 9090
-    spawn_port: int = 9877
+    grpc_port: int = DEFAULT_GRPC_PORT
+    web_port: int = DEFAULT_WEB_PORT
+    spawn_port: int = DEFAULT_SPAWN_PORT
     recording_id: str | None = None
 
     @property
@@ -100,8 +114,12 @@ def blueprint() -> rrb.Blueprint:
             end=rrb.TimeRangeBoundary.cursor_relative(),
         ),
     ]
+    # No legend: it covers the data, and at 20 agents lists a few of them. A line has its
+    # agent's colour on the map too, and hovering it names the agent.
     plots = [
-        rrb.TimeSeriesView(origin=f"/series/{name}", name=title)
+        rrb.TimeSeriesView(
+            origin=f"/series/{name}", name=title, plot_legend=rrb.PlotLegend(visible=False)
+        )
         for name, title in SERIES_NAMES.items()
     ]
     return rrb.Blueprint(
@@ -110,7 +128,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.Spatial2DView(
                     origin="/",
                     contents="/map/**",
-                    name="map (y up)",
+                    name="map (y up, grid and scale in m)",
                     background=(25, 25, 30, 255),
                     overrides={
                         "/map/trail": [
@@ -125,6 +143,8 @@ def blueprint() -> rrb.Blueprint:
             rrb.Grid(*plots, grid_columns=3),
             column_shares=[3, 2],
         ),
+        # Simulated seconds, not tick numbers, on the plots' x axes and the time line.
+        rrb.TimePanel(timeline="sim_time", state="collapsed"),
         collapse_panels=True,
     )
 
@@ -171,8 +191,62 @@ def rerun_executable() -> Path:
     return Path(rerun_cli.__file__).parent / "rerun"
 
 
-def _client_host(bind: str) -> str:
-    return "127.0.0.1" if bind in ("0.0.0.0", "::", "") else bind
+@dataclass(frozen=True, slots=True)
+class ServedRecording:
+    """A recording file served to browsers by the rerun CLI (``rerun --serve-web FILE``)."""
+
+    process: subprocess.Popen[bytes]
+    url: str
+
+    def stop(self) -> None:
+        _terminate(self.process)
+
+
+def serve_recording(path: Path, *, bind: str, web_port: int, grpc_port: int) -> ServedRecording:
+    """Serve ``path`` with a web viewer on ``bind:web_port`` (its data on ``grpc_port``);
+    works without a display. Raises SinkError (file missing, port taken, server gone)."""
+    if not path.is_file():
+        raise SinkError(f"--view {path}: no such recording file")
+    for port in (web_port, grpc_port):
+        _free_port_check(bind, port)
+    host = client_host(bind)
+    process = subprocess.Popen(
+        _with_parent_death_signal(
+            [
+                str(rerun_executable()),
+                "--serve-web",
+                "--bind",
+                bind,
+                "--web-viewer-port",
+                str(web_port),
+                "--port",
+                str(grpc_port),
+                str(path),
+            ]
+        ),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=dict(os.environ, RERUN_APP_ONLY="true"),
+    )
+    try:
+        _wait_port(host, web_port, process, timeout_s=20.0)
+        _wait_port(host, grpc_port, process, timeout_s=20.0, what="the recording's gRPC server")
+    except SinkError:
+        _terminate(process)
+        raise
+    url = web_viewer_url(host, web_port, grpc_url(host, grpc_port, "relay"))
+    return ServedRecording(process, url)
+
+
+def _terminate(process: subprocess.Popen[bytes]) -> None:
+    if process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
 
 
 class Recorder:
@@ -206,11 +280,10 @@ class Recorder:
                 _free_port_check(options.bind, options.grpc_port)
                 _free_port_check(options.bind, options.web_port)
                 sinks.append(rr.GrpcServerSink(bind_ip=options.bind, port=options.grpc_port))
-                host = _client_host(options.bind)
-                self.grpc_url = f"rerun+http://{host}:{options.grpc_port}/proxy"
+                self.grpc_url = grpc_url(client_host(options.bind), options.grpc_port, "proxy")
             if options.spawn:
                 self._spawn_native_viewer()
-                sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{options.spawn_port}/proxy"))
+                sinks.append(rr.GrpcSink(grpc_url("127.0.0.1", options.spawn_port, "proxy")))
             if sinks:
                 self.rec.set_sinks(*sinks, default_blueprint=blueprint())
             else:
@@ -290,9 +363,9 @@ class Recorder:
             stderr=subprocess.DEVNULL,
             env=env,
         )
-        host = _client_host(opts.bind)
+        host = client_host(opts.bind)
         _wait_port(host, opts.web_port, self._web, timeout_s=20.0)
-        self.viewer_url = f"http://{host}:{opts.web_port}/?url={quote(self.grpc_url, safe='')}"
+        self.viewer_url = web_viewer_url(host, opts.web_port, self.grpc_url)
 
     # -- time ----------------------------------------------------------------------------------
 
@@ -309,6 +382,25 @@ class Recorder:
         rec.log(
             "map/arena",
             rr.LineStrips2D([scene.arena], colors=[_ARENA_COLOR], radii=0.02),
+            static=True,
+        )
+        lines = grid(scene.size_m)
+        rec.log(
+            "map/grid",
+            rr.LineStrips2D(
+                lines.lines.astype(np.float32), colors=[_GRID_COLOR], radii=0.008, draw_order=-10.0
+            ),
+            static=True,
+        )
+        rec.log(
+            "map/scale",
+            rr.Points2D(
+                lines.mark_positions,
+                radii=0.01,
+                colors=[_SCALE_COLOR],
+                labels=list(lines.mark_labels),
+                show_labels=True,
+            ),
             static=True,
         )
         rec.log(
@@ -348,7 +440,17 @@ class Recorder:
         colors = frame.colors[shown]
         rec.log(
             "map/agents",
-            rr.Points2D(positions, radii=frame.radii[shown], colors=colors, labels=labels),
+            rr.Points2D(
+                positions,
+                radii=frame.radii[shown],
+                colors=colors,
+                labels=labels,
+                show_labels=labels_shown(len(ids)),
+            ),
+        )
+        rec.log(
+            "map/status",
+            rr.LineStrips2D(list(frame.rings.strips), colors=frame.rings.colors, radii=0.025),
         )
         rec.log(
             "map/headings",
@@ -384,11 +486,20 @@ class Recorder:
             rr.LineStrips2D(rays.segments.astype(np.float32), colors=colors, radii=0.005),
         )
 
-    def log_goals(self, tick: int, t_s: float, ids: tuple[str, ...], goals: Floats) -> None:
+    def log_goals(
+        self, tick: int, t_s: float, ids: tuple[str, ...], goals: Floats, colors: Colors
+    ) -> None:
+        """Each goal as a cross in its agent's colour (two segments per goal)."""
         self._at(tick, t_s)
         self.rec.log(
             "map/goals",
-            rr.Points2D(goals, radii=0.06, colors=[_GOAL_COLOR], labels=[f"goal {a}" for a in ids]),
+            rr.LineStrips2D(
+                goal_crosses(goals).astype(np.float32),
+                colors=np.repeat(colors, 2, axis=0),
+                radii=0.025,
+                labels=[f"goal {a}" for a in ids for _ in range(2)],
+                show_labels=False,
+            ),
         )
 
     def log_series(self, rows: SeriesRows) -> None:
@@ -415,10 +526,5 @@ class Recorder:
             with contextlib.suppress(Exception):
                 self.rec.disconnect()
         finally:
-            if self._web is not None and self._web.poll() is None:
-                self._web.terminate()
-                try:
-                    self._web.wait(timeout=5.0)
-                except subprocess.TimeoutExpired:
-                    self._web.kill()
-                    self._web.wait()
+            if self._web is not None:
+                _terminate(self._web)

@@ -15,8 +15,14 @@ from pathlib import Path
 
 import zenoh
 
-from zenfleet_operator.monitor import Recorder, SinkError, SinkOptions
+from zenfleet_operator.monitor import Recorder, SinkError, SinkOptions, serve_recording
 from zenfleet_operator.monitor_service import MonitorOptions, MonitorStats, run_monitor
+from zenfleet_operator.viewer import (
+    DEFAULT_GRPC_PORT,
+    DEFAULT_SPAWN_PORT,
+    DEFAULT_WEB_PORT,
+    port_number,
+)
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import (
     BusConfigError,
@@ -31,21 +37,13 @@ from zenfleet_protocol.process import (
     RuntimeFailure,
     StopFlag,
     UsageError,
+    examples,
     positive,
     run_cli,
+    stop_on_signals,
 )
 
 PROG = "zenfleet monitor"
-
-
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
-    if not 1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port in 1..65535, got {text!r}")
-    return value
 
 
 def _recording_id(text: str) -> str:
@@ -76,7 +74,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog=PROG,
         description="Stream the fleet (world, agents, events) into Rerun. "
-        "Sinks can be combined; at least one is needed.",
+        "Sinks can be combined; at least one is needed. Or, with --view, show a recording.",
+        epilog=examples(
+            "zenfleet monitor --save run.rrd                 a recording file",
+            "zenfleet monitor --serve --web-port 9190 --grpc-port 9976",
+            "zenfleet monitor --view out/up-default-20260101-120000/fleet.rrd",
+        ),
     )
     parser.add_argument("--save", type=Path, metavar="FILE.rrd", help="write a recording file")
     parser.add_argument(
@@ -89,10 +92,32 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="ADDR",
         help="address --serve listens on (default 127.0.0.1: this machine only)",
     )
-    parser.add_argument("--grpc-port", type=_port, default=9876, metavar="PORT")
-    parser.add_argument("--web-port", type=_port, default=9090, metavar="PORT")
     parser.add_argument(
-        "--spawn-port", type=_port, default=9877, metavar="PORT", help="port of the native viewer"
+        "--grpc-port",
+        type=port_number,
+        default=DEFAULT_GRPC_PORT,
+        metavar="PORT",
+        help=f"with --serve or --view: the gRPC server's port (default {DEFAULT_GRPC_PORT})",
+    )
+    parser.add_argument(
+        "--web-port",
+        type=port_number,
+        default=DEFAULT_WEB_PORT,
+        metavar="PORT",
+        help=f"with --serve or --view: the web viewer's port (default {DEFAULT_WEB_PORT})",
+    )
+    parser.add_argument(
+        "--spawn-port",
+        type=port_number,
+        default=DEFAULT_SPAWN_PORT,
+        metavar="PORT",
+        help=f"port of the native viewer (default {DEFAULT_SPAWN_PORT})",
+    )
+    parser.add_argument(
+        "--view",
+        type=Path,
+        metavar="FILE.rrd",
+        help="serve a web viewer of a recording file (no display needed; no bus) until Ctrl-C",
     )
     parser.add_argument(
         "--recording-id",
@@ -123,10 +148,41 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _view(args: argparse.Namespace) -> int:
+    """``--view FILE.rrd``: serve the file to browsers until SIGINT/SIGTERM."""
+    if args.save is not None or args.serve or args.spawn:
+        raise UsageError("--view shows a recording: it takes no --save, --serve or --spawn")
+    if args.grpc_port == args.web_port:
+        raise UsageError("--grpc-port and --web-port must differ")
+    if not args.view.is_file():
+        raise UsageError(f"--view {args.view}: no such recording file")
+    try:
+        served = serve_recording(
+            args.view, bind=args.bind, web_port=args.web_port, grpc_port=args.grpc_port
+        )
+    except SinkError as exc:
+        raise RuntimeFailure(str(exc)) from None
+    try:
+        with stop_on_signals(StopFlag()) as stop:
+            print(f"{PROG}: web viewer of {args.view} at {served.url}", flush=True)
+            print(f"{PROG}: open it in a browser; Ctrl-C to stop", flush=True)
+            while not stop.wait(0.5):
+                if served.process.poll() is not None:
+                    raise RuntimeFailure(
+                        f"the web viewer server exited with code {served.process.returncode}"
+                    )
+            print(f"{PROG}: {stop.reason}; stopped", flush=True)
+    finally:
+        served.stop()
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     def body() -> int:
+        if args.view is not None:
+            return _view(args)
         logging.basicConfig(level=args.log_level, format=f"{PROG}: %(message)s")
         if args.save is not None and args.save.suffix != ".rrd":
             raise UsageError(f"--save {args.save}: the file name must end in .rrd")

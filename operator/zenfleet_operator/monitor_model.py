@@ -33,7 +33,7 @@ from zenfleet_protocol.messages import (
 Floats = npt.NDArray[np.float64]
 Colors = npt.NDArray[np.uint8]
 
-#: Agent colour by status (RGBA).
+#: The colour of the ring drawn around an agent by status (RGBA); a driving agent has none.
 STATUS_COLORS: Final[Mapping[str, tuple[int, int, int, int]]] = {
     "idle": (160, 160, 160, 255),
     "driving": (40, 120, 255, 255),
@@ -43,6 +43,13 @@ STATUS_COLORS: Final[Mapping[str, tuple[int, int, int, int]]] = {
     "no-world": (170, 80, 220, 255),
 }
 UNKNOWN_STATUS_COLOR: Final = (255, 255, 255, 255)
+#: Statuses without a ring: the usual state of a moving fleet, so only the exceptions show.
+PLAIN_STATUSES: Final = frozenset({"driving"})
+#: How far outside the body a status ring is drawn (m).
+RING_GAP_M: Final = 0.07
+#: Agents' ids are drawn on the map up to this fleet size; beyond it they overlap into noise
+#: (the viewer still shows an agent's id on hover).
+LABEL_LIMIT: Final = 12
 
 #: Controller internals plotted per agent: series name -> display name.
 QUANTITIES: Final[Mapping[str, str]] = {
@@ -60,28 +67,53 @@ SPEED: Final = "speed"  # measured from world/state poses, m/s
 DEFAULT_RADIUS_M: Final = 0.2
 CIRCLE_SEGMENTS: Final = 48
 
-# A categorical palette for per-agent series and trails (colour by index, repeating).
+# The first agents' colours: distinct, bright enough on the map's dark background and on the
+# plots' (none of them a grey, which is the obstacles' colour).
 _PALETTE: Final = np.array(
     [
-        (31, 119, 180),
-        (255, 127, 14),
-        (44, 160, 44),
-        (214, 39, 40),
-        (148, 103, 189),
-        (140, 86, 75),
-        (227, 119, 194),
-        (127, 127, 127),
-        (188, 189, 34),
-        (23, 190, 207),
+        (66, 165, 245),
+        (255, 152, 0),
+        (102, 187, 106),
+        (239, 83, 80),
+        (171, 71, 188),
+        (38, 198, 218),
+        (255, 238, 88),
+        (236, 64, 122),
+        (255, 112, 67),
+        (156, 204, 101),
     ],
     dtype=np.uint8,
 )
+_GOLDEN_TURN: Final = 0.618033988749895
+
+
+def _hsv_rgb(hue: float, saturation: float, value: float) -> tuple[int, int, int]:
+    sector = int(hue * 6.0) % 6
+    f = hue * 6.0 - math.floor(hue * 6.0)
+    p, q, t = (
+        value * (1 - saturation),
+        value * (1 - f * saturation),
+        value * (1 - (1 - f) * saturation),
+    )
+    rgb = [(value, t, p), (q, value, p), (p, value, t), (p, q, value), (t, p, value), (value, p, q)]
+    return tuple(round(255 * c) for c in rgb[sector])  # type: ignore[return-value]
 
 
 def agent_colors(count: int) -> Colors:
-    """``(count, 4)`` RGBA: a stable colour per agent index (for series lines and trails)."""
-    rgb = _PALETTE[np.arange(count) % len(_PALETTE)]
-    return np.hstack([rgb, np.full((count, 1), 255, dtype=np.uint8)])
+    """``(count, 4)`` RGBA: one stable colour per agent index, shared by its dot, heading,
+    trail, goal and plot lines. The first ten are a hand-picked palette; after them hues step
+    by the golden angle (no two neighbours in the index alike), in three brightness bands."""
+    rows = [tuple(int(c) for c in _PALETTE[i]) for i in range(min(count, len(_PALETTE)))]
+    for i in range(len(_PALETTE), count):
+        band = (i // 7) % 3
+        rows.append(_hsv_rgb((i * _GOLDEN_TURN) % 1.0, 0.65 + 0.1 * band, 1.0 - 0.12 * band))
+    rgba = np.array(rows, dtype=np.uint8).reshape(count, 3)
+    return np.hstack([rgba, np.full((count, 1), 255, dtype=np.uint8)])
+
+
+def labels_shown(count: int) -> bool:
+    """Whether ids are drawn on the map for a fleet of ``count`` agents."""
+    return count <= LABEL_LIMIT
 
 
 def status_colors(statuses: Sequence[str | None]) -> Colors:
@@ -90,6 +122,90 @@ def status_colors(statuses: Sequence[str | None]) -> Colors:
         STATUS_COLORS.get(s, UNKNOWN_STATUS_COLOR) if s else UNKNOWN_STATUS_COLOR for s in statuses
     ]
     return np.array(rows, dtype=np.uint8).reshape(len(rows), 4)
+
+
+def circle(center: tuple[float, float], radius_m: float, segments: int = 24) -> Floats:
+    """A closed polyline ``(segments + 1, 2)`` around ``center``."""
+    angles = np.linspace(0.0, 2.0 * math.pi, segments + 1)
+    return np.column_stack(
+        [center[0] + radius_m * np.cos(angles), center[1] + radius_m * np.sin(angles)]
+    )
+
+
+@dataclass(frozen=True)
+class Rings:
+    """Status rings: one closed polyline per agent whose status is not plain, and its colour."""
+
+    strips: tuple[Floats, ...]
+    colors: Colors
+
+
+def status_rings(positions: Floats, radii: Floats, statuses: Sequence[str | None]) -> Rings:
+    """A ring :data:`RING_GAP_M` outside each shown agent whose status is known and not in
+    :data:`PLAIN_STATUSES`, in :data:`STATUS_COLORS`."""
+    strips: list[Floats] = []
+    colors: list[tuple[int, int, int, int]] = []
+    for row, status in enumerate(statuses):
+        if status is None or status in PLAIN_STATUSES or math.isnan(positions[row, 0]):
+            continue
+        center = (float(positions[row, 0]), float(positions[row, 1]))
+        strips.append(circle(center, float(radii[row]) + RING_GAP_M))
+        colors.append(STATUS_COLORS.get(status, UNKNOWN_STATUS_COLOR))
+    return Rings(tuple(strips), np.array(colors, dtype=np.uint8).reshape(len(colors), 4))
+
+
+def goal_crosses(goals: Floats, half_m: float = 0.12) -> Floats:
+    """``(2G, 2, 2)``: two crossed segments (an ×) per goal, ``half_m`` from its centre."""
+    d = half_m / math.sqrt(2.0)
+    corners = np.array([[[-d, -d], [d, d]], [[-d, d], [d, -d]]])  # (2 segments, 2 ends, xy)
+    crosses: Floats = (goals[:, None, None, :] + corners[None]).reshape(2 * len(goals), 2, 2)
+    return crosses
+
+
+def grid_step_m(size_m: tuple[float, float]) -> float:
+    """The map grid's spacing: about ten to twenty cells along the longer side."""
+    longest = max(size_m)
+    for step in (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0):
+        if longest / step <= 20.0:
+            return step
+    return 10.0 ** math.ceil(math.log10(longest / 20.0))
+
+
+#: At most this many scale marks along a side: their labels stay apart.
+MAX_MARKS: Final = 8
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Grid lines ``(K, 2, 2)`` every ``step_m`` inside the arena and the scale's marks:
+    ``mark_positions`` ``(M, 2)`` just outside the arena's lower and left edges, labelled, on
+    every grid line or on every few, so that a side has at most :data:`MAX_MARKS`."""
+
+    step_m: float
+    lines: Floats
+    mark_positions: Floats
+    mark_labels: tuple[str, ...]
+
+
+def grid(size_m: tuple[float, float]) -> Grid:
+    """The grid and scale of an arena ``(w, h)`` m with its corner at the origin."""
+    w, h = size_m
+    step = grid_step_m(size_m)
+    xs = np.arange(step, w - 1e-9, step)
+    ys = np.arange(step, h - 1e-9, step)
+    lines = [((x, 0.0), (x, h)) for x in xs] + [((0.0, y), (w, y)) for y in ys]
+    every = math.ceil((max(w, h) / step + 1) / MAX_MARKS)
+    mark_xs = [float(x) for x in np.arange(0.0, w + 1e-9, step * every)]
+    mark_ys = [float(y) for y in np.arange(step * every, h + 1e-9, step * every)]
+    offset = 0.04 * max(w, h)
+    marks = [(x, -offset) for x in mark_xs] + [(-offset, y) for y in mark_ys]
+    labels = [f"{v:g} m" for v in (*mark_xs, *mark_ys)]
+    return Grid(
+        step_m=step,
+        lines=np.array(lines, dtype=np.float64).reshape(len(lines), 2, 2),
+        mark_positions=np.array(marks, dtype=np.float64).reshape(len(marks), 2),
+        mark_labels=tuple(labels),
+    )
 
 
 # -- the static scene ---------------------------------------------------------------------------
@@ -218,8 +334,9 @@ class MapFrame:
 
     ``positions`` ``(N, 2)`` m (NaN for an agent absent from this world state);
     ``headings`` ``(N, 2)`` arrow vectors (length 1.5 body radii along the heading);
-    ``radii`` ``(N,)`` m; ``colors`` ``(N, 4)`` by status; ``speeds`` ``(N,)`` m/s measured
-    from the previous world state (NaN when unknown).
+    ``radii`` ``(N,)`` m; ``colors`` ``(N, 4)`` each agent's own (:func:`agent_colors`);
+    ``rings`` the status rings; ``speeds`` ``(N,)`` m/s measured from the previous world
+    state (NaN when unknown).
     """
 
     tick: int
@@ -228,6 +345,7 @@ class MapFrame:
     headings: Floats
     radii: Floats
     colors: Colors
+    rings: Rings
     speeds: Floats
     movers: Floats  # (M, 3): x, y, radius
     contacts: int  # contact pairs reported in this state
@@ -333,6 +451,11 @@ class MapModel:
         goals = [self._goal[a] for a in ids]
         return ids, np.array(goals, dtype=np.float64).reshape(len(ids), 2)
 
+    def goal_colors(self, ids: Sequence[str]) -> Colors:
+        """Each goal in its agent's colour (``ids`` as :meth:`goals` returns them)."""
+        colors = agent_colors(len(self.index))
+        return colors[[self.index.row(a) for a in ids]].reshape(len(ids), 4)
+
     def frame(self, state: WorldState) -> MapFrame:
         """The map at ``state``; detects a world restart (tick going backwards)."""
         if self._prev is not None and state.tick < self._prev.tick:
@@ -367,7 +490,8 @@ class MapModel:
             positions=positions,
             headings=headings,
             radii=radii,
-            colors=status_colors(self.statuses()),
+            colors=agent_colors(n),
+            rings=status_rings(positions, radii, self.statuses()),
             speeds=speeds,
             movers=np.array(state.movers, dtype=np.float64).reshape(len(state.movers), 3),
             contacts=len(state.contacts),

@@ -321,7 +321,8 @@ class _Follower:
             recorder.log_rays(state.tick, state.t, model.rays(self.sensors))
         if model.goals_version != self.goals_logged:
             self.goals_logged = model.goals_version
-            recorder.log_goals(state.tick, state.t, *model.goals())
+            ids, goals = model.goals()
+            recorder.log_goals(state.tick, state.t, ids, goals, model.goal_colors(ids))
         self.last_tick, self.last_t = state.tick, state.t
         self.logged_tick = state.tick
         self.stats.logged["world_state"] += 1

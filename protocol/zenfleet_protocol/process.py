@@ -19,7 +19,7 @@ import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
 from types import FrameType
-from typing import NoReturn, TextIO
+from typing import Any, NoReturn, TextIO
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -34,8 +34,35 @@ class RuntimeFailure(Exception):
     """The program could not do its job (router unreachable, world gone …): exit code 1."""
 
 
+EXAMPLES_HEADING = "examples:"
+
+
+def examples(*lines: str) -> str:
+    """An ``examples:`` paragraph for a parser's epilog, one command (and comment) a line;
+    :class:`HelpFormatter` prints it as written."""
+    return "\n".join([EXAMPLES_HEADING, *(f"  {line}" for line in lines)])
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, except that an ``examples:`` paragraph keeps its lines."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        filled = []
+        for paragraph in text.split("\n\n"):
+            if paragraph.startswith(EXAMPLES_HEADING):
+                filled.append("\n".join(indent + line for line in paragraph.splitlines()))
+            else:
+                filled.append(super()._fill_text(paragraph, width, indent))
+        return "\n\n".join(filled)
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are one line (no usage dump) and exit with 2."""
+    """An ``ArgumentParser`` whose errors are one line (no usage dump) and exit with 2, and
+    whose epilog may hold :func:`examples`."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
@@ -98,11 +125,16 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
         fail(prog, "interrupted")
         return EXIT_FAILURE
     except BrokenPipeError:
-        # Whoever read the output went away (`| head`): not this program's failure. Stdout
-        # goes to /dev/null so that the interpreter's last flush does not raise again.
-        with contextlib.suppress(OSError, ValueError):  # no file (captured): nothing to flush
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        reader_gone()
         return EXIT_OK
+
+
+def reader_gone() -> None:
+    """After a BrokenPipeError on stdout: whoever read the output went away (``| head``),
+    which is not this program's failure. Stdout goes to /dev/null so that the interpreter's
+    last flush does not raise again."""
+    with contextlib.suppress(OSError, ValueError):  # no file (captured): nothing to flush
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 class StopFlag:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import subprocess
@@ -62,10 +63,8 @@ def test_echo_shows_a_garbage_payload_as_one_line_and_goes_on(fleet: Fleet) -> N
         publisher = probe.session.declare_publisher(key)
         while echo.poll() is None:
             publisher.put(b"\xc1 not msgpack")
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 echo.wait(timeout=0.2)
-            except subprocess.TimeoutExpired:
-                pass
         out, err = echo.communicate(timeout=30)
     finally:
         if echo.poll() is None:
@@ -80,7 +79,9 @@ def test_echo_shows_a_garbage_payload_as_one_line_and_goes_on(fleet: Fleet) -> N
 
 def test_echo_says_how_many_arrived_when_the_time_runs_out(fleet: Fleet) -> None:
     fleet.start_router()
-    result = zenfleet("echo", "zenfleet/nothing/here", "--count", "1", "--duration", "1", *fleet.bus)
+    result = zenfleet(
+        "echo", "zenfleet/nothing/here", "--count", "1", "--duration", "1", *fleet.bus
+    )
     assert result.returncode == 1
     assert re.fullmatch(
         r"zenfleet echo: error: 0 of 1 messages on zenfleet/nothing/here in \d+\.\d s",

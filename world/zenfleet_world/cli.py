@@ -14,6 +14,7 @@ from zenfleet_protocol.process import (
     OneLineParser,
     StopFlag,
     UsageError,
+    examples,
     positive,
     run_cli,
     warn,
@@ -31,7 +32,14 @@ MAX_RATE_HZ = 1e4
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=PROG, description="Run the world simulator of a scenario.")
+    parser = OneLineParser(
+        prog=PROG,
+        description="Run the world simulator of a scenario.",
+        epilog=examples(
+            "zenfleet world --scenario default",
+            "zenfleet world --scenario circle8 --lockstep --ticks 400",
+        ),
+    )
     parser.add_argument(
         "--scenario", default="default", metavar="NAME|FILE", help="built-in name or TOML file"
     )

@@ -11,15 +11,24 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from zenfleet_operator.monitor_model import (
+    LABEL_LIMIT,
+    MAX_MARKS,
     QUANTITIES,
+    RING_GAP_M,
     STATUS_COLORS,
     FleetIndex,
     MapModel,
     SeriesAssembler,
+    agent_colors,
     event_line,
+    goal_crosses,
+    grid,
+    grid_step_m,
+    labels_shown,
     quantities_of,
     ray_segments,
     static_scene,
+    status_rings,
 )
 from zenfleet_protocol.messages import (
     STATUSES,
@@ -178,8 +187,53 @@ def test_frame_positions_headings_colours_and_measured_speed() -> None:
     np.testing.assert_allclose(frame.positions, [[1.02, 1.0], [2.0, 2.0]])
     np.testing.assert_allclose(frame.headings, [[0.3, 0.0], [0.0, 0.6]], atol=1e-12)
     np.testing.assert_allclose(frame.speeds, [0.4, 0.0], atol=1e-9)  # 0.02 m in 0.05 s
-    assert tuple(frame.colors[0]) == STATUS_COLORS["arrived"]
-    assert tuple(frame.colors[1]) == (255, 255, 255, 255)  # no state from a2 yet
+    # Each agent in its own colour; the status is the ring's: a1 arrived, a2 not heard yet.
+    np.testing.assert_array_equal(frame.colors, agent_colors(2))
+    assert len(frame.rings.strips) == 1 and tuple(frame.rings.colors[0]) == STATUS_COLORS["arrived"]
+    ring = frame.rings.strips[0]
+    np.testing.assert_allclose(np.hypot(*(ring - [1.02, 1.0]).T), 0.2 + RING_GAP_M)
+
+
+def test_a_driving_or_absent_agent_has_no_ring() -> None:
+    rings = status_rings(
+        np.array([[1.0, 1.0], [2.0, 2.0], [np.nan, np.nan], [3.0, 3.0]]),
+        np.full(4, 0.2),
+        ["driving", "blocked", "stopped", None],
+    )
+    assert len(rings.strips) == 1 and tuple(rings.colors[0]) == STATUS_COLORS["blocked"]
+
+
+def test_agent_colours_are_distinct_up_to_a_hundred_and_stable() -> None:
+    colors = agent_colors(100)
+    assert colors.shape == (100, 4) and (colors[:, 3] == 255).all()
+    assert len({tuple(c) for c in colors}) == 100
+    np.testing.assert_array_equal(agent_colors(3), colors[:3])  # a row keeps its colour
+    # none is a grey (the obstacles' colour): the channels of each colour differ
+    assert (colors[:, :3].max(axis=1).astype(int) - colors[:, :3].min(axis=1) >= 60).all()
+
+
+def test_labels_only_for_a_small_fleet() -> None:
+    assert labels_shown(3) and labels_shown(LABEL_LIMIT)
+    assert not labels_shown(LABEL_LIMIT + 1) and not labels_shown(100)
+
+
+def test_grid_spacing_lines_and_scale_marks() -> None:
+    assert grid_step_m((10.0, 6.0)) == 0.5 and grid_step_m((12.0, 8.0)) == 1.0
+    assert grid_step_m((30.0, 30.0)) == 2.0 and grid_step_m((1000.0, 10.0)) == 50.0
+    g = grid((4.0, 2.0))
+    assert g.step_m == 0.5
+    assert len(g.lines) == 7 + 3  # x = 0.5 … 3.5 and y = 0.5 … 1.5, inside the border
+    # nine grid positions along x: a mark on every second one, so that labels stay apart
+    assert g.mark_labels == ("0 m", "1 m", "2 m", "3 m", "4 m", "1 m", "2 m")
+    assert (g.mark_positions[:5, 1] < 0).all() and (g.mark_positions[5:, 0] < 0).all()
+    assert len(grid((16.0, 12.0)).mark_labels) <= 2 * MAX_MARKS
+
+
+def test_goal_crosses_are_two_segments_through_each_goal() -> None:
+    crosses = goal_crosses(np.array([[1.0, 2.0], [5.0, 5.0]]), half_m=0.1)
+    assert crosses.shape == (4, 2, 2)
+    np.testing.assert_allclose(crosses.mean(axis=1), [[1, 2], [1, 2], [5, 5], [5, 5]])
+    np.testing.assert_allclose(np.linalg.norm(crosses[:, 1] - crosses[:, 0], axis=1), 0.2)
 
 
 def test_an_agent_missing_from_the_world_state_is_nan() -> None:

@@ -81,16 +81,23 @@ def test_a_recording_has_the_static_scene_and_one_row_per_tick(tmp_path: Path) -
             rows = series.pop_ready(0.0)
             assert rows is not None
             recorder.log_series(rows)
-        recorder.log_goals(9, 0.45, *model.goals())
+        ids, goals = model.goals()
+        recorder.log_goals(9, 0.45, ids, goals, model.goal_colors(ids))
         recorder.log_event(3, 0.15, "a1", "a1: idle → driving", "INFO")
     finally:
         recorder.close()
     rec = read_rrd(path)
     assert rec.application_id == "zenfleet" and rec.recording_id == "shared-id"
-    for entity in ("/map", "/map/arena", "/map/obstacles/discs", "/map/obstacles/outlines"):
+    static = ("/map/arena", "/map/grid", "/map/scale", "/map/obstacles/discs")
+    for entity in ("/map", *static, "/map/obstacles/outlines"):
         assert rec.is_static(entity), entity
+    assert "10 m" in rec.flat("/map/scale", "Points2D:labels")
     assert rec.ticks("/map/agents") == list(range(10))
     assert set(rec.flat("/map/agents", "Points2D:labels")) == {"a1", "a2"}
+    # the agents' dots and their plot lines share each agent's colour
+    dots = rec.column("/map/agents", "Points2D:colors", static=False)[-1]
+    assert dots == rec.flat("/series/A2", "SeriesLines:colors")
+    assert rec.ticks("/map/goals") == [9]
     for name in (*QUANTITIES, "speed"):
         assert rec.ticks(f"/series/{name}") == list(range(10)), name
         assert rec.flat(f"/series/{name}", "SeriesLines:names") == ["a1", "a2"]
