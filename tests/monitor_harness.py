@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import zenoh
 
@@ -15,10 +17,25 @@ from zenfleet_protocol import keys
 from zenfleet_protocol.messages import WorldState
 
 READY = "following the fleet"
+PLAYER = Path(__file__).resolve().parent / "fleet_player.py"
 
 
 def start_monitor(fleet: Fleet, name: str, *args: str) -> Child:
     return fleet.group.start(name, ["monitor", *fleet.bus, *args])
+
+
+def start_player(fleet: Fleet, scenario: Path, *args: str) -> Child:
+    """``tests/fleet_player.py`` on the fleet's bus, stopped with the fleet's other children."""
+    log_path = fleet.group.log_dir / "player.log"
+    fleet.group.log_dir.mkdir(parents=True, exist_ok=True)
+    argv = [sys.executable, str(PLAYER), "--scenario", str(scenario), *args, *fleet.bus]
+    with log_path.open("ab") as log:
+        process = subprocess.Popen(
+            argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT
+        )
+    child = Child("player", argv, log_path, process)
+    fleet.group.children.append(child)
+    return child
 
 
 def wait_line(child: Child, needle: str, *, timeout_s: float = 60.0) -> str:

@@ -5,7 +5,8 @@ Entities (the fleet is a few batched entities, one instance per agent, whatever 
 
 * ``map`` — a static y-flip so the 2D view shows y up; under it ``map/arena``, ``map/grid``,
   ``map/scale``, ``map/obstacles/discs`` and ``map/obstacles/outlines`` (static), and per world
-  tick ``map/agents`` (points in each agent's colour, labelled while the fleet is small),
+  tick ``map/agents`` (points in each agent's colour, its id for hovering), ``map/labels``
+  (ids beside the agents, in white, while the fleet is small),
   ``map/status`` (rings in the colour of each agent's status, unless driving),
   ``map/headings`` (arrows), ``map/movers``, ``map/trail`` (one segment per agent every few
   ticks, shown over a time range), ``map/rays`` (optional), ``map/goals`` (crosses, when they
@@ -66,6 +67,8 @@ SERIES_NAMES: Final = {**QUANTITIES, SPEED: "speed (m/s)"}
 _OBSTACLE_COLOR: Final = (120, 120, 120, 255)
 _ARENA_COLOR: Final = (200, 200, 200, 255)
 _MOVER_COLOR: Final = (225, 225, 235, 255)  # light grey: apart from every agent's colour
+_LABEL_COLOR: Final = (255, 255, 255, 255)
+_LABEL_LIFT_M: Final = 0.22  # a label's anchor above the body's rim
 _GRID_COLOR: Final = (60, 62, 72, 255)
 _SCALE_COLOR: Final = (170, 170, 180, 255)
 _RAY_HIT: Final = (255, 80, 80, 200)
@@ -440,12 +443,23 @@ class Recorder:
         colors = frame.colors[shown]
         rec.log(
             "map/agents",
+            # The ids are here for hovering; the viewer would draw them in the dot's colour
+            # on grey, hard to read, so map/labels draws them in white beside the dot.
             rr.Points2D(
-                positions,
-                radii=frame.radii[shown],
-                colors=colors,
-                labels=labels,
-                show_labels=labels_shown(len(ids)),
+                positions, radii=frame.radii[shown], colors=colors, labels=labels, show_labels=False
+            ),
+        )
+        few = labels_shown(len(ids))
+        rec.log(
+            "map/labels",
+            rr.Points2D(
+                (positions + frame.radii[shown, None] * [0.0, 1.0] + [0.0, _LABEL_LIFT_M])[
+                    : len(positions) if few else 0
+                ],
+                radii=0.001,
+                colors=[_LABEL_COLOR],
+                labels=labels if few else [],
+                show_labels=True,
             ),
         )
         rec.log(
