@@ -34,7 +34,7 @@ from rich.table import Table
 
 from zenfleet.children import ChildGroup, wait_for_port
 from zenfleet.progress import FleetProgress
-from zenfleet_agent.controllers import DEFAULT_CONTROLLER, controller_names
+from zenfleet_agent.controllers.registry import DEFAULT_CONTROLLER, controller_names
 from zenfleet_operator.viewer import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT, port_number
 from zenfleet_protocol import keys, limits
 from zenfleet_protocol.bus import DEFAULT_ENDPOINT, BusError, BusOptions, open_session

@@ -171,15 +171,17 @@ def grid_step_m(size_m: tuple[float, float]) -> float:
     return 10.0 ** math.ceil(math.log10(longest / 20.0))
 
 
-#: At most this many scale marks along a side: their labels stay apart.
+#: At most this many scale steps along a side (so their labels stay apart), marks on every
+#: grid line or on every 2nd, 4th, 5th, 10th … (a round number of metres).
 MAX_MARKS: Final = 8
+_MARK_EVERY: Final = (1, 2, 4, 5, 10, 20, 40, 50, 100)
 
 
 @dataclass(frozen=True)
 class Grid:
     """Grid lines ``(K, 2, 2)`` every ``step_m`` inside the arena and the scale's marks:
     ``mark_positions`` ``(M, 2)`` just outside the arena's lower and left edges, labelled, on
-    every grid line or on every few, so that a side has at most :data:`MAX_MARKS`."""
+    every grid line or on every few, so that a side has at most :data:`MAX_MARKS` steps."""
 
     step_m: float
     lines: Floats
@@ -194,7 +196,7 @@ def grid(size_m: tuple[float, float]) -> Grid:
     xs = np.arange(step, w - 1e-9, step)
     ys = np.arange(step, h - 1e-9, step)
     lines = [((x, 0.0), (x, h)) for x in xs] + [((0.0, y), (w, y)) for y in ys]
-    every = math.ceil((max(w, h) / step + 1) / MAX_MARKS)
+    every = next(k for k in _MARK_EVERY if max(w, h) / (step * k) <= MAX_MARKS)
     mark_xs = [float(x) for x in np.arange(0.0, w + 1e-9, step * every)]
     mark_ys = [float(y) for y in np.arange(step * every, h + 1e-9, step * every)]
     offset = 0.04 * max(w, h)

@@ -223,9 +223,14 @@ def test_grid_spacing_lines_and_scale_marks() -> None:
     g = grid((4.0, 2.0))
     assert g.step_m == 0.5
     assert len(g.lines) == 7 + 3  # x = 0.5 … 3.5 and y = 0.5 … 1.5, inside the border
-    # nine grid positions along x: a mark on every second one, so that labels stay apart
-    assert g.mark_labels == ("0 m", "1 m", "2 m", "3 m", "4 m", "1 m", "2 m")
-    assert (g.mark_positions[:5, 1] < 0).all() and (g.mark_positions[5:, 0] < 0).all()
+    # eight steps along x: a mark on every grid line (0 m … 4 m), then y's 0.5 m … 2 m
+    assert g.mark_labels[:3] == ("0 m", "0.5 m", "1 m") and len(g.mark_labels) == 9 + 4
+    assert (g.mark_positions[:9, 1] < 0).all() and (g.mark_positions[9:, 0] < 0).all()
+    # twenty steps: a mark on every fourth, so that labels stay apart
+    assert grid((10.0, 6.0)).mark_labels == (
+        *("0 m", "2 m", "4 m", "6 m", "8 m", "10 m"),
+        *("2 m", "4 m", "6 m"),
+    )
     assert len(grid((16.0, 12.0)).mark_labels) <= 2 * MAX_MARKS
 
 

@@ -32,8 +32,8 @@ sensors = { noise = 0.0, dropout = 0.0 }
 """
 
 
-def test_tick_sequence_on_default_scenario() -> None:
-    engine = WorldEngine(load_scenario("default"))
+def test_tick_sequence_on_the_lanes_scenario() -> None:
+    engine = WorldEngine(load_scenario("lanes"))
     assert engine.agent_ids == ("a1", "a2", "a3")
     assert (engine.tick, engine.t_s) == (0, 0.0)
     readings = engine.sense()
@@ -70,7 +70,7 @@ def test_tick_sequence_on_default_scenario() -> None:
 
 
 def test_driving_into_the_wall_reports_contacts() -> None:
-    engine = WorldEngine(load_scenario("default"))
+    engine = WorldEngine(load_scenario("lanes"))
     full = dict.fromkeys(engine.agent_ids, (0.5, 0.5))
     contacts: list[tuple[str, str]] = []
     for _ in range(400):
