@@ -152,6 +152,10 @@ def _dispatch(args: list[str]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    if argv is None:
+        from zenfleet.completion import complete
+
+        complete({verb: text for verb, (_, text) in VERBS.items()})  # exits when asked
     args = list(sys.argv[1:] if argv is None else argv)
     try:
         code = _dispatch(args)

@@ -38,6 +38,13 @@ WAITING = "waiting"
 Point = tuple[float, float]
 
 
+def shown_status(status: str, tick: int) -> str:
+    """What the launcher shows of a status an agent took at ``tick``: ``no-world`` at tick 0
+    is its state before its first sensor packet (a lockstep start waits for every slot), so
+    :data:`WAITING`, not a failure; any other status as it is."""
+    return WAITING if status == "no-world" and tick == 0 else status
+
+
 @dataclass(slots=True)
 class AgentProgress:
     """One agent's progress. ``status`` is its newest (the live display); ``pose``, ``path_m``
@@ -81,7 +88,7 @@ class AgentProgress:
     def on_event(self, event: AgentEvent) -> None:
         data = event.data
         if event.kind == "status" and isinstance(data.get("to"), str):
-            self.status = data["to"]
+            self.status = shown_status(data["to"], event.tick)
             self._statuses.append((event.tick, self.status))
         elif event.kind == "goal_reached":
             goal = _point(data.get("goal"))

@@ -33,6 +33,7 @@ from zenfleet_protocol.process import (
     OneLineParser,
     StopFlag,
     UsageError,
+    examples,
     positive,
     run_cli,
     stop_on_signals,
@@ -92,6 +93,10 @@ def build_parser() -> argparse.ArgumentParser:
             "--zenoh-config may contain {id} (one file, one identity per agent)."
         ),
         allow_abbrev=False,  # an abbreviation must not swallow an agent option
+        epilog=examples(
+            "zenfleet spawn --count 5                       agents a1 … a5",
+            "zenfleet spawn --count 3 --prefix r --first 10 --controller apf   r10 … r12",
+        ),
     )
     parser.add_argument(
         "--count",

@@ -34,7 +34,7 @@ from typing import Any, Final
 
 import zenoh
 
-from zenfleet_operator.fleetview import AgentView, FleetView
+from zenfleet_operator.fleetview import AgentView, FleetView, natural_key
 from zenfleet_operator.targets import Target, parse_target
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusOptions, open_session
@@ -47,6 +47,7 @@ from zenfleet_protocol.messages import (
     LogChunk,
     LogRecord,
     ProtocolError,
+    WorldInfo,
 )
 
 #: What an addressed agent that sent no ack within the timeout is reported as.
@@ -349,7 +350,7 @@ class FleetClient:
                 self._fold_liveliness()
                 found |= self._live_tokens
             if (found and asked >= 2) or self._clock() >= deadline:
-                return tuple(sorted(found))
+                return tuple(sorted(found, key=natural_key))
             if not found:
                 self._alive.wait(min(0.1, max(0.0, deadline - self._clock())))
 
@@ -394,7 +395,7 @@ class FleetClient:
         payload = Command(verb, dict(args or {})).encode()
         live = set(self.alive_ids(timeout_s=timeout_s))
         if target.kind == "all":
-            expected: Sequence[str] = sorted(live)
+            expected: Sequence[str] = sorted(live, key=natural_key)
             selectors = [keys.agent_ctl("*", verb)]
         else:
             expected = target.select(live) if target.kind == "glob" else (target.text,)
@@ -410,7 +411,7 @@ class FleetClient:
                 raise NoAgentsError("no agents reachable (no agent liveliness token seen)")
             if target.kind == "id" and target.text not in live:
                 raise NoAgentsError(f"unknown agent {target.text!r}: not live ({_live_text(live)})")
-        return CommandResult(target, verb, tuple(acks[a] for a in sorted(acks)))
+        return CommandResult(target, verb, tuple(acks[a] for a in sorted(acks, key=natural_key)))
 
     def _query_acks(
         self,
@@ -475,6 +476,17 @@ class FleetClient:
             if ack is not None:
                 return ack
         raise ClientError(f"world {verb}: the world did not answer ({NO_REPLY})")
+
+    def world_info(self, *, timeout_s: float = DEFAULT_TIMEOUT_S) -> WorldInfo | None:
+        """The world's ``world/info`` (arena, obstacles, every slot's body), or None when no
+        world answers readably within ``timeout_s``."""
+        for reply in self.session.get(keys.WORLD_INFO, timeout=timeout_s):
+            if reply.ok is not None:
+                try:
+                    return WorldInfo.decode(reply.ok.payload.to_bytes())
+                except ProtocolError:
+                    self.rejected["world info"] += 1
+        return None
 
     # -- logs -------------------------------------------------------------------------------
 
@@ -547,7 +559,7 @@ class FleetClient:
         """Wait until each agent reports ``arrived`` (at ``goal`` when given) in a state heard
         after this call began, at most ``timeout_s`` or until ``stop()`` is true;
         ``on_progress`` sees the agents' views after every batch of updates."""
-        wanted = tuple(sorted(set(agent_ids)))
+        wanted = tuple(sorted(set(agent_ids), key=natural_key))
         start = self._clock()
         deadline = start + timeout_s
 
@@ -606,7 +618,7 @@ def page_from_chunks(agent_id: str, since: int, chunks: Sequence[LogChunk]) -> L
 
 
 def _live_text(live: Iterable[str]) -> str:
-    ids = sorted(live)
+    ids = sorted(live, key=natural_key)
     if not ids:
         return "no agent is live"
     shown = ", ".join(ids[:10]) + (", …" if len(ids) > 10 else "")

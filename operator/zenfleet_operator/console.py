@@ -10,6 +10,7 @@ every error — bad input, no reply, a lost router — is shown inline, never ra
 from __future__ import annotations
 
 import shlex
+from collections.abc import Callable
 from typing import ClassVar, Final
 
 from rich.text import Text
@@ -20,10 +21,25 @@ from textual.css.query import NoMatches
 from textual.suggester import Suggester
 from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
 
-from zenfleet_operator.client import Ack, ClientError, CommandResult, EventUpdate, FleetClient
+from zenfleet_operator.client import ClientError, EventUpdate, FleetClient
 from zenfleet_operator.completion import CONSOLE_VERBS, WORLD_VERBS, complete
-from zenfleet_operator.grammar import AGENT_VERBS, AgentRequest, GrammarError, parse_agent_command
-from zenfleet_operator.render import FLEET_COLUMNS, ack_line, event_line, fleet_row, log_line
+from zenfleet_operator.goals import goto_warnings
+from zenfleet_operator.grammar import (
+    AGENT_VERBS,
+    AgentRequest,
+    GrammarError,
+    parse_agent_command,
+    unknown_verb,
+)
+from zenfleet_operator.render import (
+    FLEET_COLUMNS,
+    ack_line,
+    event_line,
+    fleet_row,
+    log_line,
+    no_records_line,
+    result_text,
+)
 from zenfleet_protocol.messages import LogRecord
 from zenfleet_protocol.process import StopFlag
 
@@ -114,6 +130,7 @@ class OperatorConsole(App[None]):
         #: Every line shown in the events pane (the pane itself only renders).
         self.lines: list[str] = []
         self.last_error: str | None = None
+        self._command = ""  # the line whose outcome is shown next
         self._rows: dict[str, tuple[str, ...]] = {}
 
     def compose(self) -> ComposeResult:
@@ -172,12 +189,24 @@ class OperatorConsole(App[None]):
         self.lines.append(line)
         self.query_one("#events", RichLog).write(Text(line, style=style))
 
-    def show_error(self, message: str) -> None:
+    def show_error(self, message: str, *, command: str | None = None) -> None:
+        """An error once, in the events pane, after the command it belongs to (default: the
+        one being run now)."""
         self.last_error = message
-        self.query_one("#message", Static).update(Text(f"error: {message}", style="bold red"))
-        self.say(f"error: {message}", style="red")
+        self.show_info("")
+        line = self._command if command is None else command
+        self.say(f"> {line} → error: {message}" if line else f"error: {message}", style="red")
+
+    def finish(self, command: str, text: str, *, ok: bool) -> None:
+        """A command's outcome: one line in the events pane, its command then ``text``."""
+        if not ok:
+            self.show_error(text, command=command)
+            return
+        self.show_info("")
+        self.say(f"> {command} → {text}", style="green")
 
     def show_info(self, message: str) -> None:
+        """The line under the events: what is going on now (cleared when a command ends)."""
         self.query_one("#message", Static).update(Text(message))
 
     def complete(self, line: str) -> str:
@@ -194,14 +223,17 @@ class OperatorConsole(App[None]):
             self.execute(line)
 
     def execute(self, line: str) -> None:
-        """Run one command line; every failure ends up in :meth:`show_error`."""
+        """Run one command line: its outcome, or why it was refused, is one line in the
+        events pane (every failure goes through :meth:`show_error`)."""
+        self._command = line
         try:
             words = shlex.split(line)
         except ValueError as exc:
-            self.show_error(f"cannot split {line!r}: {exc}")
+            self.show_error(f"cannot split the line: {exc}")
+            return
+        if not words:
             return
         verb, rest = words[0], words[1:]
-        self.say(f"> {line}", style="bold")
         if verb in ("quit", "exit"):
             self.exit()
         elif verb == "help":
@@ -216,19 +248,20 @@ class OperatorConsole(App[None]):
             if len(rest) != 1 or rest[0] not in WORLD_VERBS:
                 self.show_error(f"usage: world {'|'.join(WORLD_VERBS)}")
                 return
-            self.run_worker(lambda: self._world(rest[0]), thread=True, group="commands")
+            self.run_worker(lambda: self._world(rest[0], line), thread=True, group="commands")
         elif verb in AGENT_VERBS:
             try:
                 request = parse_agent_command(verb, rest)
             except GrammarError as exc:
                 self.show_error(str(exc))
                 return
-            self.show_info(f"sending {verb} to {request.target} …")
-            self.run_worker(lambda: self._send(request), thread=True, group="commands")
+            self.show_info(f"{line}: sending {verb} to {request.target} …")
+            self.run_worker(lambda: self._send(request, line), thread=True, group="commands")
         else:
-            self.show_error(f"unknown verb {verb[:40]!r} (known: {', '.join(self.verbs)})")
+            self.show_error(unknown_verb(verb, self.verbs))
 
     def _help(self) -> None:
+        self.say(f"> {self._command}", style="bold")
         for spec in AGENT_VERBS.values():
             self.say(f"  {spec.usage}")
         for usage in CONSOLE_VERBS.values():
@@ -237,49 +270,41 @@ class OperatorConsole(App[None]):
 
     def _fleet(self) -> None:
         live = self.client.view.live_ids()
-        self.say(f"{len(live)} agents live: {', '.join(live) or 'none'}")
+        self.finish(self._command, f"{len(live)} agents live: {', '.join(live) or 'none'}", ok=True)
 
-    def _send(self, request: AgentRequest) -> None:
-        # Runs in a worker thread: only the client's queries here, the UI via call_from_thread.
+    def _in_worker(self, command: str, work: Callable[[], tuple[str, bool]]) -> None:
+        """Run ``work`` (a query; the UI only via call_from_thread) and show its outcome."""
         try:
+            text, ok = work()
+        except (ClientError, ValueError) as exc:
+            text, ok = str(exc), False
+        except Exception as exc:
+            text, ok = f"{command.split(maxsplit=1)[0]} failed: {exc}", False
+        self.call_from_thread(self.finish, command, text, ok=ok)
+
+    def _send(self, request: AgentRequest, command: str) -> None:
+        def work() -> tuple[str, bool]:
             result = self.client.command(
                 request.target,
                 request.command.verb,
                 request.command.args,
                 timeout_s=self.ack_timeout_s,
             )
-        except (ClientError, ValueError) as exc:
-            self.call_from_thread(self.show_error, str(exc))
-        except Exception as exc:
-            self.call_from_thread(self.show_error, f"{request.command.verb} failed: {exc}")
-        else:
-            self.call_from_thread(self._show_result, result)
+            warnings = goto_warnings(
+                result.verb, result.acked_ids(), request.command.args, self.client.world_info
+            )
+            return "; ".join([result_text(result), *(f"warning: {w}" for w in warnings)]), (
+                result.ok
+            )
 
-    def _world(self, verb: str) -> None:
-        try:
+        self._in_worker(command, work)
+
+    def _world(self, verb: str, command: str) -> None:
+        def work() -> tuple[str, bool]:
             ack = self.client.world(verb, timeout_s=self.ack_timeout_s)
-        except (ClientError, ValueError) as exc:
-            self.call_from_thread(self.show_error, str(exc))
-        except Exception as exc:
-            self.call_from_thread(self.show_error, f"world {verb} failed: {exc}")
-        else:
-            self.call_from_thread(self._show_world, ack)
+            return (ack_line(ack) if ack.ok else f"world {ack.verb}: {ack.error}"), ack.ok
 
-    def _show_world(self, ack: Ack) -> None:
-        self.say(ack_line(ack), style="green" if ack.ok else "red")
-        if ack.ok:
-            self.show_info(f"world {ack.verb}: ok")
-        else:
-            self.show_error(f"world {ack.verb}: {ack.error}")
-
-    def _show_result(self, result: CommandResult) -> None:
-        for ack in result.acks:
-            self.say(ack_line(ack), style="green" if ack.ok else "red")
-        if result.ok:
-            self.show_info(f"{result.verb}: {len(result.acks)} acknowledged")
-        else:
-            failed = [a.id for a in result.acks if not a.ok]
-            self.show_error(f"{result.verb}: not acknowledged by {', '.join(failed)}")
+        self._in_worker(command, work)
 
     def _logs(self, words: list[str]) -> None:
         if not 1 <= len(words) <= 2:
@@ -294,26 +319,33 @@ class OperatorConsole(App[None]):
         if since is not None and since < 0:
             self.show_error("SINCE must be >= 0")
             return
-        self.run_worker(lambda: self._fetch_logs(agent_id, since), thread=True, group="logs")
+        command = self._command
+        self.run_worker(
+            lambda: self._fetch_logs(agent_id, since, command), thread=True, group="logs"
+        )
 
-    def _fetch_logs(self, agent_id: str, since: int | None) -> None:
+    def _fetch_logs(self, agent_id: str, since: int | None, command: str) -> None:
+        oldest, end = None, since or 0
         try:
             records: list[LogRecord] = []
             for page in self.client.iter_log(agent_id, since=since or 0):
+                oldest, end = page.oldest, page.next
                 records.extend(page.records)
                 if since is None:
                     records = records[-LOG_LINES_SHOWN:]
         except (ClientError, ValueError) as exc:
-            self.call_from_thread(self.show_error, str(exc))
+            self.call_from_thread(self.finish, command, str(exc), ok=False)
             return
         except Exception as exc:
-            self.call_from_thread(self.show_error, f"logs failed: {exc}")
+            self.call_from_thread(self.finish, command, f"logs failed: {exc}", ok=False)
             return
         lines = [f"{agent_id} {log_line(r)}" for r in records[-LOG_LINES_SHOWN:]]
+        if not lines:
+            lines = [no_records_line(agent_id, since or 0, oldest, end)]
 
         def show() -> None:
+            self.say(f"> {command}", style="bold")
             for line in lines:
                 self.say(line)
-            self.show_info(f"{agent_id}: {len(lines)} log records shown")
 
         self.call_from_thread(show)

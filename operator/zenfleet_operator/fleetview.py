@@ -7,6 +7,7 @@ heard" never depends on the agents' clocks.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Final
 
@@ -71,6 +72,15 @@ class AgentView:
         }
 
 
+def natural_key(agent_id: str) -> tuple[tuple[int, int | str], ...]:
+    """Sort key putting ``j2`` before ``j10``: runs of digits compare as numbers."""
+    return tuple(
+        (0, int(part)) if part.isdigit() else (1, part)
+        for part in re.split(r"(\d+)", agent_id)
+        if part
+    )
+
+
 def distance_to_goal_m(state: AgentState) -> float | None:
     if state.goal is None:
         return None
@@ -100,13 +110,13 @@ class FleetView:
         self.agents[state.id] = AgentView(state.id, alive, state, now_s, seen)
 
     def live_ids(self) -> tuple[str, ...]:
-        return tuple(sorted(a.id for a in self.agents.values() if a.alive))
+        return tuple(sorted((a.id for a in self.agents.values() if a.alive), key=natural_key))
 
     def live(self) -> list[AgentView]:
         return [self.agents[a] for a in self.live_ids()]
 
     def all(self) -> list[AgentView]:
-        return [self.agents[a] for a in sorted(self.agents)]
+        return [self.agents[a] for a in sorted(self.agents, key=natural_key)]
 
 
 @dataclass(slots=True)

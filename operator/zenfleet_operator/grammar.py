@@ -16,9 +16,10 @@ agent would reject, before anything is sent.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Final
@@ -127,11 +128,19 @@ AGENT_VERBS: Final[MappingProxyType[str, VerbSpec]] = MappingProxyType(
 )
 
 
+def unknown_verb(verb: str, known: Iterable[str]) -> str:
+    """``unknown verb 'x'`` with the nearest known ones, if any, and the list."""
+    choices = list(known)
+    near = difflib.get_close_matches(verb, choices, n=2, cutoff=0.6)
+    hint = f"; did you mean {' or '.join(near)}?" if near else ""
+    return f"unknown verb {verb[:40]!r}{hint} (known: {', '.join(choices)})"
+
+
 def parse_agent_command(verb: str, words: Sequence[str]) -> AgentRequest:
     """Parse ``verb TARGET WORDS…`` into a validated request; raise GrammarError."""
     spec = AGENT_VERBS.get(verb)
     if spec is None:
-        raise GrammarError(f"unknown verb {verb[:40]!r} (known: {', '.join(AGENT_VERBS)})")
+        raise GrammarError(unknown_verb(verb, AGENT_VERBS))
     if not words:
         raise GrammarError(f"{verb}: missing TARGET (usage: {spec.usage})")
     try:
@@ -139,8 +148,12 @@ def parse_agent_command(verb: str, words: Sequence[str]) -> AgentRequest:
     except TargetError as exc:
         raise GrammarError(f"{verb}: {exc}") from None
     rest = words[1:]
-    if not spec.min_words <= len(rest) <= spec.max_words:
-        raise GrammarError(f"{verb}: expected {spec.usage}, got {len(rest)} argument words")
+    if len(rest) < spec.min_words:
+        needed = spec.usage.split()[2:][len(rest) : spec.min_words]
+        raise GrammarError(f"{verb}: missing {' '.join(needed)} (usage: {spec.usage})")
+    if len(rest) > spec.max_words:
+        extra = " ".join(rest[spec.max_words :])[:40]
+        raise GrammarError(f"{verb}: unexpected {extra!r} at the end (usage: {spec.usage})")
     args = spec.build(rest)
     command = Command(verb, args)
     try:

@@ -20,8 +20,9 @@ from zenfleet_operator.client import DEFAULT_TIMEOUT_S, ClientError, CommandResu
 from zenfleet_operator.collect import DEFAULT_CHUNK, collect
 from zenfleet_operator.completion import WORLD_VERBS
 from zenfleet_operator.fleetview import SILENT_AFTER_S, AgentView
+from zenfleet_operator.goals import goto_warnings
 from zenfleet_operator.grammar import AGENT_VERBS, GrammarError, parse_agent_command
-from zenfleet_operator.render import ack_line, fleet_table, log_line
+from zenfleet_operator.render import ack_line, fleet_table, log_line, no_records_line
 from zenfleet_operator.store import EXPORT_FORMATS, LogStore, StoreError
 from zenfleet_operator.targets import Target, TargetError, parse_target
 from zenfleet_protocol.bus import BusConfigError, BusError, BusOptions, add_bus_arguments
@@ -36,6 +37,7 @@ from zenfleet_protocol.process import (
     positive,
     run_cli,
     stop_on_signals,
+    warn,
 )
 
 PROG: Final = "zenfleet operator"
@@ -105,6 +107,12 @@ def build_parser() -> argparse.ArgumentParser:
     logs.add_argument("agent", metavar="ID")
     logs.add_argument("--since", type=_seq, default=0, metavar="SEQ", help="first seq (default 0)")
     logs.add_argument("--tail", action="store_true", help="keep printing new records (Ctrl-C)")
+    logs.add_argument(
+        "--kind",
+        action="append",
+        metavar="KIND",
+        help="only records of this kind (sensors, state, command, status, …); repeatable",
+    )
     coll = sub("collect", "pull new log records of every (or the named) agent into SQLite")
     coll.add_argument("targets", nargs="*", metavar="ID|GLOB", help="default: every live agent")
     coll.add_argument(
@@ -183,12 +191,18 @@ def _agent_verb(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -
     result = client.command(
         request.target, request.command.verb, request.command.args, timeout_s=args.ack_timeout
     )
+    warnings = goto_warnings(
+        result.verb, result.acked_ids(), request.command.args, client.world_info
+    )
+    extra: dict[str, Any] = {"warnings": warnings} if warnings else {}
     waiting = args.verb == "goto" and args.wait and bool(result.acked_ids())
     if not args.json:
         _report(result, args, {})  # the acks first, so they show while waiting
+        for warning in warnings:
+            warn(PROG, warning)
     if not waiting:
         if args.json:
-            _report(result, args, {})
+            _report(result, args, extra)
         return EXIT_OK if result.ok else EXIT_FAILURE
     goal = (request.command.args["x"], request.command.args["y"])
     progress = _WaitProgress()
@@ -203,7 +217,8 @@ def _agent_verb(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -
     finally:
         progress.close()
     if args.json:
-        _report(result, args, {"arrived": list(arrival.arrived), "pending": list(arrival.pending)})
+        arrivals = {"arrived": list(arrival.arrived), "pending": list(arrival.pending)}
+        _report(result, args, {**extra, **arrivals})
     else:
         for agent_id in arrival.pending:
             why = stop.reason if stop.is_set() else f"within {args.timeout:g} s"
@@ -255,16 +270,24 @@ def _world(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> in
 def _logs(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> int:
     agent_id = args.agent
     since = args.since
+    kinds = set(args.kind or ())
+    shown, oldest = 0, None
     while True:
         for page in client.iter_log(agent_id, since=since, timeout_s=max(args.ack_timeout, 5.0)):
             for record in page.records:
+                if kinds and record.kind not in kinds:
+                    continue
+                shown += 1
                 if args.json:
                     _print_json({"agent": agent_id, **record._to_wire()})
                 else:
                     print(log_line(record), flush=True)
-            since = page.next
+            since, oldest = page.next, page.oldest
             if stop.is_set():  # Ctrl-C while the log grows as fast as we page through it
                 return EXIT_OK
+        if not args.tail and not shown:
+            kind_names = sorted(kinds)
+            print(no_records_line(agent_id, args.since, oldest, since, kind_names), file=sys.stderr)
         if not args.tail or stop.wait(0.5):
             return EXIT_OK
 

@@ -12,7 +12,7 @@ from typing import Final
 
 from rich.table import Table
 
-from zenfleet_operator.client import Ack
+from zenfleet_operator.client import Ack, CommandResult
 from zenfleet_operator.fleetview import SILENT_AFTER_S, AgentView, distance_to_goal_m
 from zenfleet_protocol.messages import AgentEvent, LogRecord
 
@@ -83,17 +83,84 @@ def ack_line(ack: Ack) -> str:
     return f"{ack.id}: error: {ack.error}"
 
 
+def result_text(result: CommandResult) -> str:
+    """One line for the acks of a command: ``a1: ok`` for one agent, ``ok: 3 agents``, or
+    every failure and how many were ok."""
+    failed = [ack_line(a) for a in result.acks if not a.ok]
+    oks = len(result.acks) - len(failed)
+    if not failed:
+        return ack_line(result.acks[0]) if oks == 1 else f"ok: {oks} agents"
+    return "; ".join(failed) + (f"; {oks} ok" if oks else "")
+
+
 def _short(value: object) -> str:
-    text = json.dumps(value, separators=(",", ":"), default=str)
+    text = json.dumps(rounded(value), separators=(",", ":"), default=str)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+#: Significant digits of a float on screen (``t=317.95``, not ``317.95000000000005``).
+DIGITS: Final = 6
+#: A list of more numbers than this is shown by its first ones and its count.
+LIST_SHOWN: Final = 4
+
+
+def rounded(value: object, digits: int = DIGITS) -> object:
+    """``value`` with every float rounded to ``digits`` significant digits (for display)."""
+    if isinstance(value, float):
+        return float(f"{value:.{digits}g}")
+    if isinstance(value, dict):
+        return {k: rounded(v, digits) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [rounded(v, digits) for v in value]
+    return value
+
+
+def compact(value: object) -> str:
+    """A record's data for a human: ``key=value`` pairs, floats to 3 significant digits,
+    nested maps as ``key.sub=…``, long lists of numbers as their first few and a count."""
+    if isinstance(value, dict):
+        return " ".join(_pairs("", value))
+    return _value(value)
+
+
+def _pairs(prefix: str, data: dict[str, object]) -> list[str]:
+    out: list[str] = []
+    for key, value in data.items():
+        if isinstance(value, dict) and value:
+            out += _pairs(f"{prefix}{key}.", value)
+        else:
+            out.append(f"{prefix}{key}={_value(value)}")
+    return out
+
+
+def _value(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    if isinstance(value, list | tuple):
+        if len(value) > LIST_SHOWN and all(isinstance(v, int | float) for v in value):
+            head = ",".join(_value(v) for v in value[:LIST_SHOWN])
+            return f"[{head},… {len(value)} values]"
+        return "[" + ",".join(_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + compact(value) + "}"
+    return json.dumps(value, default=str) if isinstance(value, str) and " " in value else str(value)
+
+
 def log_line(record: LogRecord) -> str:
-    """``SEQ tick=N t=S KIND {data}`` for one log record."""
-    return (
-        f"{record.seq} tick={record.tick} t={record.t:.3f} {record.kind} "
-        f"{json.dumps(record.data, separators=(',', ':'), default=str)}"
+    """``SEQ tick=N t=S KIND key=value …`` for one log record (--json keeps every digit)."""
+    data = compact(record.data)
+    return f"{record.seq} tick={record.tick} t={record.t:.3f} {record.kind}" + (
+        f" {data}" if data else ""
     )
+
+
+def no_records_line(
+    agent_id: str, since: int, oldest: int | None, end: int, kinds: Sequence[str] = ()
+) -> str:
+    """Why ``logs`` printed nothing: what the log holds (``oldest`` … ``end`` - 1)."""
+    what = f"no {'/'.join(kinds)} records" if kinds else "no records"
+    held = "its log is empty" if oldest is None else f"its log holds seq {oldest} … {end - 1}"
+    return f"{agent_id}: {what} from seq {since} ({held})"
 
 
 def event_line(agent_id: str, event: AgentEvent) -> str:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from fnmatch import fnmatchcase
 from typing import Final, Literal
 
+from zenfleet_operator.fleetview import natural_key
 from zenfleet_protocol.keys import InvalidIdError, validate_agent_id
 
 ALL: Final = "all"
@@ -43,7 +44,7 @@ class Target:
 
     def select(self, agent_ids: Iterable[str]) -> tuple[str, ...]:
         """The matching ids among ``agent_ids``, sorted."""
-        return tuple(sorted(a for a in set(agent_ids) if self.matches(a)))
+        return tuple(sorted((a for a in set(agent_ids) if self.matches(a)), key=natural_key))
 
     def __str__(self) -> str:
         return self.text

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import difflib
 import math
 import os
+import re
 import select
 import signal
 import sys
@@ -65,7 +67,20 @@ class OneLineParser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {did_you_mean(message)} (see --help)\n")
+
+
+_INVALID_CHOICE = re.compile(r"invalid choice: '(?P<typed>[^']*)' \(choose from (?P<choices>.*)\)")
+
+
+def did_you_mean(message: str) -> str:
+    """argparse's ``invalid choice`` message with the nearest choices named, if any."""
+    found = _INVALID_CHOICE.search(message)
+    if found is None:
+        return message
+    choices = [c.strip().strip("'") for c in found["choices"].split(",")]
+    near = difflib.get_close_matches(found["typed"], choices, n=2, cutoff=0.6)
+    return f"{message}; did you mean {' or '.join(near)}?" if near else message
 
 
 #: The largest value :func:`positive` takes by default: every such flag is a count, a rate or a

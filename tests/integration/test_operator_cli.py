@@ -73,7 +73,8 @@ def test_fleet_lists_live_agents_and_bad_input_exits_with_one_line(fleet: Fleet)
     junk.write_bytes(b"not a database" * 100)
     cases = [
         (("goto", "a1", "1", "abc"), 2, "bad number 'abc' for Y"),
-        (("goto", "a1", "1"), 2, "expected goto TARGET X Y"),
+        (("goto", "a1", "1"), 2, "goto: missing Y (usage: goto TARGET X Y [TOLERANCE])"),
+        (("goto", "a1"), 2, "goto: missing X Y (usage: goto TARGET X Y [TOLERANCE])"),
         (("enable", "a1", "wings"), 2, "layer"),
         (("goto", "zz", "1", "2"), 1, "unknown agent 'zz'"),
         (("stop", "b*"), 1, "no live agent matches b*"),
@@ -81,6 +82,7 @@ def test_fleet_lists_live_agents_and_bad_input_exits_with_one_line(fleet: Fleet)
         (("logs", "a1", "--since", "-3"), 2, "--since"),
         (("fleet", "--ack-timeout", "0"), 2, "positive"),
         (("teleport",), 2, "invalid choice"),
+        (("gotoo", "a1", "1", "2"), 2, "did you mean goto?"),
         (("collect", "--out", str(junk)), 2, "not a usable SQLite store"),
         (("collect", "--out", str(fleet.tmp / "no" / "x.db")), 2, "no such folder"),
         (("collect", "a/b"), 2, "invalid target"),

@@ -80,7 +80,7 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                 await _type(pilot, "goto a1 2.5 2")
                 await _until(
                     pilot,
-                    lambda: any(line.startswith("a1: ok") for line in app.lines),
+                    lambda: any(line.startswith("> goto a1 2.5 2 → a1: ok") for line in app.lines),
                     "the goto ack",
                     30,
                 )
@@ -94,11 +94,13 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                     pilot, lambda: "2.50 2.00" in table.get_row("a1")[3], "the goal cell", 10
                 )
 
-                message = app.query_one("#message", Static)
                 await _type(pilot, "goto a1 x 2")
                 await _until(pilot, lambda: app.last_error is not None, "the error line", 10)
                 assert app.last_error == "bad number 'x' for X"
-                assert "bad number 'x' for X" in str(message.render())
+                # A refused command is one line in the events pane, nothing twice.
+                assert app.lines[-1] == "> goto a1 x 2 → error: bad number 'x' for X"
+                assert sum("bad number" in line for line in app.lines) == 1
+                assert str(app.query_one("#message", Static).render()) == ""
 
                 await _type(pilot, "teleport a1")
                 await _until(
@@ -117,7 +119,7 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                 await _type(pilot, "world pause")
                 await _until(
                     pilot,
-                    lambda: any(line.startswith("world: ok") for line in app.lines),
+                    lambda: any(line.startswith("> world pause → world: ok") for line in app.lines),
                     "the world's ack",
                     30,
                 )

@@ -28,6 +28,7 @@ from zenfleet_protocol.process import (
     EXIT_OK,
     OneLineParser,
     UsageError,
+    examples,
     positive,
     run_cli,
     warn,
@@ -56,7 +57,12 @@ def build_parser() -> OneLineParser:
         prog=PROG,
         description="Run bench suites in-process and measure.",
         epilog="The Zenoh bus flags set the bus of --distributed's processes (with --connect, "
-        "that router instead of one of their own); the in-process bench opens no session.",
+        "that router instead of one of their own); the in-process bench opens no session.\n\n"
+        + examples(
+            "zenfleet bench --scenario default --seeds 10",
+            "zenfleet bench --suite quick --controller paper --controller apf --plots out/figs",
+            "zenfleet bench --scenario paper-moving --plots out/figs --plot-format svg",
+        ),
     )
     parser.add_argument(
         "--suite",

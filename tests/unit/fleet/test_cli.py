@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from importlib.metadata import version
+
 import pytest
 
 from zenfleet import cli
@@ -33,6 +35,30 @@ def test_unknown_verb(capsys: pytest.CaptureFixture[str]) -> None:
     assert capsys.readouterr().err.strip() == (
         f"zenfleet: error: unknown verb 'teleport' (choose from {', '.join(cli.VERBS)})"
     )
+
+
+@pytest.mark.parametrize(
+    ("typed", "meant"), [("operater", "operator"), ("monitr", "monitor"), ("scenario", "scenarios")]
+)
+def test_a_mistyped_verb_gets_a_did_you_mean(
+    typed: str, meant: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli.main([typed]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"did you mean {meant}?" in err
+
+
+def test_version_is_the_installed_distributions(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"zenfleet {version('zenfleet')}"
+
+
+@pytest.mark.parametrize("verb", sorted(cli.VERBS))
+def test_every_verbs_help_ends_in_examples(verb: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main([verb, "--help"]) == 0
+    out = capsys.readouterr().out
+    examples = out.split("examples:\n", 1)[1].splitlines()
+    assert examples and all(line.startswith(f"  zenfleet {verb}") for line in examples), out
 
 
 def test_scenarios_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:

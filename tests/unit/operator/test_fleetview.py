@@ -7,6 +7,7 @@ from zenfleet_operator.fleetview import (
     FleetView,
     SilenceWatch,
     distance_to_goal_m,
+    natural_key,
 )
 from zenfleet_operator.render import fleet_row
 from zenfleet_protocol.messages import AgentState, Arbitration, Enables
@@ -113,3 +114,17 @@ def test_a_heading_just_below_zero_shows_as_0_degrees() -> None:
     view = FleetView()
     view.on_state(dataclasses.replace(state("a1"), pose=(1.0, 2.0, -1e-4)), now_s=0.0)
     assert fleet_row(view.agents["a1"], 0.0)[2] == "1.00 2.00 0°"  # not "-0°"
+
+
+def test_ids_sort_by_their_numbers_j2_before_j10() -> None:
+    view = FleetView()
+    for agent_id in ("j10", "j2", "a1", "j1", "b"):
+        view.on_alive(agent_id, True, 0.0)
+    assert view.live_ids() == ("a1", "b", "j1", "j2", "j10")
+    assert [a.id for a in view.all()] == ["a1", "b", "j1", "j2", "j10"]
+    assert sorted(["r100", "r9", "r10-2", "r10-10"], key=natural_key) == [
+        "r9",
+        "r10-2",
+        "r10-10",
+        "r100",
+    ]

@@ -35,15 +35,18 @@ def test_layer_switches_and_settings() -> None:
     [
         ("goto", ["a1", "1", "abc"], "bad number 'abc' for Y"),
         ("goto", ["a1", "nan", "1"], "bad number 'nan' for X"),
-        ("goto", ["a1", "1"], "expected goto TARGET X Y"),
+        ("goto", ["a1", "1"], "goto: missing Y (usage: goto TARGET X Y [TOLERANCE])"),
+        ("goto", ["a1"], "goto: missing X Y (usage: goto TARGET X Y [TOLERANCE])"),
+        ("set", ["a1"], "set: missing NAME VALUE"),
         ("goto", [], "missing TARGET"),
         ("goto", ["a/1", "1", "2"], "invalid target"),
         ("goto", ["a1", "1", "2", "-1"], "tolerance"),
         ("enable", ["a1", "wings"], "layer"),
         ("gripper", ["a1", "squeeze"], "action"),
-        ("stop", ["a1", "now"], "expected stop TARGET"),
+        ("stop", ["a1", "now"], "stop: unexpected 'now' at the end (usage: stop TARGET)"),
         ("layer", ["a1", "p", "go", "[1]"], "JSON object"),
         ("fly", ["a1"], "unknown verb 'fly'"),
+        ("gotoo", ["a1"], "unknown verb 'gotoo'; did you mean goto?"),
     ],
 )
 def test_bad_commands_name_the_problem(verb: str, words: list[str], needle: str) -> None:
