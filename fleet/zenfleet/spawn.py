@@ -200,7 +200,8 @@ def make_plan(args: argparse.Namespace, agent_args: Sequence[str]) -> SpawnPlan:
             agent_id: ("agent", "--id", agent_id, *_bus_argv(options, agent_id), *agent_args)
             for agent_id in ids
         },
-        out=args.out or Path("out") / f"spawn-{args.prefix}-{stamp}",
+        # 'spawn-g0-…' for a prefix 'g0-', not 'spawn-g0--…'
+        out=args.out or Path("out") / f"spawn-{args.prefix.rstrip('-_') or 'agents'}-{stamp}",
         backoff=Backoff(initial_s=args.backoff, max_s=args.max_backoff),
         stable_after_s=args.stable_after,
     )

@@ -35,6 +35,7 @@ from rich.table import Table
 from zenfleet.children import ChildGroup, wait_for_port
 from zenfleet.progress import FleetProgress
 from zenfleet_agent.controllers.registry import DEFAULT_CONTROLLER, controller_names
+from zenfleet_operator.render import console
 from zenfleet_operator.viewer import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT, port_number
 from zenfleet_protocol import keys, limits
 from zenfleet_protocol.bus import DEFAULT_ENDPOINT, BusError, BusOptions, open_session
@@ -689,5 +690,4 @@ def _follow(
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    console = Console()
-    return run_cli(PROG, lambda: _run(_plan(args), args, console))
+    return run_cli(PROG, lambda: _run(_plan(args), args, console()))

@@ -22,7 +22,7 @@ from zenfleet_operator.completion import WORLD_VERBS
 from zenfleet_operator.fleetview import SILENT_AFTER_S, AgentView
 from zenfleet_operator.goals import goto_warnings
 from zenfleet_operator.grammar import AGENT_VERBS, GrammarError, parse_agent_command
-from zenfleet_operator.render import ack_line, fleet_table, log_line, no_records_line
+from zenfleet_operator.render import ack_line, console, fleet_table, log_line, no_records_line
 from zenfleet_operator.store import EXPORT_FORMATS, LogStore, StoreError
 from zenfleet_operator.targets import Target, TargetError, parse_target
 from zenfleet_protocol.bus import BusConfigError, BusError, BusOptions, add_bus_arguments
@@ -162,9 +162,7 @@ def _fleet(client: FleetClient, args: argparse.Namespace, _stop: StopFlag) -> in
     if args.json:
         _print_json([a.to_json(now, after_s) for a in agents])
     elif agents:
-        from rich.console import Console
-
-        Console().print(fleet_table(agents, now, after_s))
+        console().print(fleet_table(agents, now, after_s))
     if not agents:
         raise RuntimeFailure("no agents reachable (no agent liveliness token seen)")
     return EXIT_OK
@@ -232,10 +230,9 @@ class _WaitProgress:
     """A live table on stderr while ``goto --wait`` waits (plain lines when not a terminal)."""
 
     def __init__(self) -> None:
-        from rich.console import Console
         from rich.live import Live
 
-        self._console = Console(stderr=True)
+        self._console = console(stderr=True)
         self._live: Live | None = None
         self._last: dict[str, str] = {}
         if self._console.is_terminal:

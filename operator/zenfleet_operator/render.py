@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Sequence
 from typing import Final
 
+from rich.console import Console
 from rich.table import Table
 
 from zenfleet_operator.client import Ack, CommandResult
@@ -25,6 +27,21 @@ FLEET_COLUMNS: Final = (
     "controller",
     "heard",
 )
+
+
+#: The width of output that goes to a pipe or a file (rich's default there is 80 columns,
+#: which breaks paths and table rows); a terminal's own width wins, and so does $COLUMNS.
+PIPE_WIDTH: Final = 200
+
+
+def console(*, stderr: bool = False) -> Console:
+    """A rich console whose lines of text are never wrapped (a path in them stays one piece;
+    a terminal folds them itself) and whose tables fit a terminal, or 200 columns in a pipe
+    rather than rich's 80."""
+    out = Console(stderr=stderr, soft_wrap=True)
+    if out.is_terminal or "COLUMNS" in os.environ:
+        return out
+    return Console(stderr=stderr, soft_wrap=True, width=PIPE_WIDTH)
 
 
 def fleet_row(

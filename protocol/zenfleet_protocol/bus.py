@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -169,9 +170,17 @@ def _config_has(config: zenoh.Config, key: str) -> bool:
         return False
 
 
+_SOURCE_PATH = re.compile(r"\s+at \S+\.rs:\d+\.?")
+_OS_ERROR = re.compile(r"([A-Za-z][^:\[\]]*?) \(os error \d+\)")
+
+
 def _first_line(exc: BaseException) -> str:
+    """A Zenoh error as one line for a person: the innermost OS error when there is one
+    ("Address already in use"), never the Rust source paths Zenoh appends."""
     text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
+    line = _SOURCE_PATH.sub("", text[0]) if text else type(exc).__name__
+    os_error = _OS_ERROR.search(line)
+    return os_error.group(1) if os_error else line
 
 
 def serve(

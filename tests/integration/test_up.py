@@ -46,10 +46,16 @@ def test_up_ends_at_the_duration_and_says_so(
 ) -> None:
     # docs/design.md §6: up "ends when every goal is reached or at --duration, prints a summary,
     # exit 0"; --require-success makes a run whose goals were not all reached exit 1.
-    out = tmp_path / "run"
+    out = tmp_path / ("a-folder-with-a-long-name-" * 4) / "run"
     result = run_up(out, "--duration", "1", "--rerun", "off", *extra, timeout_s=120)
     assert result.returncode == code, result.stdout + result.stderr
     assert "duration of 1 s reached" in result.stdout
+    # Piped, a line is not wrapped at 80 columns: the paths in it can be copied.
+    assert f"logs in {out}\n" in result.stdout and f"summary in {out / 'summary.json'}" in (
+        result.stdout
+    )
+    # Before the world's first packet an agent is waiting, not "no-world" (not a failure).
+    assert "no-world" not in result.stdout
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "duration of 1 s reached"
     assert summary["success"] is False

@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from zenfleet.progress import FleetProgress
+from zenfleet.progress import WAITING, FleetProgress, shown_status
 from zenfleet_protocol.messages import AgentEvent, TickTiming, WorldState
 
 
@@ -206,3 +206,13 @@ def test_the_world_timing_of_the_newest_state_is_kept() -> None:
     timing = TickTiming(rtf=0.98, ticks=10, late_ticks=1)
     progress.on_world_state(WorldState(tick=1, t=0.05, agents={}, timing=timing), now_s=0.0)
     assert progress.timing == timing
+
+
+def test_an_agent_is_waiting_until_its_first_sensor_packet_not_no_world() -> None:
+    progress = FleetProgress.for_goals({"a": (1.0, 0.0)})
+    assert progress.agents["a"].status == WAITING
+    _status(progress, "a", 0, "no-world")  # before its first sensor packet (a lockstep start)
+    assert progress.agents["a"].status == WAITING and shown_status("no-world", 0) == WAITING
+    _status(progress, "a", 1, "driving")
+    _status(progress, "a", 40, "no-world")  # the world went away: that is no-world
+    assert progress.agents["a"].status == "no-world"

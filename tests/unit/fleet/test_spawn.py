@@ -23,6 +23,15 @@ def test_ids_are_prefix_and_number_from_first() -> None:
     assert agent_ids("robot-", 2, first=0) == ("robot-0", "robot-1")
 
 
+@pytest.mark.parametrize(
+    ("prefix", "folder"), [("g0-", "spawn-g0-"), ("b", "spawn-b-"), ("-", "spawn-agents-")]
+)
+def test_the_default_folder_has_one_dash_after_the_prefix(prefix: str, folder: str) -> None:
+    plan = _plan("--count", "1", "--prefix", prefix)
+    assert plan.out.parent == Path("out") and plan.out.name.startswith(folder)
+    assert "--" not in plan.out.name
+
+
 def test_an_invalid_prefix_is_a_usage_error_naming_it() -> None:
     with pytest.raises(UsageError, match="--prefix 'a/'"):
         agent_ids("a/", 1)
