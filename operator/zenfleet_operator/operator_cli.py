@@ -34,6 +34,7 @@ from zenfleet_protocol.process import (
     RuntimeFailure,
     StopFlag,
     UsageError,
+    examples,
     positive,
     run_cli,
     stop_on_signals,
@@ -74,17 +75,50 @@ def _common() -> OneLineParser:
     return common
 
 
+#: Each one-shot verb's examples (its --help ends with them).
+VERB_EXAMPLES: Final = {
+    "fleet": ("fleet", "fleet --json | jq '.[].status'"),
+    "goto": ("goto a1 3 4", "goto 'a*' 3 4 0.2 --wait --timeout 60"),
+    "stop": ("stop all",),
+    "start": ("start a1",),
+    "enable": ("enable all oa",),
+    "disable": ("disable a2 dtg",),
+    "set": ("set a1 sensor_timeout 1.5",),
+    "gripper": ("gripper a1 close",),
+    "layer": ("layer a1 patrol start '{\"speed\": 0.3}'",),
+    "world": ("world status", "world pause"),
+    "logs": ("logs a1 --kind state", "logs a1 --since 100 --tail"),
+    "collect": ("collect --out run.sqlite", "collect 'a*' --out run.sqlite --export parquet"),
+}
+
+
+def _examples(*lines: str) -> str:
+    return examples(*(f"zenfleet operator {line}" for line in lines))
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = _common()
     parser = OneLineParser(
         prog=PROG,
         parents=[common],
         description="Command the fleet: the interactive console without VERB, else one verb.",
+        epilog=_examples(
+            "                                    the console (a terminal)",
+            "fleet",
+            "goto a1 3 4 --wait",
+            "collect --out run.sqlite --export csv",
+        ),
     )
     subs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=OneLineParser)
 
     def sub(verb: str, text: str) -> argparse.ArgumentParser:
-        return subs.add_parser(verb, parents=[common], help=text, description=text)
+        return subs.add_parser(
+            verb,
+            parents=[common],
+            help=text,
+            description=text,
+            epilog=_examples(*VERB_EXAMPLES[verb]),
+        )
 
     sub("fleet", "list the live agents (--json: a list of {id, status, pose, goal, …})")
     goto = sub("goto", "send agents to a goal: goto ID|GLOB|all X Y [TOLERANCE]")
