@@ -349,13 +349,15 @@ def _collect(client: FleetClient, args: argparse.Namespace, stop: StopFlag) -> i
     if args.json:
         out: dict[str, Any] = {"store": str(args.out), "agents": [r.to_json() for r in results]}
         if exported is not None:
-            out["export"] = {"path": exported[0], "records": exported[1]}
+            files = {kind: str(p) for kind, p in exported[1].files.items()}
+            out["export"] = {"path": exported[0], "records": exported[1].records, "files": files}
         _print_json(out)
     else:
         for result in results:
             print(result.line(), flush=True)
         if exported is not None:
-            print(f"exported {exported[1]} records to {exported[0]}", flush=True)
+            names = ", ".join(str(p) for p in exported[1].files.values())
+            print(f"exported {exported[1].records} records to {names or 'no file'}", flush=True)
     return EXIT_OK if all(r.ok for r in results) else EXIT_FAILURE
 
 

@@ -11,7 +11,6 @@ leaves every earlier chunk complete and nothing half-written (resumable from
 from __future__ import annotations
 
 import base64
-import csv
 import json
 import sqlite3
 from collections.abc import Iterator, Sequence
@@ -19,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final, Literal
 
+from zenfleet_operator.export import kind_tables, write_csv, write_parquet
 from zenfleet_protocol.messages import LogRecord
 
 EXPORT_FORMATS: Final = ("parquet", "csv", "jsonl")
@@ -177,26 +177,23 @@ class LogStore:
         for row in cursor:
             yield StoredRecord(*row)
 
-    def export(self, path: Path, fmt: ExportFormat) -> int:
-        """Write every record to ``path`` as parquet, csv or jsonl; return the row count."""
+    def export(self, path: Path, fmt: ExportFormat) -> Exported:
+        """Write every record: ``jsonl`` to ``path`` (one record a line, ``data`` nested),
+        ``csv`` and ``parquet`` to one file per record kind beside it with flat columns
+        (:mod:`zenfleet_operator.export`)."""
         try:
-            if fmt == "csv":
-                return self._export_csv(path)
             if fmt == "jsonl":
-                return self._export_jsonl(path)
-            return self._export_parquet(path)
+                return Exported(self._export_jsonl(path), {"*": path})
+            tables = kind_tables(self.records())
+            write = write_csv if fmt == "csv" else write_parquet
+            return Exported(sum(len(t.rows) for t in tables.values()), write(tables, path))
+        except ImportError:
+            raise StoreError(
+                "--export parquet needs pyarrow (a dependency of zenfleet: reinstall it), "
+                "or use --export csv|jsonl"
+            ) from None
         except OSError as exc:
             raise StoreError(f"cannot write {path}: {exc.strerror or exc}") from None
-
-    def _export_csv(self, path: Path) -> int:
-        count = 0
-        with path.open("w", newline="", encoding="utf-8") as out:
-            writer = csv.writer(out)
-            writer.writerow(_COLUMNS)
-            for r in self.records():
-                writer.writerow((r.agent, r.seq, r.tick, repr(r.t), r.kind, r.data))
-                count += 1
-        return count
 
     def _export_jsonl(self, path: Path) -> int:
         count = 0
@@ -206,25 +203,11 @@ class LogStore:
                 count += 1
         return count
 
-    def _export_parquet(self, path: Path) -> int:
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise StoreError(
-                "--export parquet needs pyarrow, which is not installed "
-                "(pip install 'zenfleet[parquet]'), or use --export csv|jsonl"
-            ) from None
-        rows = list(self.records())
-        table = pa.table(
-            {
-                "agent": pa.array([r.agent for r in rows], pa.string()),
-                "seq": pa.array([r.seq for r in rows], pa.int64()),
-                "tick": pa.array([r.tick for r in rows], pa.int64()),
-                "t": pa.array([r.t for r in rows], pa.float64()),
-                "kind": pa.array([r.kind for r in rows], pa.string()),
-                "data": pa.array([r.data for r in rows], pa.string()),
-            }
-        )
-        pq.write_table(table, path)
-        return len(rows)
+
+@dataclass(frozen=True, slots=True)
+class Exported:
+    """What an export wrote: how many ``records``, into which ``files`` (by record kind;
+    ``*`` for the one file of all kinds)."""
+
+    records: int
+    files: dict[str, Path]

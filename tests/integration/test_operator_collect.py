@@ -3,6 +3,7 @@ an agent was killed in the middle of a collection."""
 
 from __future__ import annotations
 
+import csv
 import json
 import sqlite3
 import time
@@ -75,6 +76,22 @@ def test_collect_twice_adds_only_new_records_and_exports(fleet: Fleet) -> None:
     assert only.returncode == 0, only.stderr
     assert [line.split(":")[0] for line in only.stdout.splitlines()[:-1]] == ["a2"]
     assert only.stdout.splitlines()[-1].startswith("exported ")
+    # Flat columns per record kind: a sensor record's pose is x, y, phi, its ranges one list.
+    with db.with_name("fleet.sensors.csv").open() as f:
+        header = next(csv.reader(f))
+    assert header[:4] == ["agent", "seq", "tick", "t"] and {"x", "y", "phi", "ranges"} <= set(
+        header
+    )
+    parquet = operator(fleet, "collect", "--out", str(db), "--export", "parquet", "--json")
+    files = json.loads(parquet.stdout)["export"]["files"]
+    import pyarrow.parquet as pq
+
+    states = pq.read_table(files["state"])
+    assert {"goal_x", "goal_y", "arb_A", "enables_oa", "wheels_ref_right"} <= set(
+        states.column_names
+    )
+    ranges = pq.read_table(files["sensors"]).column("ranges").to_pylist()
+    assert ranges and all(len(r) == 16 for r in ranges)
 
 
 def test_an_agent_killed_mid_collect_is_resumed_without_holes(fleet: Fleet) -> None:

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from zenfleet_operator.export import flatten
 from zenfleet_operator.store import LogStore, StoreError
 from zenfleet_protocol.messages import LogRecord
 
@@ -53,15 +54,22 @@ def test_data_keeps_structure_and_binary(tmp_path: Path) -> None:
 
 
 def test_exports(tmp_path: Path) -> None:
+    ranges = [2.0, 1.5, 0.25]
     with LogStore(tmp_path / "s.sqlite") as store:
         store.add("a1", [rec(0, "event", goal=[1, 2]), rec(1)])
-        assert store.export(tmp_path / "r.csv", "csv") == 2
-        assert store.export(tmp_path / "r.jsonl", "jsonl") == 2
-        assert store.export(tmp_path / "r.parquet", "parquet") == 2
-    with (tmp_path / "r.csv").open() as f:
-        rows = list(csv.DictReader(f))
-    assert [r["seq"] for r in rows] == ["0", "1"]
-    assert json.loads(rows[0]["data"]) == {"goal": [1, 2]}
+        store.add("a2", [rec(0, "sensors", pose=[1.0, 2.0, 0.5], ranges=ranges, contact=False)])
+        csv_out = store.export(tmp_path / "r.csv", "csv")
+        assert store.export(tmp_path / "r.jsonl", "jsonl").records == 3
+        parquet_out = store.export(tmp_path / "r.parquet", "parquet")
+    assert csv_out.records == parquet_out.records == 3
+    assert sorted(csv_out.files) == ["event", "sensors", "state"]
+    assert csv_out.files["sensors"] == tmp_path / "r.sensors.csv"
+    with (tmp_path / "r.sensors.csv").open() as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["agent"] == "a2" and (row["x"], row["y"], row["phi"]) == ("1.0", "2.0", "0.5")
+    assert json.loads(row["ranges"]) == ranges and row["contact"] == "false"
+    with (tmp_path / "r.event.csv").open() as f:
+        assert next(csv.DictReader(f))["goal_x"] == "1"
     lines = [json.loads(line) for line in (tmp_path / "r.jsonl").read_text().splitlines()]
     assert lines[0] == {
         "agent": "a1",
@@ -73,9 +81,50 @@ def test_exports(tmp_path: Path) -> None:
     }
     import pyarrow.parquet as pq
 
-    table = pq.read_table(tmp_path / "r.parquet")
-    assert table.column("seq").to_pylist() == [0, 1]
-    assert table.column_names == ["agent", "seq", "tick", "t", "kind", "data"]
+    table = pq.read_table(tmp_path / "r.sensors.parquet")
+    assert table.column_names[:4] == ["agent", "seq", "tick", "t"]
+    assert set(table.column_names[4:]) == {"x", "y", "phi", "ranges", "contact"}
+    assert table.column("ranges").to_pylist() == [ranges]  # a list column
+    assert table.schema.field("x").type == "double"
+
+
+def test_flatten_names_poses_pairs_and_nested_maps() -> None:
+    flat = flatten(
+        {
+            "pose": [1.0, 2.0, 0.5],
+            "goal": [3.0, 4.0],
+            "wheels_ref": [0.3, 0.2],
+            "arb": {"A": 0.5, "B": 1.0},
+            "ranges": [1.0] * 16,
+            "status": "driving",
+        }
+    )
+    assert flat == {
+        "x": 1.0,
+        "y": 2.0,
+        "phi": 0.5,
+        "goal_x": 3.0,
+        "goal_y": 4.0,
+        "wheels_ref_right": 0.3,
+        "wheels_ref_left": 0.2,
+        "arb_A": 0.5,
+        "arb_B": 1.0,
+        "ranges": [1.0] * 16,
+        "status": "driving",
+    }
+    assert flatten({"goal": None, "pose": [1.0, 2.0]}) == {"goal": None, "pose": [1.0, 2.0]}
+
+
+def test_a_column_of_mixed_types_is_kept_as_json_text(tmp_path: Path) -> None:
+    with LogStore(tmp_path / "s.sqlite") as store:
+        store.add("a1", [rec(0, "command", value=1.5), rec(1, "command", value="fast")])
+        store.export(tmp_path / "r.parquet", "parquet")
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(tmp_path / "r.command.parquet").column("value").to_pylist() == [
+        "1.5",
+        '"fast"',
+    ]
 
 
 def test_a_file_that_is_not_a_store_is_refused(tmp_path: Path) -> None:
@@ -113,4 +162,4 @@ def test_parquet_without_pyarrow_says_so(tmp_path: Path, monkeypatch: pytest.Mon
         store.add("a1", [rec(0)])
         with pytest.raises(StoreError, match=r"needs pyarrow.*--export csv\|jsonl"):
             store.export(tmp_path / "r.parquet", "parquet")
-        assert store.export(tmp_path / "r.csv", "csv") == 1
+        assert store.export(tmp_path / "r.csv", "csv").records == 1
