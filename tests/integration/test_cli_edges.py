@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from fleet_harness import REPO, Fleet, zenfleet
+from zenfleet import up
 
 pytestmark = pytest.mark.integration
 
@@ -70,3 +71,29 @@ def test_a_reader_that_went_away_is_not_an_error(args: tuple[str, ...]) -> None:
         os.close(write)
     assert result.returncode == 0, result.stderr
     assert result.stderr == ""
+
+
+def _completions(line: str, tmp_path: Path) -> list[str]:
+    """What the shell's tab would offer after ``line`` (argcomplete's protocol, as bash runs
+    it: the program itself with the line in its environment)."""
+    out = tmp_path / "completions"
+    env = {
+        **os.environ,
+        "_ARGCOMPLETE": "1",
+        "COMP_LINE": line,
+        "COMP_POINT": str(len(line)),
+        "_ARGCOMPLETE_STDOUT_FILENAME": str(out),
+        "_ARGCOMPLETE_IFS": "\n",
+    }
+    zenfleet = Path(sys.executable).parent / "zenfleet"
+    subprocess.run([str(zenfleet)], env=env, timeout=60, check=False, capture_output=True)
+    return out.read_text().split("\n")
+
+
+def test_the_shell_completes_verbs_options_and_choices(tmp_path: Path) -> None:
+    assert {"echo", "hz"} <= {w.strip() for w in _completions("zenfleet ", tmp_path)}
+    assert [w.strip() for w in _completions("zenfleet up --sc", tmp_path)] == ["--scenario"]
+    assert {w.strip() for w in _completions("zenfleet up --rerun ", tmp_path)} == set(
+        up.RERUN_MODES
+    )
+    assert {w.strip() for w in _completions("zenfleet operator go", tmp_path)} == {"goto"}
