@@ -36,6 +36,7 @@ from zenfleet_protocol.process import (
 from zenfleet_world.scenario import ScenarioError
 
 PROG = "zenfleet bench"
+PLOT_FORMATS = ("png", "svg", "pdf")  # matplotlib's writers of zenfleet.bench.figures
 SUMMARY_COLUMNS = (
     "case",
     "controller",
@@ -93,7 +94,19 @@ def build_parser() -> OneLineParser:
         help="N seeds from the first: a scenario file's own seed, 0 for a family (default 1)",
     )
     parser.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
-    parser.add_argument("--plots", type=Path, metavar="DIR", help="draw figures into DIR")
+    parser.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="draw figures into DIR: each case's first seed per controller, the controllers "
+        "overlaid, and a summary chart with 95%% intervals over the seeds",
+    )
+    parser.add_argument(
+        "--plot-format",
+        choices=PLOT_FORMATS,
+        default="png",
+        help="file format of the figures (default png; svg and pdf are vector)",
+    )
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
     parser.add_argument(
         "--distributed",
@@ -169,6 +182,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         runs: list[dict[str, Any]] = []
         summary: list[dict[str, Any]] = []
         warned: set[str] = set()
+        figures = None
+        if args.plots is not None:
+            from zenfleet.bench.figures import Figures
+
+            figures = Figures(args.plots, args.plot_format)
         for case in cases:
             for controller in controllers:
                 collected: list[AgentMetrics] = []
@@ -202,10 +220,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                             f"({time.perf_counter() - started:.1f} s)",
                             flush=True,
                         )
-                    if args.plots is not None and seed == case.first_seed:
-                        from zenfleet.bench.plots import plot_run
-
-                        plot_run(result, args.plots / f"{case.label}-{controller}.png")
+                    if figures is not None:
+                        figures.add(case.label, controller, result, metrics)
                 summary.append(summarize(case.label, controller, collected))
         _print_summary(summary)
         if args.json is not None:
@@ -213,10 +229,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.json.write_text(json.dumps({"runs": runs, "summary": summary}, indent=1))
             except OSError as exc:
                 raise UsageError(f"--json {args.json}: {exc.strerror or exc}") from None
-        if args.plots is not None:
-            from zenfleet.bench.plots import plot_table
-
-            plot_table(summary, SUMMARY_COLUMNS, args.plots / "summary.png", title="bench summary")
+        if figures is not None:
+            try:
+                written = figures.write()
+            except OSError as exc:
+                raise UsageError(f"--plots {args.plots}: {exc.strerror or exc}") from None
+            print(f"{PROG}: {len(written)} figures in {args.plots}/:", flush=True)
+            for path in written:
+                print(f"  {path}", flush=True)
         return EXIT_OK
 
     return run_cli(PROG, body)

@@ -64,14 +64,31 @@ def test_json_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
         assert (agent["time_s"] is None) == (not agent["success"])
     paper = [r["agents"][0] for r in doc["runs"] if r["controller"] == "paper"]
     assert all(a["success"] for a in paper)
-    assert {p.name for p in plots.iterdir()} == {
+    figures = {
         "goalnear-paper.png",
         "goalnear-straight.png",
+        "goalnear-overlay.png",  # two controllers on one scene
         "summary.png",
     }
+    assert {p.name for p in plots.iterdir()} == figures
     assert all(p.read_bytes()[:4] == b"\x89PNG" for p in plots.iterdir())
-    summary = capsys.readouterr().out
-    assert "goalnear" in summary and "success" in summary
+    printed = capsys.readouterr().out
+    assert "goalnear" in printed and "success" in printed
+    # It says where it wrote, every file.
+    assert f"zenfleet bench: 4 figures in {plots}/:" in printed
+    assert {Path(line.strip()).name for line in printed.splitlines() if line.startswith("  /")} == (
+        figures
+    )
+
+
+@pytest.mark.parametrize(("fmt", "magic"), [("svg", b"<?xml"), ("pdf", b"%PDF")])
+def test_figures_in_a_vector_format(tmp_path: Path, fmt: str, magic: bytes) -> None:
+    plots = tmp_path / "plots"
+    args = ["--suite", "goalnear", "--plots", str(plots), "--plot-format", fmt, "--quiet"]
+    assert main(args) == 0
+    names = {p.name for p in plots.iterdir()}
+    assert names == {f"goalnear-paper.{fmt}", f"summary.{fmt}"}  # one controller: no overlay
+    assert all(p.read_bytes()[: len(magic)] == magic for p in plots.iterdir())
 
 
 SEEDED = """
