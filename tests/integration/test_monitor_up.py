@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from fleet_harness import run_up
+from fleet_harness import free_port, run_up
 from rrd_reading import read_rrd
 from zenfleet_world.scenario import load_scenario
 
@@ -15,12 +15,12 @@ pytestmark = pytest.mark.integration
 
 def test_up_saves_a_recording_of_the_whole_run_and_says_how_to_open_it(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    result = run_up(out, "--rate", "60", timeout_s=180)
+    result = run_up(out, "--scenario", "lanes", "--rate", "60", timeout_s=180)
     assert result.returncode == 0, result.stdout + result.stderr
     recording = out / "fleet.rrd"
-    assert "replay it with: " in result.stdout and f"rerun {recording}" in result.stdout
+    assert f"monitor --view {recording}" in result.stdout and f"rerun {recording}" in result.stdout
     rec = read_rrd(recording)
-    ids = {a.id for a in load_scenario("default").agents}
+    ids = {a.id for a in load_scenario("lanes").agents}
     assert set(rec.flat("/map/agents", "Points2D:labels")) == ids
     ticks = rec.ticks("/map/agents")
     # from the first ticks (a publisher may drop its very first puts), each exactly once
@@ -39,3 +39,12 @@ def test_up_without_rerun_starts_no_monitor(tmp_path: Path) -> None:
     result = run_up(out, "--duration", "1", "--rerun", "off", timeout_s=120)
     assert "duration of 1 s reached" in result.stdout, result.stdout + result.stderr
     assert not (out / "fleet.rrd").exists() and not (out / "logs" / "monitor.log").exists()
+
+
+def test_up_serves_the_web_viewer_on_the_ports_it_is_given(tmp_path: Path) -> None:
+    web, grpc = free_port(), free_port()
+    args = ("--scenario", "lanes", "--duration", "1", "--rerun", "serve")
+    result = run_up(tmp_path / "run", *args, "--web-port", str(web), "--grpc-port", str(grpc))
+    assert result.returncode == 0, result.stdout + result.stderr
+    line = next(x for x in result.stdout.splitlines() if "web viewer at " in x)
+    assert f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy" in line
