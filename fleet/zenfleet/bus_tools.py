@@ -64,23 +64,25 @@ def _key_expr(text: str) -> str:
         ) from None
 
 
-def _common(parser: argparse.ArgumentParser) -> None:
+def _parser(verb: str, description: str, epilog: str) -> OneLineParser:
+    """The options ``echo`` and ``hz`` share: KEYEXPR, --duration, --json and the bus."""
+    parser = OneLineParser(prog=f"zenfleet {verb}", description=description, epilog=epilog)
     parser.add_argument("key", type=_key_expr, metavar="KEYEXPR", help="a Zenoh key expression")
     parser.add_argument(
         "--duration", type=positive(), metavar="S", help="stop after S seconds (default: never)"
     )
     parser.add_argument("--json", action="store_true", help="one JSON object per line")
     add_bus_arguments(parser)
+    return parser
 
 
 def build_echo_parser() -> OneLineParser:
-    parser = OneLineParser(
-        prog="zenfleet echo",
-        description="Print every message on KEYEXPR, decoded as the protocol defines it, one "
-        "line each (an undecodable payload: one line saying why, with its first bytes).",
-        epilog=ECHO_EXAMPLES,
+    parser = _parser(
+        "echo",
+        "Print every message on KEYEXPR, decoded as the protocol defines it, one line each "
+        "(an undecodable payload: one line saying why, with its first bytes).",
+        ECHO_EXAMPLES,
     )
-    _common(parser)
     parser.add_argument(
         "--count", type=positive(int), metavar="N", help="stop after N messages (exit 0)"
     )
@@ -88,13 +90,12 @@ def build_echo_parser() -> OneLineParser:
 
 
 def build_hz_parser() -> OneLineParser:
-    parser = OneLineParser(
-        prog="zenfleet hz",
-        description="Measure the messages on KEYEXPR: rate, inter-arrival jitter and bytes per "
-        "second over a sliding window, reported every --every seconds and at the end.",
-        epilog=HZ_EXAMPLES,
+    parser = _parser(
+        "hz",
+        "Measure the messages on KEYEXPR: rate, inter-arrival jitter and bytes per second "
+        "over a sliding window, reported every --every seconds and at the end.",
+        HZ_EXAMPLES,
     )
-    _common(parser)
     parser.add_argument(
         "--window",
         type=positive(int, at_least=2, at_most=1_000_000),

@@ -74,7 +74,7 @@ def test_the_world_and_an_agent_survive_garbage_on_their_keys(fleet: Fleet) -> N
     world_alive = probe.watch_liveliness(keys.ALIVE_WORLD)
     states = probe.watch(keys.agent_state("a1"))
     world_states = probe.watch(keys.WORLD_STATE)
-    world = fleet.start_world("default")
+    world = fleet.start_world("lanes")
     wait_until(
         world_alive,
         lambda s: any(x.kind == zenoh.SampleKind.PUT for x in s),

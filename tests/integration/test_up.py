@@ -19,11 +19,11 @@ pytestmark = pytest.mark.integration
 
 
 def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
-    # What `make run` shows, at its own rate: the default scenario's obstacles and crossings
-    # need each agent's answer in time, which a world ticking faster than real time does not
-    # wait for (--lockstep does).
+    # What `make run` shows, in lockstep: the default scenario's obstacles, crossings and mover
+    # need each agent's answer in time, which a realtime world on a loaded machine does not
+    # wait for; lockstep does, and gives the in-process run to the bit.
     out = tmp_path / "run"
-    result = run_up(out, timeout_s=180)
+    result = run_up(out, "--lockstep", timeout_s=180)
     assert result.returncode == 0, result.stdout + result.stderr
     summary = json.loads((out / "summary.json").read_text())
     ids = {a.id for a in load_scenario("default").agents}

@@ -41,6 +41,13 @@ def test_the_default_scenario_reaches_every_goal_with_zero_contacts() -> None:
     assert all(m.success and m.contacts == 0 for m in robots), robots
     # Well under the scenario's minute (measured 24.4 s in-process).
     assert max(m.time_s or math.inf for m in robots) < 40.0
+    # The mover is met, not just scenery: some robot passes within 0.5 m of it (0.13 m).
+    mover = result.movers[:, 0]
+    gaps = [
+        np.hypot(*(trace.poses[:, :2] - mover[:, :2]).T) - mover[:, 2] - trace.radius_m
+        for trace in result.agents.values()
+    ]
+    assert 0.0 < min(float(g.min()) for g in gaps) < 0.5
     # Obstacle avoidance is what gets them there: a plain go-to-goal controller gets none.
     plain = agent_metrics(
         run_in_process(load_scenario("default"), controller="gotogoal"), shortest=_no_shortest
