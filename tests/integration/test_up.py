@@ -34,6 +34,8 @@ def test_up_runs_the_default_fleet_to_its_goals(tmp_path: Path) -> None:
         assert agent["time_s"] > 0 and agent["path_m"] > 0
     assert summary["outcome"] == "every goal reached"
     assert "every goal reached (success)" in result.stdout
+    # A lockstep start waits for every slot: the agents show as waiting, not as "no-world".
+    assert "a1: waiting" in result.stdout and "no-world" not in result.stdout
     for agent_id in ids:
         assert agent_id in result.stdout
         assert (out / "logs" / f"agent-{agent_id}.log").is_file()
