@@ -131,6 +131,25 @@ def test_console_fills_the_table_sends_goto_and_shows_bad_input_inline(fleet: Fl
                     "the world usage error",
                     10,
                 )
+                await _type(pilot, "goto all 4 3")
+                await _until(
+                    pilot,
+                    lambda: any(
+                        line.startswith("> goto all 4 3 → ok: 2 agents; warning: 2 agents (a1, a2)")
+                        for line in app.lines
+                    ),
+                    "the goto's warning of one point for two bodies",
+                    30,
+                )
+                await _type(pilot, "logs a1 999999999")
+                await _until(
+                    pilot,
+                    lambda: any(
+                        line.startswith("a1: no records from seq 999999999") for line in app.lines
+                    ),
+                    "why logs showed nothing",
+                    30,
+                )
                 await _type(pilot, "stop zz9")
                 await _until(
                     pilot,
