@@ -72,7 +72,7 @@ def start(fleet: Fleet, *world_args: str) -> tuple[Probe, States, Inbox[zenoh.Sa
     world_alive = probe.watch_liveliness(keys.ALIVE_WORLD)
     agents_alive = probe.watch_liveliness(keys.ALL_ALIVE_AGENTS)
     states = States(probe.watch(keys.WORLD_STATE))
-    fleet.start_world("default", "--rate", "40", *world_args)
+    fleet.start_world("lanes", "--rate", "40", *world_args)
     wait_until(world_alive, lambda s: len(s) > 0, timeout_s=30, what="the world")
     return probe, states, agents_alive
 
@@ -83,7 +83,7 @@ def moving(agent_id: str, since: Pose) -> Callable[[WorldState], bool]:
 
 def test_dead_body_stays_and_is_taken_over_on_rejoin(fleet: Fleet) -> None:
     probe, states, agents_alive = start(fleet)
-    start_pose = load_scenario("default").agents[0].start
+    start_pose = load_scenario("lanes").agents[0].start
     agent = fleet.start_agent("a1")
     states.until(moving("a1", start_pose), "a1 driving")
     live: set[str] = set()
@@ -116,7 +116,7 @@ def test_joiner_without_a_slot_is_placed_at_a_free_spot(fleet: Fleet) -> None:
     state = states.until(lambda s: "zz9" in s.agents, "zz9's body")
     info = world_info(probe)
     slot = info.agents["zz9"]
-    scenario = load_scenario("default")
+    scenario = load_scenario("lanes")
     assert set(info.agents) == {"a1", "a2", "a3", "zz9"}
     assert slot.goal is None
     x, y, _ = state.agents["zz9"]
@@ -187,7 +187,7 @@ def test_a_joiner_refused_for_room_is_placed_once_the_ghosts_go(fleet: Fleet) ->
 
 def test_watchdog_stops_a_silent_agent(fleet: Fleet) -> None:
     probe, states, _ = start(fleet, "--command-timeout", "0.3")
-    start_pose = load_scenario("default").agents[0].start
+    start_pose = load_scenario("lanes").agents[0].start
     agent = fleet.start_agent("a1")
     states.until(moving("a1", start_pose), "a1 driving")
     agent.process.send_signal(signal.SIGSTOP)  # alive (its token stays) but silent
@@ -211,7 +211,7 @@ def test_world_commands_answer_with_replies(fleet: Fleet) -> None:
     assert status.data["bodies"] == ["a1", "a2", "a3"]
 
     fleet.start_agent("a1", "--log-every", "1")
-    start_pose = load_scenario("default").agents[0].start
+    start_pose = load_scenario("lanes").agents[0].start
     states.until(moving("a1", start_pose), "a1 driving")
     a1_states = probe.watch(keys.agent_state("a1"))
     paused = probe.world_ctl("pause")
@@ -246,7 +246,7 @@ def test_world_commands_answer_with_replies(fleet: Fleet) -> None:
 def test_garbage_wheels_are_rejected_counted_and_the_world_keeps_ticking(fleet: Fleet) -> None:
     probe, states, _ = start(fleet)
     fleet.start_agent("a1")
-    start_pose = load_scenario("default").agents[0].start
+    start_pose = load_scenario("lanes").agents[0].start
     states.until(moving("a1", start_pose), "a1 driving")
     junk = [
         b"",
