@@ -273,8 +273,8 @@ class AgentRuntime:
         ``packet``'s should have arrived but has not (see ``NeighbourTable.missing``); empty in
         realtime."""
         info, listening = self._info, self._listening
-        if info is None or listening is None or not self._lockstep:
-            return frozenset()
+        if info is None or listening is None or not self._lockstep or packet.tick < 1:
+            return frozenset()  # (before tick 1 nobody has sent a state yet)
         # Until the states of tick 1 have been heard, "who broadcasts" is the world's slots.
         slots = (
             {i: s.start[:2] for i, s in info.agents.items() if i != self.agent_id}

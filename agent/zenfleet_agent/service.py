@@ -67,8 +67,11 @@ class AgentTiming:
     heartbeat_s: float = 0.1
     #: How long one world/info query may take.
     info_timeout_s: float = 1.0
-    #: Lockstep: how long a packet waits for a neighbour's late state of the tick before.
-    neighbour_wait_s: float = 0.5
+    #: Lockstep: how long a packet waits for a neighbour's late state of the tick before. As
+    #: long as a lockstep world waits for a late agent's wheels (its --step-timeout default):
+    #: on a loaded machine a neighbour may be off the CPU for half a second, and a step
+    #: without its state would not be the in-process run's.
+    neighbour_wait_s: float = 5.0
 
 
 class _BadInput:
@@ -124,6 +127,11 @@ class _Waker:
             self._thread.join(timeout=2.0 * self._period_s + 1.0)
 
 
+def _matching(status: object) -> bool:
+    """A publisher's matching status (zenoh's stub says bool; the binding gives an object)."""
+    return bool(getattr(status, "matching", status))
+
+
 def _put_payload(latest: Latest[bytes]) -> Callable[[zenoh.Sample], None]:
     def put(sample: zenoh.Sample) -> None:
         latest.put(sample.payload.to_bytes())
@@ -167,6 +175,9 @@ class _Cells:
         self._agent_id = agent_id
         self._coverage: Coverage | None = None
         self._subs: dict[Cell | None, zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]] = {}
+        # A key per cell the agent stood in (parsed once). Put on the session, not on a
+        # publisher declared when the agent enters a cell: a new publisher's first puts may
+        # go out before it learns of the subscribers, and a neighbour would miss that tick.
         self._keys: dict[Cell, zenoh.KeyExpr] = {}
 
     @property
@@ -200,19 +211,19 @@ class _Cells:
             key, zenoh.handlers.RingChannel(_CELL_CHANNEL)
         )
 
-    def drain(self) -> list[tuple[str, bytes]]:
-        """Every near state received since the last drain, as (key, payload)."""
+    def drain(self) -> list[zenoh.Sample]:
+        """Every near state received since the last drain."""
         out = []
         for sub in self._subs.values():
             handler = sub.handler
             while (sample := handler.try_recv()) is not None:
-                out.append((str(sample.key_expr), sample.payload.to_bytes()))
+                out.append(sample)
         return out
 
-    def publish(self, near: NearState, grid_cell: Cell) -> None:
-        key = self._keys.get(grid_cell)
+    def publish(self, near: NearState, cell: Cell) -> None:
+        key = self._keys.get(cell)
         if key is None:
-            key = self._keys[grid_cell] = zenoh.KeyExpr(keys.near_state(grid_cell, self._agent_id))
+            key = self._keys[cell] = zenoh.KeyExpr(keys.near_state(cell, self._agent_id))
         self._session.put(key, near.encode())
 
     def close(self) -> None:
@@ -272,6 +283,14 @@ class AgentService:
             wake()
 
         self.state_pub = session.declare_publisher(keys.agent_state(agent_id))
+        # Whether anyone (a monitor, an operator, a tool) subscribes to the full state: while
+        # nobody does, it is neither encoded nor put.
+        self.state_watched = _matching(self.state_pub.matching_status)
+
+        def on_matching(status: zenoh.MatchingStatus) -> None:
+            self.state_watched = status.matching
+
+        self.state_matching = self.state_pub.declare_matching_listener(on_matching)
         self.wheels_pub = session.declare_publisher(
             keys.agent_wheels(agent_id), congestion_control=zenoh.CongestionControl.DROP
         )
@@ -306,6 +325,7 @@ class AgentService:
         self.ctl.undeclare()
         for query in self.commands.drain():
             query.drop()
+        self.state_matching.undeclare()
         for pub in (self.state_pub, self.wheels_pub, self.events_pub):
             pub.undeclare()
         self.waker.close()
@@ -454,14 +474,14 @@ class AgentService:
 
     def take_near_states(self) -> None:
         """Hand the runtime every near state received (in any order: two cells' channels may
-        hand one agent's states over out of order, and the runtime's table does not care)."""
-        for key, payload in self.cells.drain():
+        hand one agent's states over out of order, and the runtime's table does not care).
+        A state is the agent's its key names (the key's last chunk), or refused."""
+        for sample in self.cells.drain():
             try:
-                _, sender = keys.parse_near_key(key)
-                state = NearState.decode(payload)
-                if state.id != sender:
-                    raise ProtocolError(f"near state of {state.id!r} published as {sender!r}")
-            except (keys.InvalidIdError, ProtocolError) as exc:
+                state = NearState.decode(sample.payload.to_bytes())
+                if not str(sample.key_expr).endswith(f"/{state.id}"):
+                    raise ProtocolError(f"near state of {state.id!r} on {sample.key_expr}")
+            except ProtocolError as exc:
                 self.bad.report("near state", exc)
                 continue
             self.runtime.on_neighbour_state(state)
@@ -499,7 +519,8 @@ class AgentService:
         # follows from the wheels, so through one router every agent hears this tick's near
         # state before that packet (lockstep neighbours, zenfleet_agent.comms.neighbours), and
         # a launcher hears this tick's events before the next world state (zenfleet.progress).
-        self.state_pub.put(out.state.encode())
+        if self.state_watched:
+            self.state_pub.put(out.state.encode())
         listening = self.runtime.listening
         if out.near is not None and listening is not None:
             self.cells.publish(out.near, listening.grid.cell_of(out.near.pose[0], out.near.pose[1]))

@@ -606,7 +606,10 @@ class NearState(_Message):
             wire = _v.unpack(payload, cls._KIND)
         except ProtocolError:
             return None
-        if type(wire) is not dict or wire.get("v") != SCHEMA_VERSION:
+        if type(wire) is not dict:
+            return None
+        version = wire.get("v")
+        if type(version) is not int or version != SCHEMA_VERSION:  # True == 1: a bool is none
             return None
         tick, t, ident, pose = wire.get("tick"), wire.get("t"), wire.get("id"), wire.get("pose")
         radius, oa, run = wire.get("radius"), wire.get("oa"), wire.get("run", 0)

@@ -41,6 +41,9 @@ __all__ = ["FaultTable", "RingTable", "apply_faults", "cast_flat", "cast_ranges"
 
 #: Slack (rad / m) on culling tests so that rounding never drops a true candidate.
 _EPS = 1e-9
+#: A ray and a segment whose determinant is smaller are parallel: the hit would lie beyond
+#: 1e6 m / 1e-300 (every coordinate is at most 1e6 m), and dividing by it overflows.
+_PARALLEL = 1e-300
 #: Up to this many (body, body-or-mover) pairs, candidates come from a dense distance table.
 _DENSE_DISCS_MAX = 256 * 256
 #: A small scene (:func:`zenfleet_world.geometry.is_small`) whose bodies share one ring shape
@@ -409,7 +412,7 @@ def _cast_dense(
             syk = syg[:, :, None]
             sxk = sxg[:, :, None]
             denom = dxb * syk - dyb * sxk
-            parallel = denom == 0.0
+            parallel = np.abs(denom) < _PARALLEL
             safe = np.where(parallel, 1.0, denom)
             t = num_t / safe
             uu = (ax[:, :, None] * dyb - ay[:, :, None] * dxb) / safe
@@ -571,7 +574,7 @@ def cast_flat(
     if ray.size:
         sxk, syk, axk, ayk = spread(sx), spread(sy), spread(ax), spread(ay)
         denom = dx * syk - dy * sxk
-        parallel = denom == 0.0
+        parallel = np.abs(denom) < _PARALLEL
         safe = np.where(parallel, 1.0, denom)
         t = spread(num_t) / safe
         u = (axk * dy - ayk * dx) / safe

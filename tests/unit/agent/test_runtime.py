@@ -212,6 +212,7 @@ def test_lockstep_names_the_neighbours_whose_last_state_is_late(mode: str) -> No
     slots = {**info.agents, "m1": info.agents["a1"], "m2": info.agents["a1"], "m3": far}
     runtime.on_world_info(dataclasses.replace(info, mode=mode, agents=slots))
     lockstep = mode == "lockstep"
+    assert runtime.missing_neighbours(_packet(0)) == frozenset()  # nobody sent a state yet
     # Tick 1: every other slot within reach should have sent tick 0 (m3 is 59 m away).
     assert runtime.missing_neighbours(_packet(1)) == ({"m1", "m2"} if lockstep else frozenset())
     runtime.on_neighbour_state(_neighbour_state("m1", 0, 1.0))
