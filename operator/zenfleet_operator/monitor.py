@@ -52,6 +52,7 @@ from zenfleet_operator.monitor_model import (
     grid,
     labels_shown,
 )
+from zenfleet_operator.monitor_timing import TimingRow
 from zenfleet_operator.viewer import (
     DEFAULT_GRPC_PORT,
     DEFAULT_SPAWN_PORT,
@@ -64,6 +65,17 @@ from zenfleet_operator.viewer import (
 APPLICATION_ID: Final = "zenfleet"
 TRAIL_SECONDS: Final = 20.0
 SERIES_NAMES: Final = {**QUANTITIES, SPEED: "speed (m/s)"}
+#: The world's timing figures (one line each in one plot): entity name -> display name.
+TIMING_NAMES: Final = {
+    "rtf": "real-time factor",
+    "late_share": "late ticks (share)",
+    "fresh_share": "fresh commands (share)",
+}
+_TIMING_COLORS: Final = {
+    "rtf": (255, 255, 255, 255),
+    "late_share": (255, 90, 90, 255),
+    "fresh_share": (80, 200, 120, 255),
+}
 _OBSTACLE_COLOR: Final = (120, 120, 120, 255)
 _ARENA_COLOR: Final = (200, 200, 200, 255)
 _MOVER_COLOR: Final = (225, 225, 235, 255)  # light grey: apart from every agent's colour
@@ -125,6 +137,11 @@ def blueprint() -> rrb.Blueprint:
         )
         for name, title in SERIES_NAMES.items()
     ]
+    plots.append(
+        rrb.TimeSeriesView(
+            origin="/world/timing", name="world: real-time factor, late ticks, fresh commands"
+        )
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -270,6 +287,7 @@ class Recorder:
         self.native_viewer_pid: int | None = None
         self._web: subprocess.Popen[bytes] | None = None
         self._styled_version = -1
+        self._timing_styled = False
         self._had_movers = False
         self._closed = False
         sinks: list[rr.FileSink | rr.GrpcServerSink | rr.GrpcSink] = []
@@ -522,6 +540,20 @@ class Recorder:
             self._at(int(rows.ticks[r]), float(rows.t_s[r]))
             for name, values in rows.values.items():
                 self.rec.log(f"series/{name}", rr.Scalars(values[r]))
+
+    def log_timing(self, tick: int, t_s: float, row: TimingRow) -> None:
+        """The world's timing figures at one tick (see :mod:`zenfleet_operator.monitor_timing`)."""
+        self._at(tick, t_s)
+        if not self._timing_styled:
+            self._timing_styled = True
+            for name, title in TIMING_NAMES.items():
+                self.rec.log(
+                    f"world/timing/{name}",
+                    rr.SeriesLines(names=title, colors=_TIMING_COLORS[name], widths=1.5),
+                    static=True,
+                )
+        for name in TIMING_NAMES:
+            self.rec.log(f"world/timing/{name}", rr.Scalars(getattr(row, name)))
 
     def log_event(self, tick: int, t_s: float, source: str, text: str, level: str) -> None:
         self._at(tick, t_s)

@@ -24,6 +24,7 @@ import zenoh
 from zenfleet_operator.fleetview import FleetView, SilenceWatch
 from zenfleet_operator.monitor import Recorder
 from zenfleet_operator.monitor_model import MapModel, SeriesAssembler, event_line, static_scene
+from zenfleet_operator.monitor_timing import RealTimeWatch, timing_row
 from zenfleet_protocol import keys
 from zenfleet_protocol.channels import Inbox
 from zenfleet_protocol.messages import (
@@ -181,6 +182,8 @@ class _Follower:
         self.goals_logged = -1
         self.fleet = FleetView()
         self.silence = SilenceWatch(self.fleet)
+        self.realtime = False  # the world's mode: its real-time factor only matters in realtime
+        self.real_time_watch = RealTimeWatch()
 
     def note(self, text: str, level: str = "INFO") -> None:
         """A line in ``events/monitor`` (and the process log: a WARN one at warning level, so
@@ -232,6 +235,8 @@ class _Follower:
             self.info_wanted_since = None
             self.stats.worlds += 1
             self.model.on_world_info(info)
+            self.realtime = info.mode == "realtime"
+            self.real_time_watch.reset()
             scene = static_scene(info)
             for problem in scene.problems:
                 self.rejected.report("obstacle", "world", problem)
@@ -323,11 +328,24 @@ class _Follower:
             self.goals_logged = model.goals_version
             ids, goals = model.goals()
             recorder.log_goals(state.tick, state.t, ids, goals, model.goal_colors(ids))
+        self.log_timing(state)
         self.last_tick, self.last_t = state.tick, state.t
         self.logged_tick = state.tick
         self.stats.logged["world_state"] += 1
         if len(self.stats.world_ticks) < MAX_LATENCY_RECORDS:
             self.stats.world_ticks.append((state.tick, arrived, self.clock()))
+
+    def log_timing(self, state: WorldState) -> None:
+        """The world's real-time factor on its plot, and a line when it falls behind."""
+        row = timing_row(state.timing)
+        if row is None:
+            return
+        self.recorder.log_timing(state.tick, state.t, row)
+        crossing = self.real_time_watch.update(row) if self.realtime else None
+        if crossing is not None:
+            text, level = crossing
+            self.recorder.log_event(state.tick, state.t, "world", text, level)
+            log.log(logging.WARNING if level == "WARN" else logging.INFO, "%s", text)
 
     def cut_series(self, *, flush: bool = False) -> None:
         """Controller internals, a whole tick at a time."""

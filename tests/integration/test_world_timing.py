@@ -17,6 +17,8 @@ import pytest
 import zenoh
 
 from fleet_harness import REPO, Fleet, Probe, agent_ids_alive, free_port, wait_until
+from monitor_harness import READY, start_monitor, stop_child, wait_line
+from rrd_reading import read_rrd
 from zenfleet_protocol import keys
 from zenfleet_protocol.bus import BusOptions, open_session
 from zenfleet_protocol.messages import AgentEvent, WorldState
@@ -42,6 +44,9 @@ def test_a_stalled_world_and_a_stalled_agent_are_reported(fleet: Fleet) -> None:
     probe = fleet.open_probe()
     world_states = probe.watch(keys.WORLD_STATE)
     alive = probe.watch_liveliness(keys.ALL_ALIVE_AGENTS)
+    rrd = fleet.tmp / "timing.rrd"
+    monitor = start_monitor(fleet, "monitor", "--save", str(rrd))
+    wait_line(monitor, READY)
     world = fleet.start_world("default")
     agents = {agent_id: fleet.start_agent(agent_id) for agent_id in ("a1", "a2", "a3")}
     live: set[str] = set()
@@ -85,6 +90,14 @@ def test_a_stalled_world_and_a_stalled_agent_are_reported(fleet: Fleet) -> None:
     log = world.log_path.read_text(errors="replace")
     assert "falling behind over the last 5 s" in log and "without a fresh command" in log
     assert "a2" in log.split("falling behind", 1)[1]
+    # The monitor plots the real-time factor and said, once, that the world fell behind.
+    wait_line(monitor, "× real time")
+    assert stop_child(monitor) == 0
+    rec = read_rrd(rrd)
+    rtf = [row[0] for row in rec.column("/world/timing/rtf", "Scalars:scalars") if row]
+    assert len(rtf) >= 40 and min(rtf) < 0.95 and max(rtf) > 0.95, rtf
+    lines = rec.flat("/events/world", "TextLog:text")
+    assert sum("× real time" in line and "runs at" in line for line in lines) == 1, lines
 
 
 def test_a_realtime_clock_holds_at_tick_0_until_every_slot_is_live(fleet: Fleet) -> None:
