@@ -17,10 +17,12 @@ from zenfleet_protocol.messages import AgentState
 
 pytestmark = pytest.mark.integration
 
-#: Two clusters of idle agents 40 m apart, and a pair driving side by side along a lane 11 m
-#: from both, across ten cell borders (2.5 m cells) at 1 m/s: nothing of one group is ever
-#: within reach of another (the coverage's cells reach at most ~9 m).
+#: Three clusters of nine idle agents, 20 m apart, and a pair driving side by side along a lane
+#: 12 m from all of them, across ten cell borders (2.5 m cells) at 1 m/s: 29 agents, and
+#: nothing of one group is ever within reach of another (the coverage's cells reach at most
+#: ~9 m).
 CLUSTER = [(x + 0.0, y + 0.0) for x in (3, 4.3, 5.6) for y in (3, 4.3, 5.6)]
+CLUSTERS = {"a": 0.0, "b": 22.5, "c": 45.0}  # name -> x offset (m)
 TICKS = 560
 
 
@@ -31,7 +33,7 @@ def scenario(path: Path) -> Path:
         "size = [60.0, 24.0]",
         "duration = 60.0",
     ]
-    for prefix, dx in (("a", 0.0), ("b", 45.0)):
+    for prefix, dx in CLUSTERS.items():
         for i, (x, y) in enumerate(CLUSTER, start=1):
             lines += ["[[agents]]", f'id = "{prefix}{i}"', f"start = [{x + dx}, {y}, 0.0]"]
     for agent_id, y in (("p1", 18.0), ("p2", 19.2)):
@@ -50,7 +52,7 @@ def test_far_agents_hear_nothing_of_each_other_and_a_pair_never_loses_its_neighb
     fleet: Fleet,
 ) -> None:
     file = scenario(fleet.tmp / "neighbourhood.toml")
-    ids = [f"{p}{i}" for p in "ab" for i in range(1, len(CLUSTER) + 1)] + ["p1", "p2"]
+    ids = [f"{p}{i}" for p in CLUSTERS for i in range(1, len(CLUSTER) + 1)] + ["p1", "p2"]
     fleet.start_router()
     probe = fleet.open_probe()
     world_states = probe.watch(keys.WORLD_STATE)
@@ -85,7 +87,7 @@ def test_far_agents_hear_nothing_of_each_other_and_a_pair_never_loses_its_neighb
         arrivals = sum(seen[t][0] for t in span) / len(span)
         assert 0.95 <= arrivals <= 1.1 and max(seen[t][0] for t in span) <= 3, agent_id
     # A cluster: its agents hear their own cluster only (8 others a tick), never the other
-    # cluster or the pair, whose states are never routed to them.
+    # clusters or the pair, whose states are never routed to them.
     for agent_id in ids[:-2]:
         counts = [h for t, (h, _) in heard[agent_id].items() if t in span]
         assert counts and 0.95 * 8 <= sum(counts) / len(counts) <= 1.1 * 8, agent_id
