@@ -4,7 +4,7 @@ outside, side by side with the raw-Zenoh floor at the same N in the same run.
     .venv/bin/python benchmarks/fleet_scale.py --realtime 10,25,50,100 --lockstep 10,25,50,100 \\
         --json benchmarks/results/fleet_scale.json --figures docs/figures
 
-Per N (one ``[[groups]] pattern = "random"``, arena side 2.6·√N m, dt 0.05 s, the default
+Per N (one ``[[groups]] pattern = "random"``, arena side 2.6·√N m, dt 1/rate s, the default
 controller, ``--rerun off``), once every agent is driving, over ``--window`` seconds:
 
 - realtime: ticks per second and the real-time factor, late ticks and commands not fresh (the
@@ -17,7 +17,10 @@ controller, ``--rerun off``), once every agent is driving, over ``--window`` sec
   clients on a zenfleet router, measured the same way;
 - lockstep: ticks per second and CPU per agent tick.
 
-``--rate HZ`` runs the realtime worlds at that rate (``--rate 10`` for the 200-agent case).
+``--realtime`` takes sizes and, after ``@``, a tick rate (``100,200@10``: 100 agents at the
+default ``--rate``, 200 at 10 Hz). Sizes at one rate run in order, and stop at the first that
+breaks (real-time factor under ``--breaks-under``, default 0.5): the larger ones are reported
+as not run.
 """
 
 from __future__ import annotations
@@ -62,10 +65,10 @@ def free_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def scenario_text(n: int, seed: int) -> str:
+def scenario_text(n: int, seed: int, dt_s: float = 0.05) -> str:
     side = round(2.6 * math.sqrt(n), 2)
     return (
-        f'name = "scale-{n}"\nseed = {seed}\n[world]\nsize = [{side}, {side}]\ndt = 0.05\n'
+        f'name = "scale-{n}"\nseed = {seed}\n[world]\nsize = [{side}, {side}]\ndt = {dt_s:g}\n'
         f'duration = 3600.0\n[[groups]]\npattern = "random"\ncount = {n}\nprefix = "r"\n'
     )
 
@@ -276,12 +279,13 @@ def _up(
 ) -> Iterator[tuple[str, str, int]]:
     """``zenfleet up`` of N agents; yields (endpoint, namespace, up's pid)."""
     scenario = work / f"scale-{n}.toml"
-    scenario.write_text(scenario_text(n, seed))
+    # A world at 10 Hz steps 0.1 s a tick: real time, a coarser step.
+    scenario.write_text(scenario_text(n, seed, 0.05 if lockstep else 1.0 / rate_hz))
     endpoint, namespace = f"tcp/127.0.0.1:{free_port()}", f"scale-{uuid.uuid4().hex[:8]}"
     command = [sys.executable, "-m", "zenfleet", "up", "--scenario", str(scenario)]
     command += ["--rerun", "off", "--no-progress", "--out", str(work / f"out-{n}")]
     command += ["--listen", endpoint, "--namespace", namespace]
-    command += ["--lockstep"] if lockstep else ["--rate", str(rate_hz)]
+    command += ["--lockstep"] if lockstep else []
     with open(work / f"up-{n}.log", "w") as log:
         up = subprocess.Popen(command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
         try:
@@ -335,7 +339,7 @@ def fleet(
         rate_hz=rate_hz,
         window_s=wall,
         ticks_per_s=advanced / wall,
-        rtf=advanced * 0.05 / wall,
+        rtf=advanced * (0.05 if lockstep else 1.0 / rate_hz) / wall,
     )
     if not lockstep:
         late = after["late_ticks"] - before["late_ticks"]
@@ -507,87 +511,103 @@ def print_table(results: Sequence[Result]) -> None:
 
 
 def draw(results: Sequence[Result], folder: Path) -> None:
+    """``fleet_scale.png``: real-time factor, loop latency, CPU per agent tick and neighbour
+    traffic against N, one line per realtime rate (and lockstep), the floor dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     folder.mkdir(parents=True, exist_ok=True)
-    realtime = [r for r in results if r.mode == "realtime"]
+    by_rate: dict[float, list[Result]] = defaultdict(list)
+    for r in results:
+        if r.mode == "realtime":
+            by_rate[r.rate_hz].append(r)
     lockstep = [r for r in results if r.mode == "lockstep"]
     fig, axes = plt.subplots(2, 2, figsize=(11, 8))
-    ax = axes[0][0]
-    ax.plot([r.n for r in realtime], [r.rtf for r in realtime], "o-", label="realtime")
-    ax.plot([r.n for r in lockstep], [r.rtf for r in lockstep], "s-", label="lockstep")
-    ax.axhline(1.0, color="grey", lw=0.8)
-    ax.set(xlabel="agents", ylabel="real-time factor", title="simulated s per wall s")
-    ax.legend()
-    ax = axes[0][1]
-    ax.plot([r.n for r in realtime], [r.latency_p99_ms for r in realtime], "o-", label="fleet p99")
-    ax.plot(
-        [r.n for r in realtime],
-        [(r.floor or {}).get("latency_p99_ms") for r in realtime],
-        "o--",
-        label="raw Zenoh p99",
-    )
-    ax.plot([r.n for r in realtime], [r.latency_p50_ms for r in realtime], "x-", label="fleet p50")
-    ax.set(xlabel="agents", ylabel="ms", title="sensors → wheels loop latency")
-    ax.legend()
-    ax = axes[1][0]
-    ax.plot(
-        [r.n for r in realtime],
-        [r.cpu_ms_per_agent_tick for r in realtime],
-        "o-",
-        label="agent (realtime)",
-    )
-    ax.plot(
-        [r.n for r in realtime],
-        [(r.floor or {}).get("cpu_ms_per_echo_tick") for r in realtime],
-        "o--",
-        label="raw Zenoh echo",
-    )
-    ax.set(xlabel="agents", ylabel="CPU ms per agent tick", title="per-agent cost")
-    ax.legend()
-    ax = axes[1][1]
-    ax.plot([r.n for r in realtime], [r.heard_per_tick for r in realtime], "o-")
-    ax.set(
+    (rtf_ax, loop_ax), (cpu_ax, heard_ax) = axes
+    for rate, runs in sorted(by_rate.items()):
+        ns = [r.n for r in runs]
+        floor = [r.floor or {} for r in runs]
+        tag = f"{rate:g} Hz"
+        rtf_ax.plot(ns, [r.rtf for r in runs], "o-", label=f"realtime {tag}")
+        loop_ax.plot(ns, [r.latency_p99_ms for r in runs], "o-", label=f"fleet p99 {tag}")
+        loop_ax.plot(ns, [f.get("latency_p99_ms") for f in floor], "o--", label=f"raw p99 {tag}")
+        cpu_ax.plot(ns, [r.cpu_ms_per_agent_tick for r in runs], "o-", label=f"agent {tag}")
+        cpu_ax.plot(
+            ns, [f.get("cpu_ms_per_echo_tick") for f in floor], "o--", label=f"raw echo {tag}"
+        )
+        heard_ax.plot(ns, [r.heard_per_tick for r in runs], "o-", label=tag)
+    if lockstep:
+        rtf_ax.plot([r.n for r in lockstep], [r.rtf for r in lockstep], "s-", label="lockstep")
+        cpu_ax.plot(
+            [r.n for r in lockstep],
+            [r.cpu_ms_per_agent_tick for r in lockstep],
+            "s-",
+            label="agent (lockstep)",
+        )
+    rtf_ax.axhline(1.0, color="grey", lw=0.8)
+    rtf_ax.set(xlabel="agents", ylabel="real-time factor", title="simulated s per wall s")
+    loop_ax.set(xlabel="agents", ylabel="ms", title="sensors → wheels loop latency, p99")
+    cpu_ax.set(xlabel="agents", ylabel="CPU ms per agent tick", title="per-agent cost")
+    heard_ax.set(
         xlabel="agents",
         ylabel="near states heard per tick",
-        title="neighbour traffic per agent",
+        title="neighbour traffic per agent (constant density)",
         ylim=(0, None),
     )
+    for ax in (rtf_ax, loop_ax, cpu_ax, heard_ax):
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(folder / "fleet_scale.png", dpi=120)
     plt.close(fig)
 
 
+def realtime_runs(spec: str, default_hz: float) -> list[tuple[int, float]]:
+    """``"10,25,200@10"`` -> ``[(10, default_hz), (25, default_hz), (200, 10.0)]``."""
+    runs = []
+    for item in spec.split(","):
+        if not item.strip():
+            continue
+        size, _, rate = item.partition("@")
+        runs.append((int(size), float(rate) if rate else default_hz))
+    return runs
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--realtime", default="10,25,50,100", help="comma-separated N")
+    parser.add_argument(
+        "--realtime", default="10,25,50,100", help="comma-separated N, each with an optional @HZ"
+    )
     parser.add_argument("--lockstep", default="", help="comma-separated N")
     parser.add_argument("--rate", type=float, default=20.0)
     parser.add_argument("--window", type=float, default=15.0, help="seconds measured per run")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--no-floor", action="store_true")
+    parser.add_argument("--breaks-under", type=float, default=0.5, help="real-time factor")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--figures", type=Path)
     args = parser.parse_args(argv)
-    sizes = [int(x) for x in args.realtime.split(",") if x]
+    runs = realtime_runs(args.realtime, args.rate)
     locked = [int(x) for x in args.lockstep.split(",") if x]
     results: list[Result] = []
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}", flush=True)
     with tempfile.TemporaryDirectory(prefix="zenfleet-scale-") as tmp:
         work = Path(tmp)
-        for n in sizes:
+        broken: dict[float, int] = {}
+        for n, rate_hz in runs:
+            if rate_hz in broken:
+                print(f"N = {n} at {rate_hz:g} Hz not run: N = {broken[rate_hz]} broke", flush=True)
+                continue
             floor = (
                 None
                 if args.no_floor
-                else raw_floor(n, rate_hz=args.rate, window_s=args.window, work=work)
+                else raw_floor(n, rate_hz=rate_hz, window_s=args.window, work=work)
             )
             result = fleet(
                 n,
                 lockstep=False,
-                rate_hz=args.rate,
+                rate_hz=rate_hz,
                 window_s=args.window,
                 seed=args.seed,
                 work=work,
@@ -595,6 +615,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             result.floor = floor
             results.append(result)
             print_table([result])
+            if result.rtf < args.breaks_under:
+                broken[rate_hz] = n
         for n in locked:
             result = fleet(
                 n, lockstep=True, rate_hz=math.inf, window_s=args.window, seed=args.seed, work=work
