@@ -1,11 +1,11 @@
-"""The controller benchmark of issue 8: every family and the paper scenarios, every
+"""The controller benchmark: every family and the paper scenarios, every
 controller, side by side in one run; writes the bench JSON (docs/design.md §6) and prints summaries.
 
     .venv/bin/python benchmarks/bench_families.py --out benchmarks/results/families.json
 
-Seeds per (case, controller) follow the issue's targets: 100 seeds of random clutter for the
-paper's controller, fewer for the baselines and the other families (a full sweep on one core
-takes about half an hour). Results with the date go to docs/benchmarks.md.
+Seeds per (case, controller): 100 seeds of random clutter for the default controller, fewer
+for the baselines and the other families (a full sweep on one core takes about half an hour).
+The current results, with this command, are in docs/benchmarks.md.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ Per tick k, exactly the code path of a distributed lockstep run (docs/design.md 
 4. the answer's ``WheelCommand`` goes through ``encode()`` / ``decode()``;
 5. ``engine.step(wheels)`` integrates k -> k+1.
 
-So ``zenfleet bench --distributed`` (issue 3) can reproduce a :class:`RunResult` bit for bit.
+So ``zenfleet bench --distributed`` can reproduce a :class:`RunResult` bit for bit.
 The run ends at ``max_ticks`` or as soon as every agent with a goal is ``arrived`` or
 ``blocked`` (both latch in the controllers that report them).
 """
