@@ -377,6 +377,19 @@ def _fill_usage(result: Result, usage: Usage, wall: float, ticks: int, n: int) -
         result.rss_mb[f"{name}_max"] = max(rss)
 
 
+def _stop_all(children: Sequence[subprocess.Popen[bytes]], timeout_s: float = 20.0) -> None:
+    """SIGINT to all at once, one deadline for all, SIGKILL for what is left."""
+    for child in children:
+        child.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout_s
+    for child in children:
+        try:
+            child.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
 def raw_floor(n: int, *, rate_hz: float, window_s: float, work: Path) -> dict[str, Any]:
     """benchmarks/raw_loop.py at N, on a zenfleet router, measured as :func:`fleet` is."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -441,13 +454,8 @@ def raw_floor(n: int, *, rate_hz: float, window_s: float, work: Path) -> dict[st
             for sub in subs:
                 sub.undeclare()
     finally:
-        for child in children:
-            child.send_signal(signal.SIGINT)
-        for child in children:
-            try:
-                child.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                child.kill()
+        _stop_all(children[1:])  # the clients and the world before their router
+        _stop_all(children[:1])
         log.close()
     echo = [cpu[p] for p in pids if p not in roles]
     lat = [1e3 * x for x in observer.latencies]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -115,6 +116,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=20.0)
     parser.add_argument("--id", type=int, default=0)
     args = parser.parse_args(argv)
+    # The echo loop blocks in Zenoh's recv, where a Python handler never runs: SIGINT ends the
+    # process at once, as a client of the floor has nothing to save.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     try:
         if args.role == "world":
             return run_world(args.connect, args.agents, args.rate)
